@@ -1,0 +1,270 @@
+# cagetrack: cage-based tracking of performance animation (Savoye & Franco 2010).
+#
+#   snakemake --cores 2                          # the embedded synthetic capture
+#   snakemake --cores 2 --config capture=PATH    # any capture folder
+#
+# Stages exchange files under results/<capture>/; logs go to logs/<capture>/ and
+# benchmarks to benchmarks/<capture>/. Per-frame stages run in chunks of frames.
+
+from pathlib import Path
+
+import yaml
+from snakemake.utils import min_version, validate
+
+min_version("8.0")
+
+
+configfile: "config/config.yaml"
+
+
+validate(config, "schemas/config.schema.yaml")
+
+SYNTHETIC = config["capture"] == "synthetic"
+if SYNTHETIC:
+    NAME = "synthetic"
+    CAPTURE_DIR = f"results/{NAME}/capture"
+else:
+    CAPTURE_DIR = str(Path(config["capture"]).resolve())
+    _manifest = Path(CAPTURE_DIR) / "capture.yaml"
+    if not _manifest.is_file():
+        raise WorkflowError(f"{_manifest}: not found: a capture folder needs capture.yaml")
+    NAME = yaml.safe_load(_manifest.read_text())["name"]
+
+OUT = f"results/{NAME}"
+LOGS = f"logs/{NAME}"
+BENCH = f"benchmarks/{NAME}"
+
+
+wildcard_constraints:
+    chunk=r"\d+-\d+",
+
+
+def capture_info():
+    """capture.json of the check stage (a checkpoint: its frames shape the DAG)."""
+    import json
+
+    with open(checkpoints.check_capture.get().output[0]) as fh:
+        return json.load(fh)
+
+
+def chunks():
+    """Chunks of consecutive frames, named FIRST-LAST with four digits."""
+    frames = capture_info()["frames"]
+    size = config["frames_per_job"]
+    return [f"{c[0]:04d}-{c[-1]:04d}" for c in
+            (frames[i : i + size] for i in range(0, len(frames), size))]
+
+
+def chunk_frames(wildcards):
+    first, last = (int(x) for x in wildcards.chunk.split("-"))
+    return f"{first}-{last}"
+
+
+def overlay_frames(wildcards):
+    """The chunk's share of the evenly spaced overlay frames, as a frame list."""
+    frames = capture_info()["frames"]
+    count = min(config["overlay_frames"], len(frames))
+    picked = {frames[round(i * (len(frames) - 1) / max(count - 1, 1))] for i in range(count)}
+    first, last = (int(x) for x in wildcards.chunk.split("-"))
+    return ",".join(str(f) for f in sorted(picked) if first <= f <= last)
+
+
+def per_chunk(pattern):
+    return lambda wildcards: expand(pattern, chunk=chunks())
+
+
+rule all:
+    input:
+        f"{OUT}/summary.json",
+        f"{OUT}/report/index.html",
+
+
+rule synthetic_capture:
+    output:
+        directory(f"results/synthetic/capture"),
+    log:
+        "logs/synthetic/synthetic_capture.log",
+    shell:
+        "python stages/synth_capture.py --out {output} 2> {log}"
+
+
+checkpoint check_capture:
+    input:
+        CAPTURE_DIR,
+    output:
+        f"{OUT}/capture.json",
+    log:
+        f"{LOGS}/check_capture.log",
+    benchmark:
+        f"{BENCH}/check_capture.tsv"
+    shell:
+        "python stages/check_capture.py --capture {input} --out {output} 2> {log}"
+
+
+rule prepare_cage:
+    input:
+        rules.check_capture.output,
+    output:
+        cage=f"{OUT}/cage/cage.obj",
+        tets=f"{OUT}/cage/tetmesh.h5",
+        report=f"{OUT}/cage/cage.json",
+    params:
+        vertices=config["cage_vertices"],
+        clearance=config["cage_clearance"],
+        edge=config["tet_edge_length"],
+        seed=config["seed"],
+    threads: 2
+    resources:
+        mem_mb=4000,
+    log:
+        f"{LOGS}/prepare_cage.log",
+    benchmark:
+        f"{BENCH}/prepare_cage.tsv"
+    shell:
+        "python stages/prepare_cage.py --capture-json {input} --cage-vertices {params.vertices}"
+        " --clearance {params.clearance} --tet-edge-length {params.edge} --seed {params.seed}"
+        " --threads {threads} --out-cage {output.cage} --out-tets {output.tets}"
+        " --out-report {output.report} 2> {log}"
+
+
+rule rig:
+    input:
+        capture=rules.check_capture.output,
+        cage=rules.prepare_cage.output.cage,
+        tets=rules.prepare_cage.output.tets,
+    output:
+        f"{OUT}/rig/rig.h5",
+    params:
+        solver=config["solver"],
+    threads: 2
+    resources:
+        mem_mb=8000,
+    log:
+        f"{LOGS}/rig.log",
+    benchmark:
+        f"{BENCH}/rig.tsv"
+    shell:
+        "OMP_NUM_THREADS={threads} python stages/rig.py --capture-json {input.capture}"
+        " --cage {input.cage} --tets {input.tets} --solver {params.solver} --out {output}"
+        " 2> {log}"
+
+
+rule plan_fit:
+    input:
+        rules.rig.output,
+    output:
+        f"{OUT}/fit/solver.h5",
+    params:
+        fraction=config["constraint_fraction"],
+        weight=config["laplacian_weight"],
+        seed=config["seed"],
+    log:
+        f"{LOGS}/plan_fit.log",
+    benchmark:
+        f"{BENCH}/plan_fit.tsv"
+    shell:
+        "OMP_NUM_THREADS=1 python stages/plan_fit.py --rig {input}"
+        " --constraint-fraction {params.fraction} --laplacian-weight {params.weight}"
+        " --seed {params.seed} --out {output} 2> {log}"
+
+
+rule fit:
+    input:
+        capture=rules.check_capture.output,
+        solver=rules.plan_fit.output,
+    output:
+        f"{OUT}/fit/cages_{{chunk}}.h5",
+    params:
+        frames=chunk_frames,
+    log:
+        f"{LOGS}/fit/{{chunk}}.log",
+    benchmark:
+        f"{BENCH}/fit/{{chunk}}.tsv"
+    shell:
+        "OMP_NUM_THREADS=1 python stages/fit.py --capture-json {input.capture}"
+        " --solver {input.solver} --frames {params.frames} --out {output} 2> {log}"
+
+
+rule regenerate:
+    input:
+        rig=rules.rig.output,
+        cages=rules.fit.output,
+    output:
+        directory(f"{OUT}/regenerated/{{chunk}}"),
+    log:
+        f"{LOGS}/regenerate/{{chunk}}.log",
+    benchmark:
+        f"{BENCH}/regenerate/{{chunk}}.tsv"
+    shell:
+        "OMP_NUM_THREADS=1 python stages/regenerate.py --rig {input.rig} --cages {input.cages}"
+        " --out {output} 2> {log}"
+
+
+rule score:
+    input:
+        capture=rules.check_capture.output,
+        regenerated=rules.regenerate.output,
+    output:
+        directory(f"{OUT}/scores/{{chunk}}"),
+    params:
+        frames=chunk_frames,
+        overlays=overlay_frames,
+    log:
+        f"{LOGS}/score/{{chunk}}.log",
+    benchmark:
+        f"{BENCH}/score/{{chunk}}.tsv"
+    shell:
+        "OMP_NUM_THREADS=1 python stages/score.py --capture-json {input.capture}"
+        " --regenerated {input.regenerated} --frames {params.frames}"
+        " --overlay-frames '{params.overlays}' --out {output} 2> {log}"
+
+
+rule export:
+    input:
+        capture=rules.check_capture.output,
+        rig=rules.rig.output,
+        cages=per_chunk(f"{OUT}/fit/cages_{{chunk}}.h5"),
+    output:
+        f"{OUT}/export/cage_animation.h5",
+    log:
+        f"{LOGS}/export.log",
+    benchmark:
+        f"{BENCH}/export.tsv"
+    shell:
+        "python stages/export.py --capture-json {input.capture} --rig {input.rig}"
+        " --cages {input.cages} --out {output} 2> {log}"
+
+
+rule report:
+    input:
+        capture=rules.check_capture.output,
+        cage=rules.prepare_cage.output.report,
+        rig=rules.rig.output,
+        solver=rules.plan_fit.output,
+        animation=rules.export.output,
+        scores=per_chunk(f"{OUT}/scores/{{chunk}}"),
+        b_check=f"{BENCH}/check_capture.tsv",
+        b_prepare=f"{BENCH}/prepare_cage.tsv",
+        b_rig=f"{BENCH}/rig.tsv",
+        b_plan=f"{BENCH}/plan_fit.tsv",
+        b_fit=per_chunk(f"{BENCH}/fit/{{chunk}}.tsv"),
+        b_regenerate=per_chunk(f"{BENCH}/regenerate/{{chunk}}.tsv"),
+        b_score=per_chunk(f"{BENCH}/score/{{chunk}}.tsv"),
+        b_export=f"{BENCH}/export.tsv",
+    output:
+        summary=f"{OUT}/summary.json",
+        metrics=f"{OUT}/metrics.csv",
+        html=f"{OUT}/report/index.html",
+    log:
+        f"{LOGS}/report.log",
+    benchmark:
+        f"{BENCH}/report.tsv"
+    shell:
+        "python stages/report.py --capture-json {input.capture} --cage-report {input.cage}"
+        " --rig {input.rig} --solver {input.solver} --animation {input.animation}"
+        " --scores {input.scores} --bench-check {input.b_check}"
+        " --bench-prepare {input.b_prepare} --bench-rig {input.b_rig}"
+        " --bench-fit {input.b_plan} {input.b_fit} --bench-regenerate {input.b_regenerate}"
+        " --bench-score {input.b_score} --bench-export {input.b_export}"
+        " --summary {output.summary} --metrics {output.metrics} --html {output.html}"
+        " 2> {log}"

@@ -1,0 +1,184 @@
+"""Small vectorized geometric kernels shared by the stages."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+def tet_signed_volumes(vertices: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """Signed volumes of tetrahedra, positive when (p1-p0, p2-p0, p3-p0) is right-handed.
+
+    Parameters
+    ----------
+    vertices : (p, 3) float array, scene units
+    tets : (t, 4) int array
+
+    Returns
+    -------
+    (t,) float64, cubic scene units.
+    """
+    p = np.asarray(vertices, dtype=np.float64)[np.asarray(tets)]
+    d = p[:, 1:] - p[:, :1]
+    return np.linalg.det(d) / 6.0
+
+
+def mesh_volume(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Signed volume enclosed by closed triangle meshes sharing one connectivity.
+
+    Parameters
+    ----------
+    vertices : (..., n, 3) float array
+        One mesh, or a stack of frames of it; scene units.
+    faces : (f, 3) int array
+        Outward-oriented triangles.
+
+    Returns
+    -------
+    float64 array of shape ``vertices.shape[:-2]``, cubic scene units.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    a, b, c = (v[..., faces[:, k], :] for k in range(3))
+    return np.einsum("...i,...i->...", a, np.cross(b, c)).sum(axis=-1) / 6.0
+
+
+def unique_edges(faces: np.ndarray) -> np.ndarray:
+    """Undirected edges of a triangle mesh, each once, as (e, 2) int64 with i < j."""
+    f = np.asarray(faces, dtype=np.int64)
+    e = np.sort(f[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    return np.unique(e, axis=0)
+
+
+def bbox_diagonal(vertices: np.ndarray) -> float:
+    """Length of the axis-aligned bounding-box diagonal of (n, 3) points, scene units."""
+    v = np.asarray(vertices, dtype=np.float64)
+    return float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+
+
+def closest_points_on_mesh(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray,
+                           *, chunk: int = 4096):
+    """Closest point on a triangle mesh to each query point (brute force, vectorized).
+
+    Meant for coarse meshes (cages of a few hundred faces): the cost is points × faces.
+    Uses the region classification of Ericson, *Real-Time Collision Detection* 5.1.5.
+
+    Parameters
+    ----------
+    points : (q, 3) float array, scene units
+    vertices : (n, 3) float array
+    faces : (f, 3) int array
+    chunk : int, keyword-only
+        Query points per batch, bounding memory to about ``chunk * f * 200`` bytes.
+
+    Returns
+    -------
+    closest : (q, 3) float64
+        The closest surface points.
+    face : (q,) int64
+        The face each closest point lies on.
+    bary : (q, 3) float64
+        Its barycentric coordinates in that face (non-negative, summing to one).
+    """
+    q = np.asarray(points, dtype=np.float64)
+    tri = np.asarray(vertices, dtype=np.float64)[np.asarray(faces, dtype=np.int64)]
+    out_p = np.empty_like(q)
+    out_f = np.empty(q.shape[0], dtype=np.int64)
+    out_b = np.empty((q.shape[0], 3))
+    for s in range(0, q.shape[0], chunk):
+        bary = _closest_bary(q[s:s + chunk], tri)           # (c, f, 3)
+        cp = np.einsum("cfk,fkd->cfd", bary, tri)
+        d2 = ((cp - q[s:s + chunk, None]) ** 2).sum(-1)
+        best = d2.argmin(axis=1)
+        rows = np.arange(best.size)
+        out_p[s:s + chunk] = cp[rows, best]
+        out_f[s:s + chunk] = best
+        out_b[s:s + chunk] = bary[rows, best]
+    return out_p, out_f, out_b
+
+
+def _closest_bary(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Barycentrics of the closest point of each triangle to each point: (c, f, 3)."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    ab, ac = b - a, c - a
+    ap = p[:, None] - a
+    bp = p[:, None] - b
+    cp = p[:, None] - c
+    d1, d2 = (ap * ab).sum(-1), (ap * ac).sum(-1)
+    d3, d4 = (bp * ab).sum(-1), (bp * ac).sum(-1)
+    d5, d6 = (cp * ab).sum(-1), (cp * ac).sum(-1)
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+    tiny = np.finfo(float).tiny
+    # Start from the interior solution and overwrite region by region in the reverse of
+    # Ericson's early-out order, so where regions overlap the one he tests first wins.
+    denom = np.maximum(va + vb + vc, tiny)
+    v, w = vb / denom, vc / denom
+    bary = np.stack([1 - v - w, v, w], axis=-1)
+
+    def put(mask, u0, u1, u2):
+        bary[mask] = np.stack([u0[mask], u1[mask], u2[mask]], axis=-1)
+
+    zero, one = np.zeros_like(d1), np.ones_like(d1)
+    t = (d4 - d3) / np.maximum((d4 - d3) + (d5 - d6), tiny)
+    put((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), zero, 1 - t, t)       # edge bc
+    t = d2 / np.maximum(d2 - d6, tiny)
+    put((vb <= 0) & (d2 >= 0) & (d6 <= 0), 1 - t, zero, t)                  # edge ac
+    put((d6 >= 0) & (d5 <= d6), zero, zero, one)                            # vertex c
+    t = d1 / np.maximum(d1 - d3, tiny)
+    put((vc <= 0) & (d1 >= 0) & (d3 <= 0), 1 - t, t, zero)                  # edge ab
+    put((d3 >= 0) & (d4 <= d3), zero, one, zero)                            # vertex b
+    put((d1 <= 0) & (d2 <= 0), one, zero, zero)                             # vertex a
+    return bary
+
+
+def locate_in_tets(points: np.ndarray, vertices: np.ndarray, tets: np.ndarray,
+                   *, candidates: int = 24, chunk: int = 8192):
+    """Find the tet containing each point and its barycentric coordinates.
+
+    Candidate tets are the nearest by centroid; among them the one whose smallest
+    barycentric coordinate is largest wins. A point outside every candidate (off the
+    mesh, or in a sliver the candidates missed) gets its best tet's coordinates clipped
+    to be non-negative and renormalized, so interpolation stays convex; its distance
+    outside is reported as ``outside``.
+
+    Parameters
+    ----------
+    points : (q, 3) float array, scene units
+    vertices : (p, 3) float array
+    tets : (t, 4) int array
+    candidates : int, keyword-only
+        Nearest tets tried per point.
+    chunk : int, keyword-only
+        Points per batch, bounding memory to about ``chunk * candidates * 200`` bytes.
+
+    Returns
+    -------
+    tet : (q,) int64
+    bary : (q, 4) float64, non-negative, rows summing to one
+    outside : (q,) float64
+        How far below zero the smallest raw barycentric coordinate was (0 inside).
+    """
+    q = np.asarray(points, dtype=np.float64)
+    v = np.asarray(vertices, dtype=np.float64)
+    t = np.asarray(tets, dtype=np.int64)
+    corners = v[t]                                              # (t, 4, 3)
+    k = min(candidates, t.shape[0])
+    tree = cKDTree(corners.mean(axis=1))
+    tet = np.empty(q.shape[0], dtype=np.int64)
+    b = np.empty((q.shape[0], 4))
+    for s in range(0, q.shape[0], chunk):
+        qs = q[s:s + chunk]
+        cand = tree.query(qs, k=k)[1].reshape(qs.shape[0], k)
+        cc = corners[cand]                                      # (c, k, 4, 3)
+        d = np.swapaxes(cc[:, :, 1:] - cc[:, :, :1], -1, -2)    # columns p_i - p_0
+        lam = np.linalg.solve(d, (qs[:, None] - cc[:, :, 0])[..., None])[..., 0]
+        bary = np.concatenate([1 - lam.sum(-1, keepdims=True), lam], axis=-1)
+        best = bary.min(axis=-1).argmax(axis=1)
+        rows = np.arange(qs.shape[0])
+        tet[s:s + chunk] = cand[rows, best]
+        b[s:s + chunk] = bary[rows, best]
+    outside = np.maximum(-b.min(axis=1), 0.0)
+    b = np.clip(b, 0.0, None)
+    b /= b.sum(axis=1, keepdims=True)
+    return tet, b, outside

@@ -1,0 +1,136 @@
+"""Tetrahedralize the interior of a closed cage with fTetWild (pytetwild).
+
+fTetWild does not keep the input surface exactly: its boundary lies within an envelope
+of the cage, its tets may come out negatively oriented, and it writes a scratch file
+(``__tracked_surface.stl``) into the working directory. This module hides all three:
+it runs in a temporary directory, orients every tet positively, and snaps the boundary
+vertices onto the cage so the boundary conforms to it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from cagetrack.geometry import closest_points_on_mesh, tet_signed_volumes
+
+
+@dataclass(frozen=True)
+class TetMesh:
+    """A tetrahedral mesh of the cage interior with its boundary on the cage.
+
+    Attributes
+    ----------
+    vertices : (p, 3) float64
+        Tet vertex positions, scene units.
+    tets : (t, 4) int64
+        Positively oriented tetrahedra.
+    boundary : (b,) int64
+        Indices of the vertices on the boundary surface.
+    boundary_face : (b,) int64
+        The cage face each boundary vertex lies on.
+    boundary_bary : (b, 3) float64
+        Barycentric coordinates of each boundary vertex in that cage face.
+    max_snap : float
+        Largest distance a boundary vertex moved onto the cage, scene units.
+    """
+
+    vertices: np.ndarray
+    tets: np.ndarray
+    boundary: np.ndarray
+    boundary_face: np.ndarray
+    boundary_bary: np.ndarray
+    max_snap: float
+
+
+@contextlib.contextmanager
+def _in_temporary_directory():
+    old = os.getcwd()
+    with tempfile.TemporaryDirectory(prefix="cagetrack-tetwild-") as tmp:
+        os.chdir(tmp)
+        try:
+            yield
+        finally:
+            os.chdir(old)
+
+
+def boundary_faces(tets: np.ndarray) -> np.ndarray:
+    """Faces of a tet mesh that belong to exactly one tet, outward for positive tets.
+
+    Parameters
+    ----------
+    tets : (t, 4) int array
+        Positively oriented tetrahedra.
+
+    Returns
+    -------
+    (b, 3) int64 array of boundary triangles.
+    """
+    tets = np.asarray(tets, dtype=np.int64)
+    # The faces opposite each corner, ordered so their normals point out of a positive tet.
+    local = np.array([[1, 3, 2], [0, 2, 3], [0, 3, 1], [0, 1, 2]])
+    faces = tets[:, local].reshape(-1, 3)
+    key = np.sort(faces, axis=1)
+    _, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    return faces[counts[inverse.ravel()] == 1]
+
+
+def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
+                        edge_length: float = 0.05, epsilon: float = 1e-3,
+                        threads: int = 1) -> TetMesh:
+    """Tetrahedralize the interior of a closed cage and snap its boundary onto the cage.
+
+    Parameters
+    ----------
+    cage_vertices : (n, 3) float array
+        Cage positions, scene units.
+    cage_faces : (k, 3) int array
+        Closed, outward-oriented cage triangles.
+    edge_length : float, keyword-only
+        Target tet edge length as a fraction of the cage's bounding-box diagonal
+        (fTetWild's ``edge_length_fac``); smaller is finer.
+    epsilon : float, keyword-only
+        fTetWild's envelope, as a fraction of the diagonal.
+    threads : int, keyword-only
+        Threads fTetWild may use.
+
+    Returns
+    -------
+    TetMesh
+    """
+    import pytetwild
+
+    cv = np.asarray(cage_vertices, dtype=np.float64)
+    cf = np.asarray(cage_faces, dtype=np.int64)
+    with _in_temporary_directory():
+        verts, tets = pytetwild.tetrahedralize(cv, cf.astype(np.int32),
+                                               edge_length_fac=edge_length, epsilon=epsilon,
+                                               num_threads=threads, quiet=True)
+    verts = np.asarray(verts, dtype=np.float64)
+    tets = np.asarray(tets, dtype=np.int64)
+    flip = tet_signed_volumes(verts, tets) < 0
+    tets[flip] = tets[flip][:, [0, 2, 1, 3]]
+    bnd = np.unique(boundary_faces(tets))
+    closest, face, bary = closest_points_on_mesh(verts[bnd], cv, cf)
+    # Pin the nearest boundary vertex onto each cage vertex, so the boundary passes through
+    # the cage corners and h_k(c_k) = 1 holds exactly instead of up to a tet's size.
+    _, nearest = cKDTree(closest).query(cv)
+    corner_face = np.empty(cv.shape[0], dtype=np.int64)
+    corner_face[cf.ravel()] = np.repeat(np.arange(cf.shape[0]), 3)   # any face at the corner
+    closest[nearest] = cv
+    face[nearest] = corner_face
+    bary[nearest] = (cf[corner_face] == np.arange(cv.shape[0])[:, None]).astype(float)
+    max_snap = float(np.linalg.norm(closest - verts[bnd], axis=1).max())
+    snapped = verts.copy()
+    snapped[bnd] = closest
+    inverted = int((tet_signed_volumes(snapped, tets) <= 0).sum())
+    if inverted:
+        raise RuntimeError(f"snapping the tet boundary onto the cage inverted {inverted} tets; "
+                           "use a smaller tet edge length")
+    return TetMesh(vertices=snapped, tets=tets, boundary=bnd, boundary_face=face,
+                   boundary_bary=bary, max_snap=max_snap)

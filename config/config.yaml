@@ -1,0 +1,12 @@
+# cagetrack settings; each can be overridden with `snakemake --config key=value`.
+# Documented in schemas/config.schema.yaml.
+capture: synthetic          # "synthetic" (the embedded default) or a capture folder
+cage_vertices: 141          # target size of a generated cage (the paper's 141)
+cage_clearance: 0.01        # least template-to-cage distance, fraction of the diagonal
+tet_edge_length: 0.05       # tet edge length, fraction of the cage's diagonal
+solver: superlu             # sparse factorization of the harmonic solve
+constraint_fraction: 0.05   # share of template vertices constrained (the paper's Fig. 7)
+laplacian_weight: 0.1       # scale-free weight of the cage Laplacian term of eq. 3
+seed: 0                     # seed of the constraint choice (and cage generation)
+frames_per_job: 25          # frames per fit / regenerate / score job
+overlay_frames: 3           # frames (evenly spaced) drawn as overlays in every camera

@@ -1,0 +1,54 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: cagetrack workflow configuration (config/config.yaml)
+type: object
+additionalProperties: false
+properties:
+  capture:
+    description: The capture folder to process, or "synthetic" for the embedded default capture.
+    type: string
+    default: synthetic
+  cage_vertices:
+    description: Target number of vertices of a generated cage.
+    type: integer
+    minimum: 8
+    default: 141
+  cage_clearance:
+    description: Least distance between template and generated cage, as a fraction of the template's bounding-box diagonal.
+    type: number
+    exclusiveMinimum: 0
+    default: 0.01
+  tet_edge_length:
+    description: Target tet edge length as a fraction of the cage's bounding-box diagonal (smaller is finer and slower).
+    type: number
+    exclusiveMinimum: 0
+    maximum: 0.5
+    default: 0.05
+  solver:
+    description: Sparse factorization used for the harmonic coordinates.
+    enum: [superlu, cholespy]
+    default: superlu
+  constraint_fraction:
+    description: Share of template vertices used as positional constraints in every frame (1 = all).
+    type: number
+    exclusiveMinimum: 0
+    maximum: 1
+    default: 0.05
+  laplacian_weight:
+    description: Scale-free weight of the cage Laplacian smoothness term (0 = none).
+    type: number
+    minimum: 0
+    default: 0.1
+  seed:
+    description: Seed of the random constraint choice and of cage generation.
+    type: integer
+    default: 0
+  frames_per_job:
+    description: Frames per fit, regenerate and score job.
+    type: integer
+    minimum: 1
+    default: 25
+  overlay_frames:
+    description: Number of frames, evenly spaced, for which overlay pictures are drawn in every camera.
+    type: integer
+    minimum: 0
+    default: 3

@@ -1,0 +1,33 @@
+"""Fit the cage to a chunk of frames (eq. 3 with the precomputed solver)."""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from cagetrack.cagestore import write_cages
+from cagetrack.capture import load_capture
+from cagetrack.cli import log, parse_frames, read_json, run
+from cagetrack.fit import read_solver
+
+
+def main(args):
+    info = read_json(args.capture_json)
+    capture = load_capture(info["root"])
+    fitter, constraints, params = read_solver(args.solver)
+    frames = parse_frames(args.frames)
+    targets = np.stack([capture.read_frame(f, expect_vertices=info["model_vertices"])[constraints]
+                        for f in frames])
+    cages = fitter.fit(targets)
+    write_cages(args.out, frames, cages, params)
+    log.info("fitted %d frames (%d..%d)", len(frames), frames[0], frames[-1])
+
+
+parser = argparse.ArgumentParser(prog="fit", description=__doc__)
+parser.add_argument("--capture-json", required=True, type=Path)
+parser.add_argument("--solver", required=True, type=Path)
+parser.add_argument("--frames", required=True, help="e.g. 0-24, or 7, or 1,4,7")
+parser.add_argument("--out", required=True, type=Path)
+
+if __name__ == "__main__":
+    run(main, parser)

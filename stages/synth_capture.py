@@ -1,0 +1,63 @@
+"""Write a synthetic capture folder.
+
+Procedural (the tiny default capture):
+    python stages/synth_capture.py --out DIR
+From a mesh sequence on disk (mesh_NNNN.obj files), e.g. the MIT crane meshes:
+    python stages/synth_capture.py --meshes ../shared/data/crane/meshes --out DIR \
+        --cameras 8 --width 1600 --height 1200
+"""
+
+import argparse
+import re
+from pathlib import Path
+
+import numpy as np
+
+from cagetrack import synth
+from cagetrack.cli import log, run
+from cagetrack.errors import InputError
+from cagetrack.meshio import read_mesh
+
+
+def main(args):
+    if args.meshes is None:
+        path = synth.default_capture(args.out, name=args.name or "synthetic",
+                                     cameras=args.cameras or 4, width=args.width or 160,
+                                     height=args.height or 120, frames=args.frames or 6)
+        log.info("wrote %s", path)
+        return
+    found = sorted((int(m.group(1)), p) for p in Path(args.meshes).iterdir()
+                   if (m := re.fullmatch(r"mesh_(\d+)\.(?:obj|ply)", p.name)))
+    if not found:
+        raise InputError(args.meshes, "no mesh_NNNN.obj or mesh_NNNN.ply files")
+    if args.frames:
+        found = found[:args.frames]
+    frames = [f for f, _ in found]
+    if frames != list(range(frames[0], frames[0] + len(frames))):
+        raise InputError(args.meshes, "frame numbers are not consecutive")
+    _, faces = read_mesh(found[0][1])
+    sequence = np.stack([read_mesh(p)[0] for _, p in found])
+    cams = synth.ring_rig(sequence, cameras=args.cameras or 8, width=args.width or 1600,
+                          height=args.height or 1200)
+    path = synth.write_capture(args.out, name=args.name or Path(args.meshes).resolve().parent.name,
+                               frames=frames, sequence=sequence, faces=faces, cameras=cams,
+                               mesh_sources=[p for _, p in found], mit_layout=True,
+                               images=not args.no_images, fps=args.fps,
+                               progress=log.info)
+    log.info("wrote %s", path)
+
+
+parser = argparse.ArgumentParser(prog="synth_capture", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+parser.add_argument("--out", required=True, type=Path, help="capture folder to write")
+parser.add_argument("--meshes", type=Path, help="folder of mesh_NNNN.obj files (else procedural)")
+parser.add_argument("--name", help="capture name (default: synthetic, or the meshes' parent folder)")
+parser.add_argument("--cameras", type=int, help="number of cameras (4 procedural, 8 from meshes)")
+parser.add_argument("--width", type=int, help="image width in pixels (160 / 1600)")
+parser.add_argument("--height", type=int, help="image height in pixels (120 / 1200)")
+parser.add_argument("--frames", type=int, help="number of frames (procedural 6; from meshes: the first N)")
+parser.add_argument("--fps", type=float, default=30.0, help="frame rate for a mesh sequence")
+parser.add_argument("--no-images", action="store_true", help="write silhouettes only")
+
+if __name__ == "__main__":
+    run(main, parser)

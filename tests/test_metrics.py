@@ -1,0 +1,32 @@
+import numpy as np
+import pytest
+
+from cagetrack.metrics import shape_errors
+from cagetrack.synth import capsule
+
+
+def test_uniform_scaling_known_values():
+    v, f = capsule(around=10, along=6, cap_rings=3)
+    scale = 1.1
+    truth = np.stack([v, v])
+    regen = np.stack([v, scale * v])
+    e = shape_errors(regen, truth, f)
+    np.testing.assert_allclose(e["rms_error"], [0, (scale - 1) * np.sqrt((v ** 2).sum(1).mean())])
+    np.testing.assert_allclose(e["max_error"], [0, (scale - 1) * np.linalg.norm(v, axis=1).max()])
+    np.testing.assert_allclose(e["edge_length_variation"], [0, scale - 1], atol=1e-12)
+    np.testing.assert_allclose(e["volume_variation"], [0, scale ** 3 - 1], atol=1e-12)
+
+
+def test_rigid_motion_changes_positions_not_shape():
+    v, f = capsule(around=10, along=6, cap_rings=3)
+    c, s = np.cos(0.4), np.sin(0.4)
+    rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    e = shape_errors((v @ rot.T)[None], v[None], f)
+    assert e["rms_error"][0] > 0.01
+    assert e["edge_length_variation"][0] < 1e-12 and abs(e["volume_variation"][0]) < 1e-12
+
+
+def test_shape_mismatch():
+    v, f = capsule(around=10, along=6, cap_rings=3)
+    with pytest.raises(ValueError, match="must both be"):
+        shape_errors(v[None], v[None, :-1], f)
