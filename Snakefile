@@ -6,6 +6,7 @@
 # Stages exchange files under results/<capture>/; logs go to logs/<capture>/ and
 # benchmarks to benchmarks/<capture>/. Per-frame stages run in chunks of frames.
 
+import sys
 from pathlib import Path
 
 import yaml
@@ -14,10 +15,10 @@ from snakemake.utils import min_version, validate
 min_version("8.0")
 
 
-configfile: "config/config.yaml"
+configfile: Path(workflow.basedir) / "config" / "config.yaml"
 
 
-validate(config, "schemas/config.schema.yaml")
+validate(config, Path(workflow.basedir) / "schemas" / "config.schema.yaml")
 
 SYNTHETIC = config["capture"] == "synthetic"
 if SYNTHETIC:
@@ -33,6 +34,10 @@ else:
 OUT = f"results/{NAME}"
 LOGS = f"logs/{NAME}"
 BENCH = f"benchmarks/{NAME}"
+
+
+# The software of every rule (used with --software-deployment-method conda).
+ENV = "stages/envs/cagetrack.yaml"
 
 
 wildcard_constraints:
@@ -69,6 +74,12 @@ def overlay_frames(wildcards):
     return ",".join(str(f) for f in sorted(picked) if first <= f <= last)
 
 
+def stage(name):
+    """Command line of a stage script: run by the interpreter that runs Snakemake, from
+    this repository, so the workflow works from any --directory without an active venv."""
+    return f"{sys.executable} {Path(workflow.basedir) / 'stages' / name}.py"
+
+
 def per_chunk(pattern):
     return lambda wildcards: expand(pattern, chunk=chunks())
 
@@ -82,10 +93,14 @@ rule all:
 rule synthetic_capture:
     output:
         directory(f"results/synthetic/capture"),
+    params:
+        run=stage("synth_capture"),
+    conda:
+        ENV
     log:
         "logs/synthetic/synthetic_capture.log",
     shell:
-        "python stages/synth_capture.py --out {output} 2> {log}"
+        "{params.run} --out {output} 2> {log}"
 
 
 checkpoint check_capture:
@@ -93,12 +108,16 @@ checkpoint check_capture:
         CAPTURE_DIR,
     output:
         f"{OUT}/capture.json",
+    params:
+        run=stage("check_capture"),
+    conda:
+        ENV
     log:
         f"{LOGS}/check_capture.log",
     benchmark:
         f"{BENCH}/check_capture.tsv"
     shell:
-        "python stages/check_capture.py --capture {input} --out {output} 2> {log}"
+        "{params.run} --capture {input} --out {output} 2> {log}"
 
 
 rule prepare_cage:
@@ -109,6 +128,7 @@ rule prepare_cage:
         tets=f"{OUT}/cage/tetmesh.h5",
         report=f"{OUT}/cage/cage.json",
     params:
+        run=stage("prepare_cage"),
         vertices=config["cage_vertices"],
         clearance=config["cage_clearance"],
         edge=config["tet_edge_length"],
@@ -116,12 +136,14 @@ rule prepare_cage:
     threads: 2
     resources:
         mem_mb=4000,
+    conda:
+        ENV
     log:
         f"{LOGS}/prepare_cage.log",
     benchmark:
         f"{BENCH}/prepare_cage.tsv"
     shell:
-        "python stages/prepare_cage.py --capture-json {input} --cage-vertices {params.vertices}"
+        "{params.run} --capture-json {input} --cage-vertices {params.vertices}"
         " --clearance {params.clearance} --tet-edge-length {params.edge} --seed {params.seed}"
         " --threads {threads} --out-cage {output.cage} --out-tets {output.tets}"
         " --out-report {output.report} 2> {log}"
@@ -135,16 +157,19 @@ rule rig:
     output:
         f"{OUT}/rig/rig.h5",
     params:
+        run=stage("rig"),
         solver=config["solver"],
     threads: 2
     resources:
         mem_mb=8000,
+    conda:
+        ENV
     log:
         f"{LOGS}/rig.log",
     benchmark:
         f"{BENCH}/rig.tsv"
     shell:
-        "OMP_NUM_THREADS={threads} python stages/rig.py --capture-json {input.capture}"
+        "OMP_NUM_THREADS={threads} {params.run} --capture-json {input.capture}"
         " --cage {input.cage} --tets {input.tets} --solver {params.solver} --out {output}"
         " 2> {log}"
 
@@ -155,15 +180,18 @@ rule plan_fit:
     output:
         f"{OUT}/fit/solver.h5",
     params:
+        run=stage("plan_fit"),
         fraction=config["constraint_fraction"],
         weight=config["laplacian_weight"],
         seed=config["seed"],
+    conda:
+        ENV
     log:
         f"{LOGS}/plan_fit.log",
     benchmark:
         f"{BENCH}/plan_fit.tsv"
     shell:
-        "OMP_NUM_THREADS=1 python stages/plan_fit.py --rig {input}"
+        "OMP_NUM_THREADS=1 {params.run} --rig {input}"
         " --constraint-fraction {params.fraction} --laplacian-weight {params.weight}"
         " --seed {params.seed} --out {output} 2> {log}"
 
@@ -175,13 +203,16 @@ rule fit:
     output:
         f"{OUT}/fit/cages_{{chunk}}.h5",
     params:
+        run=stage("fit"),
         frames=chunk_frames,
+    conda:
+        ENV
     log:
         f"{LOGS}/fit/{{chunk}}.log",
     benchmark:
         f"{BENCH}/fit/{{chunk}}.tsv"
     shell:
-        "OMP_NUM_THREADS=1 python stages/fit.py --capture-json {input.capture}"
+        "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture}"
         " --solver {input.solver} --frames {params.frames} --out {output} 2> {log}"
 
 
@@ -191,12 +222,16 @@ rule regenerate:
         cages=rules.fit.output,
     output:
         directory(f"{OUT}/regenerated/{{chunk}}"),
+    params:
+        run=stage("regenerate"),
+    conda:
+        ENV
     log:
         f"{LOGS}/regenerate/{{chunk}}.log",
     benchmark:
         f"{BENCH}/regenerate/{{chunk}}.tsv"
     shell:
-        "OMP_NUM_THREADS=1 python stages/regenerate.py --rig {input.rig} --cages {input.cages}"
+        "OMP_NUM_THREADS=1 {params.run} --rig {input.rig} --cages {input.cages}"
         " --out {output} 2> {log}"
 
 
@@ -207,14 +242,17 @@ rule score:
     output:
         directory(f"{OUT}/scores/{{chunk}}"),
     params:
+        run=stage("score"),
         frames=chunk_frames,
         overlays=overlay_frames,
+    conda:
+        ENV
     log:
         f"{LOGS}/score/{{chunk}}.log",
     benchmark:
         f"{BENCH}/score/{{chunk}}.tsv"
     shell:
-        "OMP_NUM_THREADS=1 python stages/score.py --capture-json {input.capture}"
+        "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture}"
         " --regenerated {input.regenerated} --frames {params.frames}"
         " --overlay-frames '{params.overlays}' --out {output} 2> {log}"
 
@@ -226,12 +264,16 @@ rule export:
         cages=per_chunk(f"{OUT}/fit/cages_{{chunk}}.h5"),
     output:
         f"{OUT}/export/cage_animation.h5",
+    params:
+        run=stage("export"),
+    conda:
+        ENV
     log:
         f"{LOGS}/export.log",
     benchmark:
         f"{BENCH}/export.tsv"
     shell:
-        "python stages/export.py --capture-json {input.capture} --rig {input.rig}"
+        "{params.run} --capture-json {input.capture} --rig {input.rig}"
         " --cages {input.cages} --out {output} 2> {log}"
 
 
@@ -255,12 +297,16 @@ rule report:
         summary=f"{OUT}/summary.json",
         metrics=f"{OUT}/metrics.csv",
         html=f"{OUT}/report/index.html",
+    params:
+        run=stage("report"),
+    conda:
+        ENV
     log:
         f"{LOGS}/report.log",
     benchmark:
         f"{BENCH}/report.tsv"
     shell:
-        "python stages/report.py --capture-json {input.capture} --cage-report {input.cage}"
+        "{params.run} --capture-json {input.capture} --cage-report {input.cage}"
         " --rig {input.rig} --solver {input.solver} --animation {input.animation}"
         " --scores {input.scores} --bench-check {input.b_check}"
         " --bench-prepare {input.b_prepare} --bench-rig {input.b_rig}"

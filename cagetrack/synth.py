@@ -123,14 +123,16 @@ def ring_rig(frames: np.ndarray, *, cameras: int, width: int, height: int,
 
 
 def background_image(width: int, height: int, *, seed: int) -> np.ndarray:
-    """A static textured background, (height, width, 3) uint8: smooth colour blobs + noise."""
+    """A static background, (height, width, 3) uint8: smooth colour blobs.
+
+    Smooth on purpose: per-pixel noise made each 1600×1200 PNG 3 MB and 1 s to write.
+    """
     rng = np.random.default_rng(seed)
     yy, xx = np.mgrid[0:height, 0:width] / max(width, height)
     img = np.zeros((height, width, 3))
     for _ in range(6):
         cx, cy, s = rng.uniform(0, 1), rng.uniform(0, 0.75), rng.uniform(0.1, 0.4)
         img += rng.uniform(0.1, 0.5, 3) * np.exp(-((xx - cx) ** 2 + (yy - cy) ** 2) / s ** 2)[..., None]
-    img += rng.normal(0, 0.02, img.shape)
     return (np.clip(img, 0, 1) * 255).astype(np.uint8)
 
 

@@ -1,0 +1,85 @@
+"""End to end: the Snakemake workflow on the embedded synthetic capture."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import jsonschema
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def snakemake(workdir, *args):
+    return subprocess.run([sys.executable, "-m", "snakemake", "--cores", "2", "-s",
+                           str(REPO / "Snakefile"), "--directory", str(workdir), *args],
+                          capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def synthetic_run(tmp_path_factory):
+    workdir = tmp_path_factory.mktemp("run")
+    proc = snakemake(workdir)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return workdir
+
+
+def test_summary_follows_schema_and_is_accurate(synthetic_run):
+    out = synthetic_run / "results" / "synthetic"
+    summary = json.loads((out / "summary.json").read_text())
+    with open(REPO / "schemas" / "summary.schema.yaml") as fh:
+        jsonschema.validate(summary, yaml.safe_load(fh))
+    assert summary["frames"] == 6 and summary["cameras"] == 4
+    assert summary["model_vertices"] == 818
+    assert abs(summary["cage_vertices"] - 141) <= 14
+    assert summary["constraint_fraction"] == 0.05
+    # 5% of the vertices constrained: a bending limb is fitted to about 1% of its size.
+    assert 0 < summary["rms_error_pct_diag"] < 1.5
+    assert summary["silhouette_overlap_error"] < 0.1
+    assert summary["rig_checks"]["max_row_sum_error"] < 1e-9
+    assert summary["rig_checks"]["linear_precision_error_pct_diag"] < 0.05
+    assert set(summary["seconds"]) >= {"prepare_cage", "rig", "fit", "regenerate", "score",
+                                       "report"}
+    assert all(v > 0 for v in summary["seconds"].values())
+
+
+def test_outputs_per_frame(synthetic_run):
+    out = synthetic_run / "results" / "synthetic"
+    rows = (out / "metrics.csv").read_text().splitlines()
+    assert rows[0].split(",")[0] == "frame" and len(rows) == 7
+    assert len(list((out / "regenerated").glob("*/mesh_*.ply"))) == 6
+    assert (out / "export" / "cage_animation.h5").stat().st_size > 0
+    html = (out / "report" / "index.html").read_text()
+    assert "silhouette overlap error" in html and "data:image/png;base64," in html
+    assert not (synthetic_run / "results" / "synthetic" / "capture" / "results").exists()
+
+
+def job_counts(text):
+    """The 'Job stats' table of a dry run, as {rule: count}."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("Job stats"))
+    counts = {}
+    for line in lines[start + 3:]:
+        words = line.split()
+        if len(words) != 2 or words[0] == "total":
+            break
+        counts[words[0]] = int(words[1])
+    return counts
+
+
+def test_rerun_is_a_no_op_and_forcerun_fit_reruns_only_downstream(synthetic_run):
+    proc = snakemake(synthetic_run, "-n")
+    assert proc.returncode == 0 and "Nothing to be done" in proc.stdout + proc.stderr
+    proc = snakemake(synthetic_run, "-n", "--forcerun", "fit")
+    assert proc.returncode == 0, proc.stderr
+    counts = job_counts(proc.stdout + proc.stderr)
+    assert counts == {"fit": 1, "regenerate": 1, "score": 1, "export": 1, "report": 1,
+                      "all": 1}
+
+
+def test_lint_is_clean():
+    proc = subprocess.run([sys.executable, "-m", "snakemake", "--lint", "-s",
+                           str(REPO / "Snakefile")], capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0 and "good condition" in proc.stdout + proc.stderr, proc.stdout
