@@ -22,7 +22,7 @@ datasets:
         sha256: d3b88479b8d461f10c024c0c742ac954ee6826e47d73c871a7ca020e30e99401
       - pattern: cameras.yaml
         count: 1
-        sha256: 16ec8c26e69b86d8c417d03566d2dcdca803c8f42751eb8940708dce6d8386d9
+        sha256: d5f8db0936579168f2eae278dd3b58bce96169f3dac91c6b48286baedd8ca70e
   - name: crane
     kind: mesh sequence
     description: >

@@ -106,13 +106,9 @@ class Capture:
         cams = []
         for name in spec["names"]:
             path = self.root / spec["pmat"].format(camera=name)
-            try:
-                cams.append(Camera.from_projection(read_pmat(path), width=spec["width"],
-                                                   height=spec["height"], name=str(name)))
-            except ValueError as exc:
-                if isinstance(exc, InputError):
-                    raise
-                raise InputError(path, str(exc)) from None
+            cams.append(Camera.from_projection(read_pmat(path), width=spec["width"],
+                                               height=spec["height"], name=str(name),
+                                               path=path))
         return cams
 
     def read_frame(self, frame: int, *, expect_vertices: int) -> np.ndarray:

@@ -213,12 +213,14 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
         else:
             mesh_path.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(mesh_sources[k], mesh_path)
+        tri = seq[k][faces]
+        normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])   # world frame
         for cam, n, bg in zip(cameras, names, backgrounds):
             uv = cam.project(seq[k])
             mask = rasterize_silhouette(uv, faces, width=cam.width, height=cam.height)
             write_image(out / manifest["silhouettes"].format(camera=n, frame=frame), mask)
             if images:
-                shaded = render_shaded(uv, cam.depth(seq[k]), None, faces, width=cam.width,
+                shaded = render_shaded(uv, cam.depth(seq[k]), normals, faces, width=cam.width,
                                        height=cam.height, background=bg,
                                        light_dir=cam.center - seq[k].mean(axis=0))
                 write_image(out / manifest["images"].format(camera=n, frame=frame), shaded)

@@ -1,0 +1,114 @@
+"""The capture folder: manifest validation and the one-line errors of bad input."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from cagetrack.capture import load_capture, missing_files
+from cagetrack.errors import InputError
+from cagetrack.manifest import load_manifest, verify
+from cagetrack.synth import default_capture
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def capture_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("capture")
+    default_capture(out)
+    return out
+
+
+@pytest.fixture
+def copy(capture_dir, tmp_path):
+    dst = tmp_path / "capture"
+    shutil.copytree(capture_dir, dst)
+    return dst
+
+
+def edit_manifest(folder, **changes):
+    path = folder / "capture.yaml"
+    doc = yaml.safe_load(path.read_text())
+    doc.update(changes)
+    path.write_text(yaml.safe_dump(doc))
+
+
+def test_default_capture_loads_and_is_complete(capture_dir):
+    cap = load_capture(capture_dir)
+    assert cap.name == "synthetic" and cap.frames == list(range(6))
+    cams = cap.load_cameras()
+    assert len(cams) == 4
+    assert missing_files(cap, [c.name for c in cams]) == []
+    v = cap.read_frame(3, expect_vertices=818)
+    assert v.shape == (818, 3) and np.isfinite(v).all()
+
+
+def test_default_capture_matches_data_manifest(capture_dir):
+    entry = load_manifest(REPO / "data_manifest.yaml")["synthetic"]
+    assert verify(capture_dir, entry) == []
+
+
+def test_missing_manifest(tmp_path):
+    with pytest.raises(InputError, match=r"capture\.yaml: not found"):
+        load_capture(tmp_path)
+
+
+def test_schema_violation_names_file_and_place(copy):
+    edit_manifest(copy, frames={"first": 0})
+    with pytest.raises(InputError, match=r"capture\.yaml: at frames: 'last' is a required"):
+        load_capture(copy)
+
+
+def test_bad_pattern(copy):
+    edit_manifest(copy, meshes="meshes/mesh_{frm:04d}.obj")
+    with pytest.raises(InputError, match="meshes: pattern .* does not format"):
+        load_capture(copy)
+
+
+def test_vertex_count_mismatch(copy):
+    path = copy / "meshes" / "mesh_0002.obj"
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join(line for line in lines if not line.startswith("f")) + "\nv 0 0 0\n")
+    with pytest.raises(InputError, match=r"mesh_0002\.obj: has 819 vertices, the template has 818"):
+        load_capture(copy).read_frame(2, expect_vertices=818)
+
+
+def run_check(folder, tmp_path):
+    return subprocess.run([sys.executable, str(REPO / "stages" / "check_capture.py"),
+                           "--capture", str(folder), "--out", str(tmp_path / "c.json")],
+                          capture_output=True, text=True)
+
+
+def test_check_stage_reports_missing_frames_in_one_line(copy, tmp_path):
+    (copy / "meshes" / "mesh_0004.obj").unlink()
+    proc = run_check(copy, tmp_path)
+    assert proc.returncode == 2
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("error: ") and "1 files are missing: meshes/mesh_0004.obj" in last
+    assert not (tmp_path / "c.json").exists()
+
+
+def test_check_stage_reports_wrong_image_size(copy, tmp_path):
+    from cagetrack.images import write_image
+
+    write_image(copy / "cam0" / "silhouette_0000.png", np.zeros((10, 10), bool))
+    proc = run_check(copy, tmp_path)
+    assert proc.returncode == 2
+    assert "silhouette_0000.png" in proc.stderr and "expected 160x120" in proc.stderr
+
+
+def test_check_stage_reports_malformed_calibration(copy, tmp_path):
+    (copy / "cameras.yaml").write_text("format_version: 1\ncameras:\n  - name: a\n")
+    proc = run_check(copy, tmp_path)
+    assert proc.returncode == 2 and "cameras.yaml" in proc.stderr.splitlines()[-1]
+
+
+def test_inputs_are_never_modified(copy, tmp_path):
+    before = {p: p.stat().st_mtime_ns for p in copy.rglob("*")}
+    assert run_check(copy, tmp_path).returncode == 0
+    assert {p: p.stat().st_mtime_ns for p in copy.rglob("*")} == before
