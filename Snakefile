@@ -158,6 +158,7 @@ rule rig:
         f"{OUT}/rig/rig.h5",
     params:
         run=stage("rig"),
+        coordinates=config["coordinates"],
         solver=config["solver"],
     threads: 2
     resources:
@@ -170,7 +171,8 @@ rule rig:
         f"{BENCH}/rig.tsv"
     shell:
         "OMP_NUM_THREADS={threads} {params.run} --capture-json {input.capture}"
-        " --cage {input.cage} --tets {input.tets} --solver {params.solver} --out {output}"
+        " --cage {input.cage} --tets {input.tets} --coordinates {params.coordinates}"
+        " --solver {params.solver} --out {output}"
         " 2> {log}"
 
 

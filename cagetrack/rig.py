@@ -15,6 +15,7 @@ from cagetrack import h5store
 from cagetrack.geometry import bbox_diagonal
 from cagetrack.harmonic import harmonic_weights_on_tets, interpolate_on_tets
 from cagetrack.laplacian import cotangent_laplacian
+from cagetrack.mean_value import mean_value_coordinates
 from cagetrack.tetmesh import TetMesh
 
 FORMAT = "rig"
@@ -74,6 +75,20 @@ def rig_checks(weights: np.ndarray, cage_vertices: np.ndarray,
     }
 
 
+COORDINATES = ("harmonic", "mean_value")
+
+
+def _assemble(weights, cage_vertices, cage_faces, template_vertices, template_faces,
+              parameters: dict, checks: dict) -> Rig:
+    """A Rig from weights: adds the cage Laplacian, its differential coordinates, checks."""
+    lap = cotangent_laplacian(cage_vertices, cage_faces)
+    return Rig(weights=weights, cage_vertices=cage_vertices, cage_faces=cage_faces,
+               template_vertices=template_vertices,
+               template_faces=np.asarray(template_faces, dtype=np.int64), laplacian=lap,
+               delta=lap @ cage_vertices, parameters=parameters,
+               checks={**rig_checks(weights, cage_vertices, template_vertices), **checks})
+
+
 def build_harmonic_rig(mesh: TetMesh, cage_vertices: np.ndarray, cage_faces: np.ndarray,
                        template_vertices: np.ndarray, template_faces: np.ndarray, *,
                        solver: str = "superlu", parameters: dict | None = None) -> Rig:
@@ -101,19 +116,30 @@ def build_harmonic_rig(mesh: TetMesh, cage_vertices: np.ndarray, cage_faces: np.
     on_tets = harmonic_weights_on_tets(mesh, cf, cv.shape[0], solver=solver)
     weights, outside = interpolate_on_tets(tv, mesh, on_tets)
     at_cage, _ = interpolate_on_tets(cv, mesh, on_tets)
-    checks = rig_checks(weights, cv, tv)
-    checks.update({
+    checks = {
         "cage_interpolation_error": float(np.abs(at_cage - np.eye(cv.shape[0])).max()),
         "template_vertices_outside_tets": int((outside > 1e-9).sum()),
         "tet_vertices": int(mesh.vertices.shape[0]),
         "tets": int(mesh.tets.shape[0]),
         "max_boundary_snap": mesh.max_snap,
-    })
-    lap = cotangent_laplacian(cv, cf)
-    params = {"coordinates": "harmonic", "solver": solver, **(parameters or {})}
-    return Rig(weights=weights, cage_vertices=cv, cage_faces=cf, template_vertices=tv,
-               template_faces=np.asarray(template_faces, dtype=np.int64), laplacian=lap,
-               delta=lap @ cv, parameters=params, checks=checks)
+    }
+    return _assemble(weights, cv, cf, tv, template_faces,
+                     {"coordinates": "harmonic", "solver": solver, **(parameters or {})}, checks)
+
+
+def build_mean_value_rig(cage_vertices: np.ndarray, cage_faces: np.ndarray,
+                         template_vertices: np.ndarray, template_faces: np.ndarray, *,
+                         parameters: dict | None = None) -> Rig:
+    """Mean value coordinates of the template vertices in the cage (no tet mesh needed).
+
+    Parameters as for :func:`build_harmonic_rig`, without ``mesh`` and ``solver``.
+    """
+    cv = np.asarray(cage_vertices, dtype=np.float64)
+    cf = np.asarray(cage_faces, dtype=np.int64)
+    tv = np.asarray(template_vertices, dtype=np.float64)
+    weights = mean_value_coordinates(tv, cv, cf)
+    return _assemble(weights, cv, cf, tv, template_faces,
+                     {"coordinates": "mean_value", **(parameters or {})}, {})
 
 
 def write_rig(path: str | os.PathLike, rig: Rig) -> None:

@@ -23,6 +23,10 @@ properties:
     exclusiveMinimum: 0
     maximum: 0.5
     default: 0.05
+  coordinates:
+    description: "Generalized barycentric coordinates of the rig: harmonic (Joshi et al. 2007, the paper's choice; Laplace's equation on a tet mesh) or mean_value (Ju et al. 2005; closed form, may be negative)."
+    enum: [harmonic, mean_value]
+    default: harmonic
   solver:
     description: Sparse factorization used for the harmonic coordinates.
     enum: [superlu, cholespy]

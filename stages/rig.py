@@ -6,7 +6,7 @@ from pathlib import Path
 from cagetrack.capture import load_capture
 from cagetrack.cli import log, read_json, run
 from cagetrack.meshio import read_mesh
-from cagetrack.rig import build_harmonic_rig, write_rig
+from cagetrack.rig import COORDINATES, build_harmonic_rig, build_mean_value_rig, write_rig
 from cagetrack.tetstore import read_tetmesh
 
 
@@ -14,11 +14,18 @@ def main(args):
     capture = load_capture(read_json(args.capture_json)["root"])
     template, template_faces = read_mesh(capture.template_path)
     cage, cage_faces = read_mesh(args.cage)
-    mesh = read_tetmesh(args.tets)
-    log.info("solving %d harmonic functions on %d tet vertices", cage.shape[0],
-             mesh.vertices.shape[0])
-    rig = build_harmonic_rig(mesh, cage, cage_faces, template, template_faces,
-                             solver=args.solver, parameters={"cage": str(args.cage)})
+    params = {"cage": str(args.cage)}
+    if args.coordinates == "harmonic":
+        mesh = read_tetmesh(args.tets)
+        log.info("solving %d harmonic functions on %d tet vertices", cage.shape[0],
+                 mesh.vertices.shape[0])
+        rig = build_harmonic_rig(mesh, cage, cage_faces, template, template_faces,
+                                 solver=args.solver, parameters=params)
+    else:
+        log.info("mean value coordinates of %d vertices in %d cage vertices",
+                 template.shape[0], cage.shape[0])
+        rig = build_mean_value_rig(cage, cage_faces, template, template_faces,
+                                   parameters=params)
     for key, value in rig.checks.items():
         log.info("check %s = %s", key, value)
     write_rig(args.out, rig)
@@ -28,7 +35,9 @@ parser = argparse.ArgumentParser(prog="rig", description=__doc__)
 parser.add_argument("--capture-json", required=True, type=Path)
 parser.add_argument("--cage", required=True, type=Path)
 parser.add_argument("--tets", required=True, type=Path)
-parser.add_argument("--solver", default="superlu", choices=["superlu", "cholespy"])
+parser.add_argument("--coordinates", default="harmonic", choices=COORDINATES)
+parser.add_argument("--solver", default="superlu", choices=["superlu", "cholespy"],
+                    help="sparse factorization for harmonic coordinates")
 parser.add_argument("--out", required=True, type=Path)
 
 if __name__ == "__main__":

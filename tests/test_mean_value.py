@@ -1,0 +1,51 @@
+import numpy as np
+import pytest
+
+from cagetrack.mean_value import mean_value_coordinates
+from cagetrack.rig import build_mean_value_rig
+from conftest import box_cage
+
+
+def test_partition_of_unity_and_linear_precision():
+    rng = np.random.default_rng(0)
+    v, f = box_cage([0, 0, 0], [1, 2, 3])
+    p = rng.uniform([0.05, 0.05, 0.05], [0.95, 1.95, 2.95], size=(400, 3))
+    w = mean_value_coordinates(p, v, f, chunk=97)
+    np.testing.assert_allclose(w.sum(axis=1), 1.0, atol=1e-13)
+    np.testing.assert_allclose(w @ v, p, atol=1e-12)
+
+
+def test_centre_of_cube_by_symmetry():
+    v, f = box_cage([-1, -1, -1], [1, 1, 1])
+    w = mean_value_coordinates(np.zeros((1, 3)), v, f)
+    # The triangulation breaks the cube's symmetry, but the point reflection x -> -x maps
+    # it onto itself, so opposite corners get equal weights, and linear precision holds.
+    opposite = np.argmin(np.abs(v[:, None] + v[None]).sum(2), axis=1)
+    np.testing.assert_allclose(w[0], w[0, opposite], atol=1e-14)
+    np.testing.assert_allclose(w @ v, 0.0, atol=1e-14)
+
+
+def test_on_face_and_on_vertex():
+    v, f = box_cage([0, 0, 0], [1, 1, 1])
+    p = np.array([[0.3, 0.2, 0.0], [0.5, 0.5, 0.0], [1.0, 1.0, 1.0]])
+    w = mean_value_coordinates(p, v, f)
+    np.testing.assert_allclose(w @ v, p, atol=1e-12)
+    np.testing.assert_allclose(w[2], np.eye(8)[7], atol=0)
+    # On a face, only that face's corners carry weight.
+    assert np.count_nonzero(w[0] > 1e-12) <= 3
+
+
+def test_rig_records_the_choice(small_rig):
+    rig = build_mean_value_rig(small_rig.cage_vertices, small_rig.cage_faces,
+                               small_rig.template_vertices, small_rig.template_faces)
+    assert rig.parameters["coordinates"] == "mean_value"
+    assert rig.checks["max_row_sum_error"] < 1e-12
+    assert rig.checks["linear_precision_error"] < 1e-12
+    # Close to the harmonic weights in a convex cage (both smooth, both interpolating).
+    assert np.abs(rig.weights - small_rig.weights).max() < 0.1
+
+
+def test_bad_shapes():
+    v, f = box_cage([0, 0, 0], [1, 1, 1])
+    with pytest.raises(ValueError, match=r"points must be \(m, 3\), got \(4,\)"):
+        mean_value_coordinates(np.zeros(4), v, f)
