@@ -132,7 +132,6 @@ rule prepare_cage:
         vertices=config["cage_vertices"],
         clearance=config["cage_clearance"],
         edge=config["tet_edge_length"],
-        seed=config["seed"],
     threads: 2
     resources:
         mem_mb=4000,
@@ -144,7 +143,7 @@ rule prepare_cage:
         f"{BENCH}/prepare_cage.tsv"
     shell:
         "{params.run} --capture-json {input} --cage-vertices {params.vertices}"
-        " --clearance {params.clearance} --tet-edge-length {params.edge} --seed {params.seed}"
+        " --clearance {params.clearance} --tet-edge-length {params.edge}"
         " --threads {threads} --out-cage {output.cage} --out-tets {output.tets}"
         " --out-report {output.report} 2> {log}"
 

@@ -8,6 +8,6 @@ coordinates: harmonic       # generalized barycentric coordinates: harmonic, mea
 solver: superlu             # sparse factorization of the harmonic solve
 constraint_fraction: 0.05   # share of template vertices constrained (the paper's Fig. 7)
 laplacian_weight: 0.1       # scale-free weight of the cage Laplacian term of eq. 3
-seed: 0                     # seed of the constraint choice (and cage generation)
+seed: 0                     # seed of the random constraint choice
 frames_per_job: 25          # frames per fit / regenerate / score job
 overlay_frames: 3           # frames (evenly spaced) drawn as overlays in every camera

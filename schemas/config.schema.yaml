@@ -43,7 +43,7 @@ properties:
     minimum: 0
     default: 0.1
   seed:
-    description: Seed of the random constraint choice and of cage generation.
+    description: Seed of the random constraint choice.
     type: integer
     default: 0
   frames_per_job:

@@ -27,7 +27,7 @@ def main(args):
                  args.cage_vertices, template.shape[0])
         cage, cage_faces = build_cage(template, template_faces,
                                       target_vertices=args.cage_vertices,
-                                      clearance=clearance, seed=args.seed)
+                                      clearance=clearance)
         source = "generated"
     report = check_cage(cage, cage_faces, model_vertices=template,
                         path=capture.cage_path or args.out_cage)
@@ -51,7 +51,6 @@ parser.add_argument("--clearance", type=float, default=0.01,
                     help="least distance between template and cage, fraction of the diagonal")
 parser.add_argument("--tet-edge-length", type=float, default=0.05,
                     help="tet edge length, fraction of the cage's diagonal")
-parser.add_argument("--seed", type=int, default=0)
 parser.add_argument("--threads", type=int, default=1)
 parser.add_argument("--out-cage", required=True, type=Path)
 parser.add_argument("--out-tets", required=True, type=Path)
