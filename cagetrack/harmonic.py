@@ -81,7 +81,7 @@ def _solve_spd(a: sp.csr_matrix, b: np.ndarray, solver: str) -> np.ndarray:
 
 
 def harmonic_weights_on_tets(mesh: TetMesh, cage_faces: np.ndarray, n_cage: int, *,
-                             solver: str = "superlu") -> np.ndarray:
+                             solver: str = "cholespy") -> np.ndarray:
     """Harmonic coordinates at every tet vertex.
 
     Parameters

@@ -91,7 +91,7 @@ def _assemble(weights, cage_vertices, cage_faces, template_vertices, template_fa
 
 def build_harmonic_rig(mesh: TetMesh, cage_vertices: np.ndarray, cage_faces: np.ndarray,
                        template_vertices: np.ndarray, template_faces: np.ndarray, *,
-                       solver: str = "superlu", parameters: dict | None = None) -> Rig:
+                       solver: str = "cholespy", parameters: dict | None = None) -> Rig:
     """Harmonic coordinates of the template vertices in the cage.
 
     Parameters

@@ -82,7 +82,7 @@ def boundary_faces(tets: np.ndarray) -> np.ndarray:
 
 def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
                         edge_length: float = 0.05, epsilon: float = 1e-3,
-                        threads: int = 1) -> TetMesh:
+                        stop_energy: float = 50.0, threads: int = 1) -> TetMesh:
     """Tetrahedralize the interior of a closed cage and snap its boundary onto the cage.
 
     Parameters
@@ -96,6 +96,10 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
         (fTetWild's ``edge_length_fac``); smaller is finer.
     epsilon : float, keyword-only
         fTetWild's envelope, as a fraction of the diagonal.
+    stop_energy : float, keyword-only
+        fTetWild stops optimizing tet quality when the AMIPS energy falls below this.
+        fTetWild's own default, 10, took 2.2x longer on crane (26 s against 12 s at
+        edge length 0.02) for the same subspace error and no negative weights.
     threads : int, keyword-only
         Threads fTetWild may use.
 
@@ -110,7 +114,8 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
     with _in_temporary_directory():
         verts, tets = pytetwild.tetrahedralize(cv, cf.astype(np.int32),
                                                edge_length_fac=edge_length, epsilon=epsilon,
-                                               num_threads=threads, quiet=True)
+                                               stop_energy=stop_energy, num_threads=threads,
+                                               quiet=True)
     verts = np.asarray(verts, dtype=np.float64)
     tets = np.asarray(tets, dtype=np.int64)
     flip = tet_signed_volumes(verts, tets) < 0

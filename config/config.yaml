@@ -3,9 +3,9 @@
 capture: synthetic          # "synthetic" (the embedded default) or a capture folder
 cage_vertices: 141          # target size of a generated cage (the paper's 141)
 cage_clearance: 0.01        # least template-to-cage distance, fraction of the diagonal
-tet_edge_length: 0.05       # tet edge length, fraction of the cage's diagonal
+tet_edge_length: 0.02       # tet edge length, fraction of the cage's diagonal
 coordinates: harmonic       # generalized barycentric coordinates: harmonic, mean_value
-solver: superlu             # sparse factorization of the harmonic solve
+solver: cholespy            # sparse factorization of the harmonic solve
 constraint_fraction: 0.05   # share of template vertices constrained (the paper's Fig. 7)
 laplacian_weight: 0.1       # scale-free weight of the cage Laplacian term of eq. 3
 seed: 0                     # seed of the random constraint choice

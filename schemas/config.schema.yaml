@@ -22,7 +22,7 @@ properties:
     type: number
     exclusiveMinimum: 0
     maximum: 0.5
-    default: 0.05
+    default: 0.02
   coordinates:
     description: "Generalized barycentric coordinates of the rig: harmonic (Joshi et al. 2007, the paper's choice; Laplace's equation on a tet mesh) or mean_value (Ju et al. 2005; closed form, may be negative)."
     enum: [harmonic, mean_value]
@@ -30,7 +30,7 @@ properties:
   solver:
     description: Sparse factorization used for the harmonic coordinates.
     enum: [superlu, cholespy]
-    default: superlu
+    default: cholespy
   constraint_fraction:
     description: Share of template vertices used as positional constraints in every frame (1 = all).
     type: number

@@ -49,7 +49,7 @@ parser.add_argument("--capture-json", required=True, type=Path)
 parser.add_argument("--cage-vertices", type=int, default=141)
 parser.add_argument("--clearance", type=float, default=0.01,
                     help="least distance between template and cage, fraction of the diagonal")
-parser.add_argument("--tet-edge-length", type=float, default=0.05,
+parser.add_argument("--tet-edge-length", type=float, default=0.02,
                     help="tet edge length, fraction of the cage's diagonal")
 parser.add_argument("--threads", type=int, default=1)
 parser.add_argument("--out-cage", required=True, type=Path)

@@ -36,7 +36,7 @@ parser.add_argument("--capture-json", required=True, type=Path)
 parser.add_argument("--cage", required=True, type=Path)
 parser.add_argument("--tets", required=True, type=Path)
 parser.add_argument("--coordinates", default="harmonic", choices=COORDINATES)
-parser.add_argument("--solver", default="superlu", choices=["superlu", "cholespy"],
+parser.add_argument("--solver", default="cholespy", choices=["superlu", "cholespy"],
                     help="sparse factorization for harmonic coordinates")
 parser.add_argument("--out", required=True, type=Path)
 

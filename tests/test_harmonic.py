@@ -44,3 +44,14 @@ def test_rig_file_round_trip(tmp_path, small_rig):
     np.testing.assert_array_equal(back.weights, small_rig.weights)
     np.testing.assert_array_equal(back.laplacian.toarray(), small_rig.laplacian.toarray())
     assert back.checks == small_rig.checks
+
+
+def test_solvers_agree(small_rig):
+    from cagetrack.harmonic import harmonic_weights_on_tets
+    from cagetrack.tetmesh import tetrahedralize_cage
+
+    mesh = tetrahedralize_cage(small_rig.cage_vertices, small_rig.cage_faces, edge_length=0.1)
+    n = small_rig.cage_vertices.shape[0]
+    lu = harmonic_weights_on_tets(mesh, small_rig.cage_faces, n, solver="superlu")
+    chol = harmonic_weights_on_tets(mesh, small_rig.cage_faces, n, solver="cholespy")
+    np.testing.assert_allclose(chol, lu, atol=1e-10)
