@@ -74,6 +74,12 @@ def overlay_frames(wildcards):
     return ",".join(str(f) for f in sorted(picked) if first <= f <= last)
 
 
+def overlay_cameras():
+    """The overlay_cameras setting as the score stage's argument: "all" or "1,5"."""
+    chosen = config["overlay_cameras"]
+    return chosen if chosen == "all" else ",".join(str(c) for c in chosen)
+
+
 def stage(name):
     """Command line of a stage script: run by the interpreter that runs Snakemake, from
     this repository, so the workflow works from any --directory without an active venv."""
@@ -246,6 +252,7 @@ rule score:
         run=stage("score"),
         frames=chunk_frames,
         overlays=overlay_frames,
+        cameras=overlay_cameras(),
     conda:
         ENV
     log:
@@ -255,7 +262,8 @@ rule score:
     shell:
         "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture}"
         " --regenerated {input.regenerated} --frames {params.frames}"
-        " --overlay-frames '{params.overlays}' --out {output} 2> {log}"
+        " --overlay-frames '{params.overlays}' --overlay-cameras '{params.cameras}'"
+        " --out {output} 2> {log}"
 
 
 rule export:
@@ -264,9 +272,12 @@ rule export:
         rig=rules.rig.output,
         cages=per_chunk(f"{OUT}/fit/cages_{{chunk}}.h5"),
     output:
-        f"{OUT}/export/cage_animation.h5",
+        animation=f"{OUT}/export/cage_animation.h5",
+        usd=f"{OUT}/export/cage_animation.usd",
+        sequence=directory(f"{OUT}/export/sequence"),
     params:
         run=stage("export"),
+        sequence_format=config["sequence_format"],
     conda:
         ENV
     log:
@@ -275,7 +286,8 @@ rule export:
         f"{BENCH}/export.tsv"
     shell:
         "{params.run} --capture-json {input.capture} --rig {input.rig}"
-        " --cages {input.cages} --out {output} 2> {log}"
+        " --cages {input.cages} --out {output.animation} --usd {output.usd}"
+        " --sequence {output.sequence} --sequence-format {params.sequence_format} 2> {log}"
 
 
 rule report:
@@ -284,7 +296,8 @@ rule report:
         cage=rules.prepare_cage.output.report,
         rig=rules.rig.output,
         solver=rules.plan_fit.output,
-        animation=rules.export.output,
+        animation=rules.export.output.animation,
+        usd=rules.export.output.usd,
         scores=per_chunk(f"{OUT}/scores/{{chunk}}"),
         b_check=f"{BENCH}/check_capture.tsv",
         b_prepare=f"{BENCH}/prepare_cage.tsv",
@@ -297,9 +310,13 @@ rule report:
     output:
         summary=f"{OUT}/summary.json",
         metrics=f"{OUT}/metrics.csv",
+        metrics_sidecar=f"{OUT}/metrics.csv.json",
+        camera_metrics=f"{OUT}/camera_metrics.csv",
+        camera_metrics_sidecar=f"{OUT}/camera_metrics.csv.json",
         html=f"{OUT}/report/index.html",
     params:
         run=stage("report"),
+        worst=config["report_worst_views"],
     conda:
         ENV
     log:
@@ -309,9 +326,11 @@ rule report:
     shell:
         "{params.run} --capture-json {input.capture} --cage-report {input.cage}"
         " --rig {input.rig} --solver {input.solver} --animation {input.animation}"
+        " --usd {input.usd} --worst-views {params.worst}"
         " --scores {input.scores} --bench-check {input.b_check}"
         " --bench-prepare {input.b_prepare} --bench-rig {input.b_rig}"
         " --bench-fit {input.b_plan} {input.b_fit} --bench-regenerate {input.b_regenerate}"
         " --bench-score {input.b_score} --bench-export {input.b_export}"
-        " --summary {output.summary} --metrics {output.metrics} --html {output.html}"
+        " --summary {output.summary} --metrics {output.metrics}"
+        " --camera-metrics {output.camera_metrics} --html {output.html}"
         " 2> {log}"

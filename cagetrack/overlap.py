@@ -68,7 +68,8 @@ def overlap_overlay(observed: np.ndarray, rendered: np.ndarray, *,
 
 
 def wireframe_overlay(image: np.ndarray, uv: np.ndarray, faces: np.ndarray, *,
-                      color=(0, 255, 0)) -> np.ndarray:
+                      color=(0, 255, 0), thickness: int = 1,
+                      opacity: float = 1.0) -> np.ndarray:
     """Draw a projected mesh's edges (each once, anti-aliased) over an image.
 
     Parameters
@@ -80,6 +81,12 @@ def wireframe_overlay(image: np.ndarray, uv: np.ndarray, faces: np.ndarray, *,
     faces : (f, 3) int
     color : (3,) int
         RGB line colour, 0..255.
+    thickness : int
+        Line width in pixels, >= 1.
+    opacity : float
+        Weight of the lines over the image, in (0, 1]; below 1 a dense wireframe (a
+        10k-vertex mesh is one edge every 2-3 px at 1600x1200) lets the image show
+        through.
 
     Returns
     -------
@@ -95,13 +102,21 @@ def wireframe_overlay(image: np.ndarray, uv: np.ndarray, faces: np.ndarray, *,
         raise ValueError(f"faces must be (f, 3), got {faces.shape}")
     if faces.size and (faces.min() < 0 or faces.max() >= uv.shape[0]):
         raise ValueError(f"faces index vertices outside 0..{uv.shape[0] - 1}")
+    if int(thickness) != thickness or thickness < 1:
+        raise ValueError(f"thickness must be an integer >= 1, got {thickness!r}")
+    if not 0.0 < opacity <= 1.0:
+        raise ValueError(f"opacity must be in (0, 1], got {opacity!r}")
     edges = np.unique(np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
     ends = uv[edges]                                                  # (e, 2, 2)
     ends = ends[(np.abs(ends) < _MAX_PX).all(axis=(1, 2))]           # also drops NaN
     # 4 fractional bits keep sub-pixel positions in OpenCV's integer coordinates.
     lines = np.round(ends * 16).astype(np.int32)
-    cv2.polylines(out, list(lines), isClosed=False, color=tuple(int(c) for c in color),
-                  thickness=1, lineType=cv2.LINE_AA, shift=4)
+    drawn = out.copy() if opacity < 1.0 else out
+    cv2.polylines(drawn, list(lines), isClosed=False, color=tuple(int(c) for c in color),
+                  thickness=int(thickness), lineType=cv2.LINE_AA, shift=4)
+    if opacity < 1.0:
+        # Untouched pixels blend with themselves and stay exactly as they were.
+        cv2.addWeighted(drawn, opacity, out, 1.0 - opacity, 0.0, dst=out)
     return out
 
 

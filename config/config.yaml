@@ -10,4 +10,7 @@ constraint_fraction: 0.05   # share of template vertices constrained (the paper'
 laplacian_weight: 0.1       # scale-free weight of the cage Laplacian term of eq. 3
 seed: 0                     # seed of the random constraint choice
 frames_per_job: 25          # frames per fit / regenerate / score job
-overlay_frames: 3           # frames (evenly spaced) drawn as overlays in every camera
+overlay_frames: 3           # frames (evenly spaced) drawn as overlays in the overlay cameras
+overlay_cameras: all        # "all" or a list of camera names, e.g. ["1", "5"]
+report_worst_views: 4       # worst views (one per frame) whose pictures the report draws
+sequence_format: ply        # exported mesh / cage sequence: ply, or obj (slower)

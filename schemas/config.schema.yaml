@@ -52,7 +52,24 @@ properties:
     minimum: 1
     default: 25
   overlay_frames:
-    description: Number of frames, evenly spaced, for which overlay pictures are drawn in every camera.
+    description: Number of frames, evenly spaced, for which overlay pictures are drawn in the overlay cameras.
     type: integer
     minimum: 0
     default: 3
+  overlay_cameras:
+    description: 'Cameras in which the overlay frames are drawn: "all", or a list of camera names (e.g. ["1", "5"]).'
+    oneOf:
+      - const: all
+      - type: array
+        items: {type: [string, integer]}
+        minItems: 1
+    default: all
+  report_worst_views:
+    description: Number of views (frame, camera) with the largest silhouette overlap error, at most one per frame, whose pictures (cage, wireframe, overlap) the report draws.
+    type: integer
+    minimum: 0
+    default: 4
+  sequence_format:
+    description: "File format of the exported per-frame mesh and cage sequence (export/sequence/mesh_NNNN, cage_NNNN): ply (binary, float32; ~1 ms a 10k-vertex frame) or obj (text, every float64 digit; ~0.25 s a frame)."
+    enum: [ply, obj]
+    default: ply

@@ -1,45 +1,79 @@
-"""Gather a run's scores and timings: summary.json, metrics CSVs and the report page."""
+"""Gather a run's scores, sizes and timings: summary.json, the metrics tables, the overlays
+of the worst views and the report page."""
 
 import argparse
 import time
 from pathlib import Path
 
 from cagetrack.atomic import write_text
-from cagetrack.cli import read_json, run, write_json
+from cagetrack.capture import load_capture
+from cagetrack.cli import log, read_json, run, write_json
+from cagetrack.export import read_animation, regenerate_frame, storage_bytes
 from cagetrack.h5store import get_json, open_checked
-from cagetrack.summary import benchmark_seconds, read_csv, summarize, validate_summary
-from cagetrack.report_html import render_report
+from cagetrack.report_html import render_figures, render_report
+from cagetrack.scoring import draw_view
+from cagetrack.summary import benchmark_stats, summarize, validate_summary, worst_views
+from cagetrack.tables import read_table, write_table
+from cagetrack.view_overlays import find_overlays
 
 START = time.perf_counter()
 
 
 def main(args):
-    capture = read_json(args.capture_json)
+    info = read_json(args.capture_json)
     with open_checked(args.rig, "rig") as f:
-        rig_checks = get_json(f, "checks")
+        rig_parameters, rig_checks = get_json(f, "parameters"), get_json(f, "checks")
         cage_vertices = int(f["cage/vertices"].shape[0])
     with open_checked(args.solver, "fit_solver") as f:
         fit = get_json(f, "parameters")
-    frame_rows = sorted(read_csv([d / "frames.csv" for d in args.scores]), key=lambda r: r["frame"])
-    camera_rows = read_csv([d / "cameras.csv" for d in args.scores])
-    seconds = {stage: benchmark_seconds(paths) for stage, paths in
+    camera_order = {name: i for i, name in enumerate(info["cameras"])}
+    frame_rows = sorted((r for d in args.scores for r in read_table(d / "frames.csv",
+                                                                    "frame_metrics")),
+                        key=lambda r: r["frame"])
+    camera_rows = sorted((r for d in args.scores for r in read_table(d / "cameras.csv",
+                                                                     "camera_metrics")),
+                         key=lambda r: (r["frame"], camera_order[r["camera"]]))
+    grid = find_overlays([d / "overlays" for d in args.scores])
+
+    # The worst views are drawn from the exported cage animation alone (H @ cage), so the
+    # pictures show what an animator gets, not the regenerate stage's files.
+    capture = load_capture(info["root"])
+    cameras = {c.name: c for c in capture.load_cameras()}
+    animation = read_animation(args.animation)
+    index = {int(f): k for k, f in enumerate(animation["frames"])}
+    worst = []
+    for view in worst_views(camera_rows, count=args.worst_views):
+        k = index[view["frame"]]
+        pictures = draw_view(capture, cameras[view["camera"]], view["frame"],
+                             regenerate_frame(animation, k), animation["template/faces"],
+                             cage=(animation["cages"][k].astype(float), animation["cage/faces"]))
+        worst.append((view, pictures))
+
+    figures = render_figures(frame_rows, camera_rows, units=info["units"],
+                             camera_names=info["cameras"], worst=worst, grid=grid)
+    timings = {stage: benchmark_stats(paths) for stage, paths in
                (("check_capture", args.bench_check), ("prepare_cage", args.bench_prepare),
                 ("rig", args.bench_rig), ("fit", args.bench_fit),
                 ("regenerate", args.bench_regenerate), ("score", args.bench_score),
                 ("export", args.bench_export))}
-    seconds["report"] = time.perf_counter() - START
-    summary = summarize(capture=capture, cage=read_json(args.cage_report), rig_checks=rig_checks,
-                        fit=fit, frame_rows=frame_rows, camera_rows=camera_rows, seconds=seconds,
-                        bytes_animation=args.animation.stat().st_size,
-                        cage_vertices=cage_vertices)
+    held = storage_bytes(args.animation)
+    storage = {"animation": held["file"], "cages": held["cages"], "usd": args.usd.stat().st_size}
+    seconds = time.perf_counter() - START
+    timings["report"] = {"jobs": 1, "seconds": seconds, "longest_seconds": seconds,
+                         "max_rss_mb": None}
+    summary = summarize(capture=info, cage=read_json(args.cage_report),
+                        rig_parameters=rig_parameters, rig_checks=rig_checks,
+                        cage_vertices=cage_vertices, fit=fit, frame_rows=frame_rows,
+                        camera_rows=camera_rows, timings=timings, storage=storage,
+                        worst_count=args.worst_views)
     validate_summary(summary)
-    header = list(frame_rows[0])
-    write_text(args.metrics, ",".join(header) + "\n" + "".join(
-        ",".join(f"{int(r[k])}" if k == "frame" else f"{r[k]:.9g}" for k in header) + "\n"
-        for r in frame_rows))
-    overlays = sorted(p for d in args.scores for p in (d / "overlays").glob("*.png"))
-    write_text(args.html, render_report(summary, frame_rows, camera_rows, overlays))
+    write_table(args.metrics, "frame_metrics", frame_rows)
+    write_table(args.camera_metrics, "camera_metrics", camera_rows)
+    write_text(args.html, render_report(summary, info, frame_rows, figures))
     write_json(args.summary, summary)
+    log.info("%s: silhouette overlap error %.4f, edge-length variation %.4f, volume "
+             "variation %.4f", summary["capture"], summary["silhouette_overlap_error"],
+             summary["edge_length_variation"], summary["volume_variation"])
 
 
 parser = argparse.ArgumentParser(prog="report", description=__doc__)
@@ -47,12 +81,17 @@ parser.add_argument("--capture-json", required=True, type=Path)
 parser.add_argument("--cage-report", required=True, type=Path)
 parser.add_argument("--rig", required=True, type=Path)
 parser.add_argument("--solver", required=True, type=Path)
-parser.add_argument("--animation", required=True, type=Path)
+parser.add_argument("--animation", required=True, type=Path, help="export/cage_animation.h5")
+parser.add_argument("--usd", required=True, type=Path, help="export/cage_animation.usd")
 parser.add_argument("--scores", required=True, type=Path, nargs="+", help="score folders")
 for stage in ("check", "prepare", "rig", "fit", "regenerate", "score", "export"):
     parser.add_argument(f"--bench-{stage}", type=Path, nargs="+", required=True)
+parser.add_argument("--worst-views", type=int, default=4,
+                    help="views with the largest silhouette error to draw (one per frame)")
 parser.add_argument("--summary", required=True, type=Path)
-parser.add_argument("--metrics", required=True, type=Path)
+parser.add_argument("--metrics", required=True, type=Path, help="per-frame table (CSV)")
+parser.add_argument("--camera-metrics", required=True, type=Path,
+                    help="per-frame-and-camera table (CSV)")
 parser.add_argument("--html", required=True, type=Path)
 
 if __name__ == "__main__":

@@ -41,8 +41,9 @@ def test_rig_records_the_choice(small_rig):
     assert rig.parameters["coordinates"] == "mean_value"
     assert rig.checks["max_row_sum_error"] < 1e-12
     assert rig.checks["linear_precision_error"] < 1e-12
-    # Close to the harmonic weights in a convex cage (both smooth, both interpolating).
-    assert np.abs(rig.weights - small_rig.weights).max() < 0.1
+    # Mean value coordinates are positive inside a convex cage (Floater et al. 2005); the
+    # subdivided box is convex.
+    assert rig.checks["min_weight"] > 0
 
 
 def test_bad_shapes():

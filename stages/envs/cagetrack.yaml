@@ -17,3 +17,4 @@ dependencies:
       - jsonschema>=4.18
       - matplotlib>=3.8
       - cholespy>=2.0
+      - usd-core>=24.0

@@ -1,0 +1,48 @@
+# Columns of cagetrack's metrics tables: results/<capture>/metrics.csv (frame_metrics),
+# results/<capture>/camera_metrics.csv (camera_metrics), and the per-chunk
+# scores/<chunk>/frames.csv and cameras.csv they are gathered from.
+#
+# A table is plain CSV (RFC 4180: comma-separated, one header row with the column names
+# in the order below, '.' decimal point, no comment lines), so any CSV reader takes it
+# as it is. Its format and version live in a sidecar JSON file beside it, named after
+# the table with ".json" appended (metrics.csv -> metrics.csv.json):
+#
+#   {"format": "frame_metrics", "format_version": 1, "rows": 175,
+#    "schema": "metrics.schema.yaml", "cagetrack_version": "0.1.0"}
+#
+# cagetrack.tables.read_table checks the sidecar, the header, the row count and every
+# value against this file. Errors are against the capture's input frames; lengths are
+# in the capture's units. dtype: int, float (finite) or str.
+format_version: 1
+tables:
+  frame_metrics:
+    description: One row per frame, in frame order.
+    columns:
+      - {name: frame, dtype: int, description: Frame number.}
+      - {name: rms_error, dtype: float, minimum: 0, unit: scene units,
+         description: "Root mean square vertex distance, regenerated against input mesh."}
+      - {name: max_error, dtype: float, minimum: 0, unit: scene units,
+         description: Largest vertex distance.}
+      - {name: edge_length_variation, dtype: float, minimum: 0,
+         description: "Mean over edges of |l - l*| / l* (the paper's Fig. 6)."}
+      - {name: volume_variation, dtype: float,
+         description: "(V - V*) / V*, signed: negative when the regenerated mesh shrinks."}
+      - {name: silhouette_overlap_error, dtype: float, minimum: 0,
+         description: "Mean over cameras of |observed XOR rendered| / |observed|."}
+      - {name: silhouette_overlap_error_max, dtype: float, minimum: 0,
+         description: The same in the frame's worst camera.}
+  camera_metrics:
+    description: One row per frame and camera, frames in order, cameras in capture order.
+    columns:
+      - {name: frame, dtype: int, description: Frame number.}
+      - {name: camera, dtype: str, description: Camera name.}
+      - {name: silhouette_overlap_error, dtype: float, minimum: 0,
+         description: "|observed XOR rendered| / |observed|; 0 is a perfect match."}
+      - {name: observed_pixels, dtype: int, minimum: 1, unit: pixels,
+         description: Area of the capture's silhouette.}
+      - {name: rendered_pixels, dtype: int, minimum: 0, unit: pixels,
+         description: Area of the regenerated mesh's rasterized silhouette.}
+      - {name: missing_pixels, dtype: int, minimum: 0, unit: pixels,
+         description: "Observed but not rendered (red in the overlap overlays)."}
+      - {name: extra_pixels, dtype: int, minimum: 0, unit: pixels,
+         description: "Rendered but not observed (blue in the overlap overlays)."}
