@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from cagetrack.geometry import closest_points_on_mesh, tet_signed_volumes
+from cagetrack.cage_check import surface_distance
+from cagetrack.geometry import tet_signed_volumes
 
 
 @dataclass(frozen=True)
@@ -121,7 +122,8 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
     flip = tet_signed_volumes(verts, tets) < 0
     tets[flip] = tets[flip][:, [0, 2, 1, 3]]
     bnd = np.unique(boundary_faces(tets))
-    closest, face, bary = closest_points_on_mesh(verts[bnd], cv, cf)
+    _, face, bary = surface_distance(verts[bnd], cv, cf)
+    closest = np.einsum("bk,bkd->bd", bary, cv[cf[face]])
     # Pin the nearest boundary vertex onto each cage vertex, so the boundary passes through
     # the cage corners and h_k(c_k) = 1 holds exactly instead of up to a tet's size.
     _, nearest = cKDTree(closest).query(cv)

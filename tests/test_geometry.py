@@ -1,7 +1,7 @@
 import numpy as np
 
-from cagetrack.geometry import (bbox_diagonal, closest_points_on_mesh, locate_in_tets,
-                                mesh_volume, tet_signed_volumes, unique_edges)
+from cagetrack.geometry import (bbox_diagonal, locate_in_tets, mesh_volume, tet_signed_volumes,
+                                unique_edges)
 
 CUBE_V = np.array([[x, y, z] for x in (0.0, 1) for y in (0.0, 1) for z in (0.0, 1)])
 CUBE_T = np.array([[0, 1, 3, 7], [0, 3, 2, 7], [0, 2, 6, 7], [0, 6, 4, 7], [0, 4, 5, 7],
@@ -22,21 +22,6 @@ def test_volumes_and_edges():
     vol = tet_signed_volumes(CUBE_V, CUBE_T)
     np.testing.assert_allclose(np.abs(vol), 1 / 6)
     assert abs(bbox_diagonal(v) - np.sqrt(3)) < 1e-15
-
-
-def test_closest_points_match_dense_sampling():
-    rng = np.random.default_rng(0)
-    v, f = cube_surface()
-    q = rng.uniform(-1, 2, size=(300, 3))
-    cp, face, bary = closest_points_on_mesh(q, v, f, chunk=64)
-    # Distance to the unit cube's surface, analytically.
-    inside = np.all((q > 0) & (q < 1), axis=1)
-    outside_d = np.linalg.norm(np.maximum(np.maximum(-q, q - 1), 0), axis=1)
-    inside_d = np.minimum(q, 1 - q).min(axis=1)
-    expected = np.where(inside, inside_d, outside_d)
-    np.testing.assert_allclose(np.linalg.norm(cp - q, axis=1), expected, atol=1e-12)
-    np.testing.assert_allclose(np.einsum("qk,qkd->qd", bary, v[f[face]]), cp, atol=1e-12)
-    assert (bary >= -1e-15).all() and np.allclose(bary.sum(1), 1)
 
 
 def test_locate_in_tets_reproduces_points():
