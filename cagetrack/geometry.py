@@ -61,9 +61,10 @@ def locate_in_tets(points: np.ndarray, vertices: np.ndarray, tets: np.ndarray,
 
     Candidate tets are the nearest by centroid; among them the one whose smallest
     barycentric coordinate is largest wins. A point outside every candidate (off the
-    mesh, or in a sliver the candidates missed) gets its best tet's coordinates clipped
-    to be non-negative and renormalized, so interpolation stays convex; its distance
-    outside is reported as ``outside``.
+    mesh, e.g. where a boundary triangle cuts a convex cage edge as a chord) keeps its
+    best tet's raw coordinates: interpolation extrapolates that tet's linear function,
+    so partition of unity and linear precision still hold exactly (clipping would break
+    both); how far outside it was is reported as ``outside``.
 
     Parameters
     ----------
@@ -78,7 +79,7 @@ def locate_in_tets(points: np.ndarray, vertices: np.ndarray, tets: np.ndarray,
     Returns
     -------
     tet : (q,) int64
-    bary : (q, 4) float64, non-negative, rows summing to one
+    bary : (q, 4) float64, rows summing to one; negative entries only outside
     outside : (q,) float64
         How far below zero the smallest raw barycentric coordinate was (0 inside).
     """
@@ -101,7 +102,4 @@ def locate_in_tets(points: np.ndarray, vertices: np.ndarray, tets: np.ndarray,
         rows = np.arange(qs.shape[0])
         tet[s:s + chunk] = cand[rows, best]
         b[s:s + chunk] = bary[rows, best]
-    outside = np.maximum(-b.min(axis=1), 0.0)
-    b = np.clip(b, 0.0, None)
-    b /= b.sum(axis=1, keepdims=True)
-    return tet, b, outside
+    return tet, b, np.maximum(-b.min(axis=1), 0.0)

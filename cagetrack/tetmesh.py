@@ -123,21 +123,30 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
     tets[flip] = tets[flip][:, [0, 2, 1, 3]]
     bnd = np.unique(boundary_faces(tets))
     _, face, bary = surface_distance(verts[bnd], cv, cf)
-    closest = np.einsum("bk,bkd->bd", bary, cv[cf[face]])
+    projected = np.einsum("bk,bkd->bd", bary, cv[cf[face]])
     # Pin the nearest boundary vertex onto each cage vertex, so the boundary passes through
-    # the cage corners and h_k(c_k) = 1 holds exactly instead of up to a tet's size.
-    _, nearest = cKDTree(closest).query(cv)
-    corner_face = np.empty(cv.shape[0], dtype=np.int64)
+    # the cage corners and h_k(c_k) = 1 holds exactly instead of up to a tet's size. A pin
+    # moves a vertex up to half a tet edge; corners whose pin would invert a tet (or that
+    # share their nearest vertex with another corner) stay unpinned.
+    n = cv.shape[0]
+    _, nearest = cKDTree(projected).query(cv)
+    corner_face = np.empty(n, dtype=np.int64)
     corner_face[cf.ravel()] = np.repeat(np.arange(cf.shape[0]), 3)   # any face at the corner
-    closest[nearest] = cv
-    face[nearest] = corner_face
-    bary[nearest] = (cf[corner_face] == np.arange(cv.shape[0])[:, None]).astype(float)
+    corner_bary = (cf[corner_face] == np.arange(n)[:, None]).astype(float)
+    pinned = np.bincount(nearest, minlength=bnd.size)[nearest] == 1
+    for _ in range(4):
+        closest, faces_at, bary_at = projected.copy(), face.copy(), bary.copy()
+        at = nearest[pinned]
+        closest[at], faces_at[at], bary_at[at] = cv[pinned], corner_face[pinned], corner_bary[pinned]
+        snapped = verts.copy()
+        snapped[bnd] = closest
+        inverted = tet_signed_volumes(snapped, tets) <= 0
+        if not inverted.any():
+            break
+        pinned &= ~np.isin(bnd[nearest], tets[inverted])
+    else:
+        raise RuntimeError(f"snapping the tet boundary onto the cage inverted "
+                           f"{int(inverted.sum())} tets; use a smaller tet edge length")
     max_snap = float(np.linalg.norm(closest - verts[bnd], axis=1).max())
-    snapped = verts.copy()
-    snapped[bnd] = closest
-    inverted = int((tet_signed_volumes(snapped, tets) <= 0).sum())
-    if inverted:
-        raise RuntimeError(f"snapping the tet boundary onto the cage inverted {inverted} tets; "
-                           "use a smaller tet edge length")
-    return TetMesh(vertices=snapped, tets=tets, boundary=bnd, boundary_face=face,
-                   boundary_bary=bary, max_snap=max_snap)
+    return TetMesh(vertices=snapped, tets=tets, boundary=bnd, boundary_face=faces_at,
+                   boundary_bary=bary_at, max_snap=max_snap)

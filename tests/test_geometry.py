@@ -33,5 +33,9 @@ def test_locate_in_tets_reproduces_points():
     tet, bary, outside = locate_in_tets(q, CUBE_V, tets, candidates=6)
     np.testing.assert_allclose(np.einsum("qc,qcd->qd", bary, CUBE_V[tets[tet]]), q, atol=1e-12)
     assert outside.max() == 0.0
-    _, _, out = locate_in_tets(np.array([[2.0, 0.5, 0.5]]), CUBE_V, tets, candidates=6)
-    assert out[0] > 0.5
+    # Outside: the nearest tet's linear function is extrapolated, still reproducing the point.
+    far = np.array([[1.3, 0.5, 0.5]])
+    tet, bary, out = locate_in_tets(far, CUBE_V, tets, candidates=6)
+    assert out[0] > 0.2
+    np.testing.assert_allclose(bary.sum(axis=1), 1.0, atol=1e-14)
+    np.testing.assert_allclose(np.einsum("qc,qcd->qd", bary, CUBE_V[tets[tet]]), far, atol=1e-12)
