@@ -82,7 +82,43 @@ def _fan(polygons: list[np.ndarray]) -> np.ndarray:
     return np.concatenate(tris) if tris else np.empty((0, 3), np.int64)
 
 
+def _parse_plain_obj(data: bytes) -> tuple[np.ndarray, np.ndarray] | None:
+    """Fast path for the common plain OBJ: ``v x y z`` lines, then ``f a b c`` lines.
+
+    Applies only when every line is exactly a letter and three fields separated by single
+    spaces, all ``v`` lines come before the first ``f`` line and every field parses as a
+    number (faces: a positive integer, no ``/``); then the result is the general parser's,
+    about ten times faster (the regular expressions and the per-face split dominate).
+    Returns ``None`` whenever any of this does not hold, and the general parser decides.
+    """
+    if not data.startswith(b"v ") or b"/" in data:
+        return None
+    body = data if data.endswith(b"\n") else data + b"\n"
+    raw = np.frombuffer(body, dtype=np.uint8)
+    ends = np.flatnonzero(raw == ord("\n"))
+    starts = np.concatenate(([0], ends[:-1] + 1))
+    spaces = np.searchsorted(np.flatnonzero(raw == ord(" ")), ends)  # spaces before each end
+    if not (np.diff(spaces, prepend=0) == 3).all() or (raw[starts + 1] != ord(" ")).any():
+        return None
+    letters = raw[starts]
+    n_v = int(np.argmax(letters != ord("v"))) if (letters != ord("v")).any() else letters.size
+    if not ((letters[:n_v] == ord("v")).all() and (letters[n_v:] == ord("f")).all()):
+        return None
+    split = int(starts[n_v]) if n_v < letters.size else len(body)
+    try:
+        v = np.fromstring(body[:split].replace(b"v", b" "), sep=" ")
+        f = np.fromstring(body[split:].replace(b"f", b" "), dtype=np.int64, sep=" ")
+    except ValueError:  # a field that is not a number: let the general parser report it
+        return None
+    if v.size != 3 * n_v or f.size != 3 * (letters.size - n_v) or (f.size and f.min() < 1):
+        return None
+    return v.reshape(-1, 3), f.reshape(-1, 3) - 1
+
+
 def _parse_obj(data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    plain = _parse_plain_obj(data)
+    if plain is not None:
+        return plain
     text = data.decode("utf-8", errors="strict")
     vlines = re.findall(r"^v[ \t]+(\S+)[ \t]+(\S+)[ \t]+(\S+)", text, flags=re.M)
     vertices = np.array(vlines, dtype=np.float64).reshape(-1, 3)
