@@ -3,12 +3,11 @@
 import argparse
 from pathlib import Path
 
-import numpy as np
-
 from cagetrack.cagestore import write_cages
 from cagetrack.capture import load_capture
 from cagetrack.cli import log, parse_frames, read_json, run
-from cagetrack.fit import read_solver
+from cagetrack.errors import InputError
+from cagetrack.fit import fit_frames, read_solver
 
 
 def main(args):
@@ -16,9 +15,11 @@ def main(args):
     capture = load_capture(info["root"])
     fitter, constraints, params = read_solver(args.solver)
     frames = parse_frames(args.frames)
-    targets = np.stack([capture.read_frame(f, expect_vertices=info["model_vertices"])[constraints]
-                        for f in frames])
-    cages = fitter.fit(targets)
+    outside = sorted(set(frames) - set(capture.frames))
+    if outside:
+        raise InputError(capture.root / "capture.yaml", f"has no frame {outside[0]} (--frames)")
+    cages = fit_frames(fitter, lambda f: capture.read_frame(
+        f, expect_vertices=info["model_vertices"])[constraints], capture.frames, frames)
     write_cages(args.out, frames, cages, params)
     log.info("fitted %d frames (%d..%d)", len(frames), frames[0], frames[-1])
 

@@ -1,31 +1,81 @@
-"""Choose the constraints S and precompute the fit of eq. 3 once for every frame job."""
+"""Choose the constraints S and the Laplacian weight; precompute the fit of eq. 3 once."""
 
 import argparse
 from pathlib import Path
 
-from cagetrack.cli import log, run
-from cagetrack.constraints import select_constraints
-from cagetrack.fit import CageFitter, write_solver
+import numpy as np
+
+from cagetrack.capture import load_capture
+from cagetrack.cli import log, read_json, run
+from cagetrack.constraints import STRATEGIES, read_constraint_list, select_constraints
+from cagetrack.fit import CageFitter, FitOptions, write_solver
+from cagetrack.fit_weight import CANDIDATES, calibration_frames, choose_weight
+from cagetrack.robust import LOSSES
 from cagetrack.rig import read_rig
+
+
+def weight_arg(text):
+    if text == "auto":
+        return text
+    value = float(text)
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0 or 'auto', got {text}")
+    return value
 
 
 def main(args):
     rig = read_rig(args.rig)
     m = rig.weights.shape[0]
-    constraints = select_constraints(m, fraction=args.constraint_fraction, seed=args.seed)
-    fitter = CageFitter.solve(rig.weights[constraints], rig.laplacian, rig.delta,
-                              weight=args.laplacian_weight)
-    log.info("%d of %d vertices constrained; effective Laplacian weight %.4g",
-             constraints.size, m, fitter.weight_effective)
-    write_solver(args.out, fitter, constraints,
-                 {"constraint_fraction": args.constraint_fraction, "seed": args.seed,
-                  "strategy": "random", "laplacian_weight": args.laplacian_weight})
+    if args.constraints_file:
+        constraints = read_constraint_list(args.constraints_file, m)
+        strategy, fraction = "explicit", constraints.size / m
+    else:
+        constraints = select_constraints(rig.template_vertices, fraction=args.constraint_fraction,
+                                         seed=args.seed, strategy=args.constraint_strategy)
+        strategy, fraction = args.constraint_strategy, args.constraint_fraction
+    options = FitOptions(rotations=args.rotations, loss=args.loss,
+                         huber_threshold=args.huber_threshold, iterations=args.fit_iterations,
+                         temporal_weight=args.temporal_weight)
+    params = {"constraint_fraction": fraction, "constraints": int(constraints.size),
+              "seed": args.seed, "strategy": strategy}
+    if args.laplacian_weight == "auto":
+        if args.capture_json is None:
+            parser.error("--laplacian-weight auto needs --capture-json")
+        info = read_json(args.capture_json)
+        capture = load_capture(info["root"])
+        frames = calibration_frames(capture.frames, args.calibration_frames)
+        targets = np.stack([capture.read_frame(f, expect_vertices=m)[constraints]
+                            for f in frames])
+        fitter, weight, scores = choose_weight(rig, constraints, targets, options=options)
+        params.update(laplacian_weight=weight, weight_choice="loo",
+                      weight_search={"calibration_frames": frames, "candidates": list(CANDIDATES),
+                                     "loo_rms": scores})
+    else:
+        fitter = CageFitter.solve(rig, constraints, weight=args.laplacian_weight, options=options)
+        params.update(laplacian_weight=args.laplacian_weight, weight_choice="fixed")
+    log.info("%d of %d vertices constrained (%s); Laplacian weight %.4g (%s), effective %.4g",
+             constraints.size, m, strategy, params["laplacian_weight"], params["weight_choice"],
+             fitter.weight_effective)
+    write_solver(args.out, fitter, constraints, params)
 
 
 parser = argparse.ArgumentParser(prog="plan_fit", description=__doc__)
 parser.add_argument("--rig", required=True, type=Path)
+parser.add_argument("--capture-json", type=Path,
+                    help="capture.json of the check stage; needed by --laplacian-weight auto")
 parser.add_argument("--constraint-fraction", type=float, default=0.05)
-parser.add_argument("--laplacian-weight", type=float, default=0.1)
+parser.add_argument("--constraint-strategy", choices=STRATEGIES, default="even")
+parser.add_argument("--constraints-file", type=Path,
+                    help="explicit zero-based vertex indices; overrides fraction and strategy")
+parser.add_argument("--laplacian-weight", type=weight_arg, default="auto",
+                    help="scale-free weight, or 'auto' (leave-one-out on calibration frames)")
+parser.add_argument("--calibration-frames", type=int, default=8)
+parser.add_argument("--rotations", action=argparse.BooleanOptionalAction, default=True,
+                    help="rotation-aware differential coordinates")
+parser.add_argument("--loss", choices=LOSSES, default="l2")
+parser.add_argument("--huber-threshold", type=float, default=4.0)
+parser.add_argument("--fit-iterations", type=int, default=1)
+parser.add_argument("--temporal-weight", type=float, default=0.0)
 parser.add_argument("--seed", type=int, default=0)
 parser.add_argument("--out", required=True, type=Path)
 

@@ -7,6 +7,7 @@ import numpy as np
 
 from cagetrack.cagestore import read_cages
 from cagetrack.cli import log, run
+from cagetrack.deform import deform
 from cagetrack.meshio import write_mesh
 from cagetrack.rig import read_rig
 
@@ -14,7 +15,8 @@ from cagetrack.rig import read_rig
 def main(args):
     rig = read_rig(args.rig)
     frames, cages = read_cages(args.cages)
-    meshes = np.matmul(rig.weights, cages)          # (F, m, 3)
+    # float32 H: the PLY files store float32 positions, and the product runs twice as fast.
+    meshes = deform(rig.weights.astype(np.float32), cages)          # (F, m, 3)
     for frame, vertices in zip(frames, meshes):
         write_mesh(args.out / f"mesh_{frame:04d}.ply", vertices, rig.template_faces)
     log.info("regenerated %d frames into %s", len(frames), args.out)

@@ -1,0 +1,56 @@
+"""Cage-based deformation (the paper's eq. 2): template vertices ``V = H @ c``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def frames_product(matrix: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``matrix @ x[f]`` for every frame f as one matrix product.
+
+    The frames are laid side by side, ``matrix @ [x_1 ... x_F]`` with F·d columns, which
+    runs several times faster per frame than F products with d (= 3) columns. A leading
+    dimension of 1 in ``x`` gives one result frame.
+
+    Parameters
+    ----------
+    matrix : (r, q) array
+    x : (F, q, d) array
+
+    Returns
+    -------
+    (F, r, d) array (a transposed view of the product).
+    """
+    f, q, d = x.shape
+    if matrix.ndim != 2 or matrix.shape[1] != q:
+        raise ValueError(f"matrix must be (r, {q}), got {matrix.shape}")
+    out = matrix @ x.transpose(1, 0, 2).reshape(q, f * d)
+    return out.reshape(matrix.shape[0], f, d).transpose(1, 0, 2)
+
+
+def deform(weights: np.ndarray, cages: np.ndarray) -> np.ndarray:
+    """Template positions of one cage or a stack of cages.
+
+    The result has the dtype of ``weights``: float32 H halves the memory traffic of this
+    memory-bound product, and its rounding (1e-7 relative) is far below a capture's
+    accuracy and the float32 of the PLY files written from it.
+
+    Parameters
+    ----------
+    weights : (m, n) float32 or float64 array
+        H, rows = template vertices.
+    cages : (n, 3) or (F, n, 3) float array, scene units
+
+    Returns
+    -------
+    (m, 3) or (F, m, 3) array of ``weights.dtype``, scene units.
+    """
+    h = np.asarray(weights)
+    if h.ndim != 2 or h.dtype not in (np.float32, np.float64):
+        raise ValueError(f"weights must be a (m, n) float32 or float64 array, got "
+                         f"{h.shape} {h.dtype}")
+    c = np.asarray(cages, dtype=h.dtype)
+    if c.ndim not in (2, 3) or c.shape[-2:] != (h.shape[1], 3):
+        raise ValueError(f"cages must be ({h.shape[1]}, 3) or (F, {h.shape[1]}, 3), "
+                         f"got {c.shape}")
+    return h @ c if c.ndim == 2 else frames_product(h, c)

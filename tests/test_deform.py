@@ -1,0 +1,32 @@
+import numpy as np
+import pytest
+
+from cagetrack.deform import deform, frames_product
+
+
+def test_deform_one_and_many_frames():
+    rng = np.random.default_rng(0)
+    h = rng.random((50, 7))
+    cages = rng.normal(size=(4, 7, 3))
+    expected = np.stack([h @ c for c in cages])
+    np.testing.assert_allclose(deform(h, cages), expected, rtol=1e-13)
+    np.testing.assert_allclose(deform(h, cages[2]), expected[2], rtol=1e-13)
+    single = deform(h.astype(np.float32), cages)
+    assert single.dtype == np.float32
+    np.testing.assert_allclose(single, expected, atol=1e-6 * np.abs(expected).max())
+
+
+def test_frames_product_equals_matmul():
+    rng = np.random.default_rng(1)
+    a, x = rng.normal(size=(6, 5)), rng.normal(size=(3, 5, 2))
+    np.testing.assert_allclose(frames_product(a, x), np.matmul(a, x), rtol=1e-13)
+    with pytest.raises(ValueError, match=r"matrix must be \(r, 5\)"):
+        frames_product(a.T, x)
+
+
+def test_bad_shapes_and_dtypes():
+    h = np.ones((5, 4))
+    with pytest.raises(ValueError, match=r"got \(3, 3\)"):
+        deform(h, np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="float32 or float64"):
+        deform(h.astype(np.int64), np.zeros((4, 3)))
