@@ -1,51 +1,92 @@
 """Build a coarse cage around a closed model mesh.
 
-Recipe: wrap the model in an offset surface with CGAL's alpha wrap (through MeshLab; its
-output is by construction closed, 2-manifold and free of self-intersections, and gaps
-narrower than the ball are bridged instead of leaving thin webs), simplify it to the
-target vertex count with topology-preserving quadric edge collapse, then push cage
-vertices outward along their normals until every model vertex is inside with the
-requested clearance, never accepting a step that makes the cage cross itself. The result
-is validated with :func:`cagetrack.cage_check.check_cage` before it is returned.
+Savoye & Franco ask for a cage "topologically similar to the enclosed object": where the
+body has a gap (between the legs, between an arm and the torso) the cage must have one
+too, or the two sides share cage vertices and move together. Recipe:
+
+1. Wrap the model in an offset surface with CGAL's alpha wrap (through MeshLab; closed,
+   2-manifold and free of self-intersections by construction). The ball is small (1 % of
+   the bounding-box diagonal) and the offset half the clearance, so the wrap fills creases
+   and contacts but follows the body into every gap wider than a few centimetres.
+2. Simplify the wrap to the target vertex count with topology-preserving quadric edge
+   collapse. Given the capture's frames, each vertex's quadric is weighted by how far its
+   neighbourhood is from moving rigidly over the sequence: joints, and places where two
+   limbs that move apart pass close by, keep more cage vertices; rigid segments fewer.
+3. Fit: move the cage vertices, by a sequence of small linear programs, the least (in L1)
+   that puts every model vertex inside with the requested clearance, with linearized
+   constraints that keep nearby, non-adjacent parts of the cage apart; a step that still
+   makes the cage cross itself is halved for the vertices involved.
+
+If the fit cannot clear the model, the wrap is redone with a larger ball, which bridges
+the narrowest gaps. The result is validated with :func:`cagetrack.cage_check.check_cage`
+before it is returned.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pymeshlab
+import scipy.sparse as sp
+from scipy.optimize import linprog
+from scipy.spatial import cKDTree
 
-from cagetrack.cage_check import (check_cage, self_intersecting_faces, surface_distance,
-                                  winding_number)
+from cagetrack.cage_check import (check_cage, closest_weights, self_intersecting_faces,
+                                  surface_distance, winding_number)
 from cagetrack.errors import InputError
 
-# Alpha-wrap ball diameters tried in turn, as fractions of the bounding-box diagonal: the
-# smallest keeps limbs apart; larger ones bridge narrow gaps the push cannot clear.
-_ALPHAS = (0.02, 0.03, 0.04)
-# Aim the push a little beyond the clearance so it ends in a few passes, not asymptotically.
-_OVERSHOOT = 1.1
-# Per pass a cage vertex moves at most this fraction of its shortest edge (and at most the
-# clearance): small steps keep a fan from folding over its neighbours.
-_STEP = 0.25
-_MAX_PASSES = 100
+# Alpha-wrap ball sizes tried in turn, fractions of the bounding-box diagonal. The smallest
+# keeps limbs apart (crane's legs are 5 cm, 2.3 %, apart just below the crotch); the larger
+# ones bridge narrow gaps that a cage of the requested size cannot pass through.
+_ALPHAS = (0.01, 0.02, 0.03)
+# Wrap offset, fraction of the clearance: a tight wrap keeps gaps open; the fit adds the
+# rest where the coarse cage cuts inside.
+_OFFSET = 0.5
+# Default clearance, fraction of the bounding-box diagonal.
+_CLEARANCE = 0.005
+# Motion weights: RMS rigid-fit residual of the _NEIGHBOURS template vertices nearest to
+# each of about _SAMPLES sample vertices, over at most _FRAMES evenly spaced frames; the
+# quadric weight is (residual / median) ** _EXPONENT (stronger weights over-refine the
+# crotch and starve the limbs).
+_NEIGHBOURS = 48
+_SAMPLES = 1500
+_FRAMES = 35
+_EXPONENT = 0.5
+# Fit: aim a little beyond the clearance so it ends in a few passes, not asymptotically.
+_OVERSHOOT = 1.2
+# Per pass each coordinate of a cage vertex moves at most this fraction of its shortest
+# edge: small steps keep the linearization valid and fans from folding over.
+_TRUST = 0.3
+# Per pass, two nearby parts of the cage close at most this fraction of their gap (and
+# never come closer than this fraction of the clearance).
+_GAP_KEEP = 0.5
+# Model vertices closer than the target plus this many clearances are constrained.
+_BAND = 1.0
+# L1 cost of a unit of unmet clearance against a unit of displacement: constraints first.
+_SLACK_COST = 1e3
+_MAX_PASSES = 30
 _HALVINGS = 6
 _VERTEX_TOLERANCE = 0.1
 
 
 def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int = 141,
-               clearance: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+               clearance: float | None = None,
+               frames: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Generate a coarse, closed, outward-oriented cage strictly enclosing a model.
 
     Parameters
     ----------
     vertices : (m, 3) float array
-        Model vertex positions (e.g. metres).
+        Model (template) vertex positions, e.g. metres.
     faces : (f, 3) int array
         Zero-based model triangles.
-    target_vertices : int, optional
+    target_vertices : int, keyword-only
         Wanted cage vertex count; the result is within 10 %.
-    clearance : float, optional
+    clearance : float, keyword-only
         Smallest allowed distance from a model vertex to the cage surface, model units.
-        Default: 1 % of the model's bounding-box diagonal.
+        Default: 0.5 % of the model's bounding-box diagonal.
+    frames : (t, m, 3) float array, keyword-only
+        The sequence the cage will animate, in correspondence with ``vertices`` (model
+        units). When given, the cage spends its vertices where the motion is least rigid.
 
     Returns
     -------
@@ -62,30 +103,23 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
     RuntimeError
         If no valid cage with the requested size and clearance could be made.
     """
-    vertices = np.asarray(vertices, dtype=np.float64)
-    faces = np.asarray(faces, dtype=np.int64)
-    if vertices.ndim != 2 or vertices.shape[1] != 3 or vertices.shape[0] < 4:
-        raise ValueError(f"vertices must be (m >= 4, 3), got {vertices.shape}")
-    if faces.ndim != 2 or faces.shape[1] != 3 or faces.shape[0] < 4:
-        raise ValueError(f"faces must be (f >= 4, 3), got {faces.shape}")
-    if faces.min() < 0 or faces.max() >= vertices.shape[0]:
-        raise ValueError(f"faces index vertices outside 0..{vertices.shape[0] - 1}")
-    if not np.isfinite(vertices).all():
-        raise ValueError("vertices have NaN or infinite coordinates")
+    vertices, faces, frames = _checked_inputs(vertices, faces, frames)
     if int(target_vertices) != target_vertices or target_vertices < 8:
         raise ValueError(f"target_vertices must be an integer >= 8, got {target_vertices!r}")
     target_vertices = int(target_vertices)
     diag = float(np.linalg.norm(np.ptp(vertices, axis=0)))
-    clearance = 0.01 * diag if clearance is None else float(clearance)
+    clearance = _CLEARANCE * diag if clearance is None else float(clearance)
     if not clearance > 0:
         raise ValueError(f"clearance must be positive, got {clearance!r}")
+    weights = None if frames is None else _decimation_weights(vertices, frames, diag)
 
     failures = []
     for alpha in _ALPHAS:
-        cage_v, cage_f = _simplified_wrap(vertices, faces, target_vertices, alpha * diag,
-                                          clearance)
+        wrap_v, wrap_f = _wrap(vertices, faces, alpha * diag, _OFFSET * clearance)
+        quality = None if weights is None else weights[cKDTree(vertices).query(wrap_v)[1]]
+        cage_v, cage_f = _decimate(wrap_v, wrap_f, target_vertices, quality)
         try:
-            cage_v = _push_out(cage_v, cage_f, vertices, clearance)
+            cage_v = _fit_clearance(cage_v, cage_f, vertices, clearance)
             report = check_cage(cage_v, cage_f, model_vertices=vertices)
         except InputError as exc:
             failures.append(f"alpha {alpha:g}: {exc.problem}")
@@ -101,44 +135,295 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
                        f"{clearance:.4g} ({'; '.join(failures)})")
 
 
-def _simplified_wrap(vertices, faces, target, alpha, offset):
-    """Alpha wrap of the model at ``offset``, simplified to about ``target`` vertices.
+def _checked_inputs(vertices, faces, frames):
+    """The inputs as float64 / int64 arrays, or ValueError naming the actual shape."""
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    if vertices.ndim != 2 or vertices.shape[1] != 3 or vertices.shape[0] < 4:
+        raise ValueError(f"vertices must be (m >= 4, 3), got {vertices.shape}")
+    if faces.ndim != 2 or faces.shape[1] != 3 or faces.shape[0] < 4:
+        raise ValueError(f"faces must be (f >= 4, 3), got {faces.shape}")
+    if faces.min() < 0 or faces.max() >= vertices.shape[0]:
+        raise ValueError(f"faces index vertices outside 0..{vertices.shape[0] - 1}")
+    if not np.isfinite(vertices).all():
+        raise ValueError("vertices have NaN or infinite coordinates")
+    if frames is None:
+        return vertices, faces, None
+    frames = np.asarray(frames, dtype=np.float64)
+    if frames.ndim != 3 or frames.shape[0] < 1 or frames.shape[1:] != vertices.shape:
+        raise ValueError(f"frames must be (t >= 1, {vertices.shape[0]}, 3), got {frames.shape}")
+    if not np.isfinite(frames).all():
+        raise ValueError("frames have NaN or infinite coordinates")
+    return vertices, faces, frames
 
-    Returns (n, 3) float64 positions and (k, 3) int64 outward-oriented triangles.
+
+def motion_nonrigidity(vertices: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """How far the neighbourhood of each template vertex is from moving rigidly.
+
+    For about 1500 evenly spread sample vertices, the 48 template vertices nearest in
+    space (so a neighbourhood at the crotch holds both legs) are fitted by the best
+    rotation and translation (Kabsch) in each of at most 35 evenly spaced frames; the
+    residual is averaged (RMS) over neighbours and frames. Every vertex takes the value
+    of its nearest sample.
+
+    Parameters
+    ----------
+    vertices : (m, 3) float64 array
+        Template positions, model units.
+    frames : (t, m, 3) float64 array
+        The sequence, in correspondence with ``vertices``.
+
+    Returns
+    -------
+    (m,) float64 array
+        RMS rigid-fit residual, model units; 0 where the motion is rigid.
     """
+    m = vertices.shape[0]
+    picks = np.unique(np.linspace(0, frames.shape[0] - 1, min(frames.shape[0], _FRAMES))
+                      .round().astype(np.int64))
+    samples = np.arange(0, m, max(1, m // _SAMPLES))
+    k = min(_NEIGHBOURS, m)
+    _, hood = cKDTree(vertices).query(vertices[samples], k=k)            # (s, k)
+    rest = vertices[hood] - vertices[hood].mean(axis=1, keepdims=True)   # (s, k, 3)
+    moved = frames[picks][:, hood]                                       # (t, s, k, 3)
+    moved -= moved.mean(axis=2, keepdims=True)
+    cov = np.einsum("ski,tskj->tsij", rest, moved)
+    singular = np.linalg.svd(cov, compute_uv=False)
+    singular[..., 2] *= np.sign(np.linalg.det(cov))  # a rotation, never a reflection
+    squared = ((rest**2).sum(axis=(1, 2)) + (moved**2).sum(axis=(2, 3))
+               - 2.0 * singular.sum(axis=2))                             # (t, s)
+    residual = np.sqrt(np.maximum(squared, 0.0).mean(axis=0) / k)
+    _, nearest = cKDTree(vertices[samples]).query(vertices)
+    return residual[nearest]
+
+
+def _decimation_weights(vertices, frames, diag):
+    """Per-vertex quadric weights (m,), 1 at the median non-rigidity (1 everywhere if rigid)."""
+    residual = motion_nonrigidity(vertices, frames)
+    eps = 1e-9 * diag  # a rigid sequence gives 0 / 0: uniform weights
+    return ((residual + eps) / (np.median(residual) + eps)) ** _EXPONENT
+
+
+def _wrap(vertices, faces, alpha, offset):
+    """Alpha wrap of the model: (w, 3) float64 positions and (k, 3) int64 triangles."""
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertices, faces))
     ms.generate_alpha_wrap(alpha=pymeshlab.PureValue(alpha), offset=pymeshlab.PureValue(offset))
-    genus = ms.get_topological_measures()["genus"]
-    # Closed genus-g triangle mesh: F = 2 (V + 2 g - 2).
-    ms.meshing_decimation_quadric_edge_collapse(
-        targetfacenum=2 * (target + 2 * genus - 2), preservetopology=True,
-        preservenormal=True, planarquadric=True, optimalplacement=True, autoclean=True)
     mesh = ms.current_mesh()
     return (np.asarray(mesh.vertex_matrix(), dtype=np.float64),
             np.asarray(mesh.face_matrix(), dtype=np.int64))
 
 
-def _vertex_normals(cage_v, cage_f):
-    """Area-weighted unit vertex normals, (n, 3)."""
+def _decimate(vertices, faces, target, quality):
+    """Quadric edge collapse of a closed mesh to about ``target`` vertices, same topology.
+
+    ``quality`` ((w,) float array or None) scales each vertex's quadric error, so highly
+    weighted vertices are collapsed last. Returns (n, 3) float64 positions and (k, 3)
+    int64 outward-oriented triangles.
+    """
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertices, faces, v_scalar_array=quality)
+                if quality is not None else pymeshlab.Mesh(vertices, faces))
+    # Every option is passed: MeshLab keeps a filter's last values, so an omitted one
+    # (qualityweight in particular) would depend on whatever ran before in the process.
+    # A closed triangle mesh has E = 3 F / 2, so its Euler characteristic V - F / 2 (which
+    # a topology-preserving collapse keeps, whatever the genus and component count)
+    # fixes the face count of a mesh of ``target`` vertices.
+    euler = vertices.shape[0] - faces.shape[0] // 2
+    ms.meshing_decimation_quadric_edge_collapse(
+        targetfacenum=2 * (target - euler), targetperc=0.0, qualitythr=0.3,
+        preserveboundary=False, boundaryweight=1.0, preservenormal=True,
+        preservetopology=True, optimalplacement=True, planarquadric=True,
+        planarweight=0.001, qualityweight=quality is not None, autoclean=True,
+        selected=False)
+    mesh = ms.current_mesh()
+    return (np.asarray(mesh.vertex_matrix(), dtype=np.float64),
+            np.asarray(mesh.face_matrix(), dtype=np.int64))
+
+
+def _unit_face_normals(cage_v, cage_f):
+    """Outward unit normals of the cage faces, (k, 3)."""
     tri = cage_v[cage_f]
-    face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    normals = np.zeros_like(cage_v)
-    np.add.at(normals, cage_f, face_n[:, None, :])
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     return normals / np.linalg.norm(normals, axis=1, keepdims=True)
 
 
-def _push_out(cage_v, cage_f, model, clearance):
-    """Move cage vertices outward until every model vertex clears the surface.
+def _shortest_edges(cage_v, cage_f):
+    """Length of the shortest edge at each cage vertex, (n,)."""
+    start, end = cage_f.ravel(), np.roll(cage_f, -1, axis=1).ravel()
+    length = np.linalg.norm(cage_v[start] - cage_v[end], axis=1)
+    shortest = np.full(cage_v.shape[0], np.inf)
+    np.minimum.at(shortest, start, length)
+    np.minimum.at(shortest, end, length)
+    return shortest
 
-    Each pass takes the model vertices closer than the clearance (or outside) and gives
-    the corners of their nearest face the least-norm displacement, along the vertex
-    normals, that restores the clearance with a margin; each vertex takes the largest
-    request, capped per pass. A step that makes the cage cross itself is halved for the
-    vertices involved (and finally dropped). Vertices moving by at most ``d`` move the
-    surface by at most ``d``, so a model vertex whose last measured clearance, minus the
-    movement since, is still above the target needs no new measurement, and one that was
-    inside by more than that movement is still inside.
+
+def _remeasure(model, cage_v, cage_f, state, band):
+    """Refresh, in place, the clearance of the model vertices that may be below ``horizon``.
+
+    ``state`` is (bound, face, weights): per model vertex a lower bound of its signed
+    clearance (+ inside; exact where just measured), its nearest cage face and the
+    barycentric weights of the nearest point. A vertex whose bound is positive is still
+    inside (the surface has not moved as far as its distance), so only the others need
+    the winding number.
+    """
+    bound, face, weights = state
+    check = np.flatnonzero(bound < band)
+    dist, face[check], weights[check] = surface_distance(model[check], cage_v, cage_f)
+    unsure = bound[check] <= 0
+    inside = np.ones(check.size, dtype=bool)
+    inside[unsure] = winding_number(model[check[unsure]], cage_v, cage_f) > 0.5
+    bound[check] = np.where(inside, dist, -dist)
+
+
+def _enclosure_rows(n, cage_f, normals, clear, face, weights, target):
+    """Linearized ``clearance after the step >= target`` for the given model vertices.
+
+    Moving the corners of a model vertex's nearest face by d moves the nearest point by
+    sum_i w_i d_i, which changes the clearance by n_f . sum_i w_i d_i. Returns the sparse
+    (r, 3n) matrix A and (r,) vector b of ``A d >= b`` (d the flattened (n, 3) step of
+    the n cage vertices).
+    """
+    rows = clear.size
+    corners = cage_f[face]                                               # (r, 3)
+    values = weights[:, :, None] * normals[face][:, None, :]             # (r, 3, 3)
+    cols = 3 * corners[:, :, None] + np.arange(3)
+    matrix = sp.csr_matrix((values.ravel(), (np.repeat(np.arange(rows), 9), cols.ravel())),
+                           shape=(rows, 3 * n))
+    return matrix, target - clear
+
+
+def _vertex_face_contacts(cage_v, cage_f, radius):
+    """Pairs of a cage vertex and a face it is not a corner of, closer than ``radius``.
+
+    Returns (p, 4) int64 corners (the vertex, then the face's three), (p, 4) float64
+    coefficients and (p, 3) float64 offsets ``sum_i coef_i x_i``, the vector from the
+    face's nearest point to the vertex.
+    """
+    n, k = cage_v.shape[0], cage_f.shape[0]
+    vertex, face = np.repeat(np.arange(n), k), np.tile(np.arange(k), n)
+    apart = ~(cage_f[face] == vertex[:, None]).any(axis=1)
+    vertex, face = vertex[apart], face[apart]
+    a = cage_v[cage_f[face, 0]]
+    v, w = closest_weights(cage_v[vertex] - a, cage_v[cage_f[face, 1]] - a,
+                           cage_v[cage_f[face, 2]] - a)
+    corners = np.concatenate([vertex[:, None], cage_f[face]], axis=1)
+    coefs = np.stack([np.ones_like(v), v + w - 1.0, -v, -w], axis=1)
+    return _near(corners, coefs, cage_v, radius)
+
+
+def _edge_edge_contacts(cage_v, cage_f, radius):
+    """Pairs of cage edges without a common vertex, closer than ``radius``.
+
+    Closest points of two segments (Ericson, *Real-Time Collision Detection*, 5.1.9).
+    Returns (p, 4) int64 corners (both ends of the first edge, then of the second),
+    (p, 4) float64 coefficients and (p, 3) float64 offsets between the closest points.
+    """
+    edges = np.unique(np.sort(np.concatenate([cage_f[:, [0, 1]], cage_f[:, [1, 2]],
+                                              cage_f[:, [2, 0]]]), axis=1), axis=0)
+    first, second = np.triu_indices(edges.shape[0], k=1)
+    e1, e2 = edges[first], edges[second]
+    apart = ~((e1[:, :, None] == e2[:, None, :]).any(axis=(1, 2)))
+    e1, e2 = e1[apart], e2[apart]
+    p1, p2 = cage_v[e1[:, 0]], cage_v[e2[:, 0]]
+    d1, d2 = cage_v[e1[:, 1]] - p1, cage_v[e2[:, 1]] - p2
+    r = p1 - p2
+    a, e = np.einsum("pi,pi->p", d1, d1), np.einsum("pi,pi->p", d2, d2)
+    b, c, f = (np.einsum("pi,pi->p", x, y) for x, y in ((d1, d2), (d1, r), (d2, r)))
+    denom = a * e - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(denom > 1e-12 * a * e, np.clip((b * f - c * e) / denom, 0, 1), 0.0)
+        t = (b * s + f) / e
+        s = np.where(t < 0, np.clip(-c / a, 0, 1), np.where(t > 1, np.clip((b - c) / a, 0, 1), s))
+    t = np.clip(t, 0, 1)
+    corners = np.concatenate([e1, e2], axis=1)
+    coefs = np.stack([1.0 - s, s, t - 1.0, -t], axis=1)
+    return _near(corners, coefs, cage_v, radius)
+
+
+def _near(corners, coefs, cage_v, radius):
+    """The contacts whose offset ``sum_i coef_i x_i`` is shorter than ``radius`` (and > 0)."""
+    offset = np.einsum("pi,pij->pj", coefs, cage_v[corners])
+    gap = np.linalg.norm(offset, axis=1)
+    keep = (gap < radius) & (gap > 0)
+    return corners[keep], coefs[keep], offset[keep]
+
+
+def _separation_rows(cage_v, cage_f, radius, floor):
+    """Linearized ``gap after the step >= kept gap`` for nearby, non-adjacent cage parts.
+
+    The contacts are vertex-face and edge-edge pairs closer than ``radius`` (together they
+    are every way two triangles can come to cross). Moving the corners by d changes the
+    gap, the length of the offset between the two nearest points, by
+    u . sum_i coef_i d_i with u the unit offset. The gap may shrink to ``_GAP_KEEP`` of
+    itself, and not below ``_GAP_KEEP * floor``. Returns sparse (p, 3n) A and (p,) b of
+    ``A d >= b``.
+    """
+    n = cage_v.shape[0]
+    corners, coefs, offset = (np.concatenate(parts) for parts in zip(
+        _vertex_face_contacts(cage_v, cage_f, radius),
+        _edge_edge_contacts(cage_v, cage_f, radius)))
+    gap = np.linalg.norm(offset, axis=1)
+    values = coefs[:, :, None] * (offset / gap[:, None])[:, None, :]     # (p, 4, 3)
+    cols = 3 * corners[:, :, None] + np.arange(3)
+    matrix = sp.csr_matrix((values.ravel(), (np.repeat(np.arange(gap.size), 12),
+                                             cols.ravel())), shape=(gap.size, 3 * n))
+    return matrix, _GAP_KEEP * np.minimum(gap, floor) - gap
+
+
+def _lp_step(cage_v, cage_f, clear, face, weights, trust, target, clearance):
+    """The least L1 step (n, 3), each coordinate within ``trust``, meeting the constraints.
+
+    Unmeetable clearance rows are relaxed with slack at a high cost, so the programme is
+    always feasible (the zero step meets every separation row) and still makes progress.
+    """
+    n = cage_v.shape[0]
+    enc_a, enc_b = _enclosure_rows(n, cage_f, _unit_face_normals(cage_v, cage_f), clear,
+                                   face, weights, target)
+    sep_a, sep_b = _separation_rows(cage_v, cage_f, 2.0 * np.sqrt(3.0) * trust.max(),
+                                    clearance)
+    rows, pairs = enc_b.size, sep_b.size
+    eye = sp.identity(3 * n, format="csr")
+    # Variables: step d (3n), its magnitude e >= |d| (3n), slack s (rows); "A x <= b" form.
+    a_ub = sp.vstack([
+        sp.hstack([-enc_a, sp.csr_matrix((rows, 3 * n)), -sp.identity(rows)]),
+        sp.hstack([-sep_a, sp.csr_matrix((pairs, 3 * n + rows))]),
+        sp.hstack([eye, -eye, sp.csr_matrix((3 * n, rows))]),
+        sp.hstack([-eye, -eye, sp.csr_matrix((3 * n, rows))]),
+    ], format="csc")
+    b_ub = np.concatenate([-enc_b, -sep_b, np.zeros(6 * n)])
+    cost = np.concatenate([np.zeros(3 * n), np.ones(3 * n), np.full(rows, _SLACK_COST)])
+    limit = np.repeat(trust, 3)
+    bounds = np.column_stack([np.concatenate([-limit, np.zeros(3 * n + rows)]),
+                              np.concatenate([limit, np.full(3 * n + rows, np.inf)])])
+    result = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
+    if result.status != 0:
+        raise RuntimeError(f"cage fit: linear programme failed ({result.message})")
+    return result.x[:3 * n].reshape(n, 3)
+
+
+def _guarded(cage_v, cage_f, step):
+    """The step, halved for the vertices of faces it makes cross (finally dropped there).
+
+    Returns the (n, 3) safe step and an (n,) bool mask of the vertices it was cut for.
+    """
+    step = step.copy()
+    cut = np.zeros(cage_v.shape[0], dtype=bool)
+    for _ in range(_HALVINGS):
+        crossing = self_intersecting_faces(cage_v + step, cage_f)
+        if not crossing.any():
+            return step, cut
+        hit = np.unique(cage_f[crossing])
+        step[hit] *= 0.5
+        cut[hit] = True
+    step[hit] = 0.0
+    if self_intersecting_faces(cage_v + step, cage_f).any():
+        return np.zeros_like(step), np.ones_like(cut)
+    return step, cut
+
+
+def _fit_clearance(cage_v, cage_f, model, clearance):
+    """Move cage vertices until every model vertex is inside with the clearance.
 
     Returns
     -------
@@ -148,48 +433,36 @@ def _push_out(cage_v, cage_f, model, clearance):
     Raises
     ------
     RuntimeError
-        If the cage stops moving, or the passes run out, before all model vertices clear.
+        If the simplified cage crosses itself, or the fit stops moving or runs out of
+        passes before all model vertices clear.
     """
+    if self_intersecting_faces(cage_v, cage_f).any():
+        raise RuntimeError("the simplified wrap crosses itself")
     cage_v = cage_v.copy()
+    trust = _TRUST * _shortest_edges(cage_v, cage_f)
     target = _OVERSHOOT * clearance
-    edges = np.concatenate([cage_f[:, [0, 1]], cage_f[:, [1, 2]], cage_f[:, [2, 0]]])
-    edge_len = np.linalg.norm(cage_v[edges[:, 0]] - cage_v[edges[:, 1]], axis=1)
-    cap = np.full(cage_v.shape[0], np.inf)
-    np.minimum.at(cap, edges.ravel(), np.repeat(edge_len, 2))
-    cap = np.minimum(_STEP * cap, clearance)
-    # Per model vertex: signed clearance (+ inside) at its last measurement, then lowered
-    # by each pass's largest move; nearest face and barycentric weights of the nearest point.
-    bound = np.full(model.shape[0], -np.inf)
-    face = np.zeros(model.shape[0], dtype=np.int64)
-    weights = np.zeros((model.shape[0], 3))
+    # Model vertices within this band get a constraint (and an exact measurement). One
+    # far outside it may still be pushed below the clearance by a long step; its bound
+    # then drops into the band and the next pass takes care of it. The loop ends only when
+    # every bound, a true lower bound, clears, so the band only trades passes for time.
+    band = target + _BAND * clearance
+    state = (np.full(model.shape[0], -np.inf), np.zeros(model.shape[0], dtype=np.int64),
+             np.zeros((model.shape[0], 3)))
     for _ in range(_MAX_PASSES):
-        check = np.flatnonzero(bound < target)
-        dist, face[check], weights[check] = surface_distance(model[check], cage_v, cage_f)
-        unsure = bound[check] <= 0
-        inside = np.ones(check.size, dtype=bool)
-        inside[unsure] = winding_number(model[check[unsure]], cage_v, cage_f) > 0.5
-        bound[check] = np.where(inside, dist, -dist)
-        bad = np.flatnonzero(bound < clearance)
-        if bad.size == 0:
+        _remeasure(model, cage_v, cage_f, state, band)
+        bound, face, weights = state
+        if bound.min() >= clearance:
             return cage_v
-        w = weights[bad]
-        request = (target - bound[bad])[:, None] * w / (w**2).sum(axis=1, keepdims=True)
-        need = np.zeros(cage_v.shape[0])
-        np.maximum.at(need, cage_f[face[bad]].ravel(), request.ravel())
-        move = np.minimum(need, cap)
-        normals = _vertex_normals(cage_v, cage_f)
-        for _ in range(_HALVINGS):
-            crossing = self_intersecting_faces(cage_v + move[:, None] * normals, cage_f)
-            if not crossing.any():
-                break
-            hit = np.unique(cage_f[crossing])
-            move[hit] *= 0.5
-            cap[hit] *= 0.5  # this neighbourhood is tight: stay cautious in later passes
-        else:
-            move[hit] = 0.0
-        if move.max() <= 1e-3 * clearance:
-            raise RuntimeError(f"cage push-out is stuck with {bad.size} model vertices closer "
-                               f"than the clearance (closest {bound[bad].min():.4g})")
-        cage_v += move[:, None] * normals
-        bound -= move.max()
-    raise RuntimeError(f"cage push-out did not clear all model vertices in {_MAX_PASSES} passes")
+        rows = np.flatnonzero(bound < band)
+        step, cut = _guarded(cage_v, cage_f, _lp_step(cage_v, cage_f, bound[rows], face[rows],
+                                                      weights[rows], trust, target, clearance))
+        # Where the plan had to be cut, plan smaller steps from now on, so the next
+        # programme routes the clearance through other vertices instead of repeating it.
+        trust[cut] *= 0.5
+        moved = float(np.linalg.norm(step, axis=1).max())
+        if moved <= 1e-3 * clearance:
+            raise RuntimeError(f"cage fit is stuck with {int((bound < clearance).sum())} model "
+                               f"vertices closer than the clearance (closest {bound.min():.4g})")
+        cage_v += step
+        bound -= moved
+    raise RuntimeError(f"cage fit did not clear all model vertices in {_MAX_PASSES} passes")

@@ -88,13 +88,22 @@ def winding_number(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) 
     return out
 
 
-def _closest_weights(ap: np.ndarray, ab: np.ndarray,
-                     ac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Weights (v, w) of b and c in the point of triangle abc closest to p.
+def closest_weights(ap: np.ndarray, ab: np.ndarray,
+                    ac: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Weights (v, w) of b and c in the point of triangle abc closest to p, pairwise.
 
-    Voronoi-region classification (Ericson, *Real-Time Collision Detection*, 5.1.5) on
-    (k, 3) arrays of ``p - a``, ``b - a`` and ``c - a``; the closest point is
-    ``a + v (b - a) + w (c - a)``.
+    Voronoi-region classification (Ericson, *Real-Time Collision Detection*, 5.1.5); the
+    closest point is ``a + v (b - a) + w (c - a)``.
+
+    Parameters
+    ----------
+    ap, ab, ac : (k, 3) float arrays
+        ``p - a``, ``b - a`` and ``c - a`` for k (point, non-degenerate triangle) pairs.
+
+    Returns
+    -------
+    v, w : (k,) float64 arrays
+        Barycentric weights of b and c (that of a is ``1 - v - w``), all in [0, 1].
     """
     d1, d2 = np.einsum("ki,ki->k", ab, ap), np.einsum("ki,ki->k", ac, ap)
     ab_ab, ab_ac, ac_ac = (np.einsum("ki,ki->k", x, y) for x, y in ((ab, ab), (ab, ac), (ac, ac)))
@@ -171,7 +180,7 @@ def surface_distance(points: np.ndarray, vertices: np.ndarray,
         nearest[rows] = np.argmin(np.where(inside, ap_ap - v * d1 - w * d2, edge), axis=1)
     tri = vertices[faces[nearest]]
     ap, ab, ac = points - tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
-    v, w = _closest_weights(ap, ab, ac)
+    v, w = closest_weights(ap, ab, ac)
     distance = np.linalg.norm(ap - v[:, None] * ab - w[:, None] * ac, axis=1)
     return distance, nearest, np.stack([1 - v - w, v, w], axis=1)
 

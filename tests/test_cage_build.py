@@ -1,11 +1,15 @@
-"""Tests for cagetrack.cage_build on a small closed mesh with a concave waist."""
+"""Tests for cagetrack.cage_build: a valid, tight cage on a closed mesh with a concave
+waist; separate limbs stay separate; the motion of a sequence steers the cage."""
 
 import numpy as np
 import pymeshlab
 import pytest
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 
-from cagetrack.cage_build import build_cage
-from cagetrack.cage_check import check_cage, surface_distance
+from cagetrack.cage_build import build_cage, motion_nonrigidity
+from cagetrack.cage_check import check_cage, surface_distance, winding_number
+from cagetrack.synth import bend, capsule
 
 
 @pytest.fixture(scope="module")
@@ -29,6 +33,19 @@ def cage(peanut):
     return build_cage(*peanut, target_vertices=60)
 
 
+@pytest.fixture(scope="module")
+def two_limbs():
+    """Two parallel capsules along y (radius 0.07, 0.94 long), 3 cm apart: 964 vertices.
+
+    The gap is 3 % of the bounding-box diagonal (1.0): wider than the wrap ball plus twice
+    the clearance, narrower than what the earlier recipe (2 % ball, 1 % offset) bridged.
+    """
+    v, f = capsule(length=0.8, radius=0.07, around=16, along=24, cap_rings=4)
+    v, f = v[:, [1, 0, 2]], f[:, [0, 2, 1]]  # along y; the axis swap mirrors, so flip faces
+    shift = np.array([0.07 + 0.015, 0.0, 0.0])
+    return np.vstack([v - shift, v + shift]), np.vstack([f, f + v.shape[0]])
+
+
 def test_cage_is_valid_and_encloses(peanut, cage):
     v, _ = peanut
     cage_v, cage_f = cage
@@ -36,22 +53,26 @@ def test_cage_is_valid_and_encloses(peanut, cage):
     report = check_cage(cage_v, cage_f, model_vertices=v)
     assert abs(report["vertices"] - 60) <= 6
     assert report["genus"] == 0 and report["components"] == 1
-    clearance = 0.01 * np.linalg.norm(np.ptp(v, axis=0))
+    clearance = 0.005 * np.linalg.norm(np.ptp(v, axis=0))
     assert report["min_clearance"] >= clearance
     # Coarse, but not a convex blob (radius 0.82 at the waist): the waist stays visible.
     waist = np.abs(cage_v[:, 0]) < 0.3
-    assert waist.any() and np.linalg.norm(cage_v[waist, 1:], axis=1).max() < 0.7
+    assert waist.any() and np.linalg.norm(cage_v[waist, 1:], axis=1).max() < 0.6
 
 
 def test_cage_follows_the_surface(peanut, cage):
     v, f = peanut
     # Every cage vertex lies near the model: no vertex pushed far out.
     dist, _, _ = surface_distance(cage[0], v, f)
-    assert dist.max() < 0.1 * np.linalg.norm(np.ptp(v, axis=0))
+    assert dist.max() < 0.05 * np.linalg.norm(np.ptp(v, axis=0))
 
 
-def test_build_is_deterministic(peanut, cage):
-    again = build_cage(*peanut, target_vertices=60)
+def test_build_is_deterministic_and_independent_of_earlier_builds(peanut, cage):
+    v, f = peanut
+    # A weighted build in between: MeshLab remembers filter options between calls, so a
+    # build that left "quality weighting" on must not change the next unweighted one.
+    build_cage(v, f, target_vertices=60, frames=bend(v, np.linspace(0.0, 0.8, 4)))
+    again = build_cage(v, f, target_vertices=60)
     np.testing.assert_array_equal(again[0], cage[0])
     np.testing.assert_array_equal(again[1], cage[1])
 
@@ -62,6 +83,45 @@ def test_larger_clearance_is_respected(peanut):
     report = check_cage(cage_v, cage_f, model_vertices=v)
     assert report["min_clearance"] >= 0.1
     assert abs(report["vertices"] - 40) <= 4
+
+
+def test_close_limbs_keep_separate_cages(two_limbs):
+    v, f = two_limbs
+    cage_v, cage_f = build_cage(v, f, target_vertices=40)
+    report = check_cage(cage_v, cage_f, model_vertices=v)
+    assert report["components"] == 2 and report["genus"] == 0
+    assert abs(report["vertices"] - 40) <= 4
+    assert report["min_clearance"] >= 0.005 * np.linalg.norm(np.ptp(v, axis=0))
+    # Each component encloses exactly one limb.
+    n_comp, label = connected_components(
+        coo_matrix((np.ones(cage_f.size), (np.repeat(cage_f[:, 0], 3), cage_f.ravel())),
+                   shape=(cage_v.shape[0],) * 2), directed=False)
+    left = v[:, 0] < 0
+    enclosed = [winding_number(v, cage_v, cage_f[label[cage_f[:, 0]] == part]) > 0.5
+                for part in range(n_comp)]
+    holds_left = [e[left].all() and not e[~left].any() for e in enclosed]
+    holds_right = [e[~left].all() and not e[left].any() for e in enclosed]
+    assert sorted(holds_left) == [False, True] and sorted(holds_right) == [False, True]
+
+
+def test_nonrigidity_is_zero_for_rigid_motion_and_peaks_at_the_joint():
+    v, _ = capsule(length=1.0, radius=0.12, around=16, along=24, cap_rings=4)
+    angle = 0.7
+    turn = np.array([[np.cos(angle), -np.sin(angle), 0.0], [np.sin(angle), np.cos(angle), 0.0],
+                     [0.0, 0.0, 1.0]])
+    rigid = np.stack([v, v @ turn.T + [0.3, -0.2, 0.1]])
+    assert np.abs(motion_nonrigidity(v, rigid)).max() < 1e-6
+    residual = motion_nonrigidity(v, bend(v, np.linspace(0.0, 1.2, 6)))
+    joint, ends = residual[np.abs(v[:, 0]) < 0.1], residual[np.abs(v[:, 0]) > 0.4]
+    assert joint.min() > 3.0 * ends.max()
+
+
+def test_frames_keep_the_cage_valid(peanut):
+    v, f = peanut
+    cage_v, cage_f = build_cage(v, f, target_vertices=60,
+                                frames=bend(v, np.linspace(0.0, 0.8, 4)))
+    report = check_cage(cage_v, cage_f, model_vertices=v)
+    assert abs(report["vertices"] - 60) <= 6 and report["genus"] == 0
 
 
 def test_bad_arguments():
@@ -77,3 +137,7 @@ def test_bad_arguments():
         build_cage(v, f, target_vertices=4)
     with pytest.raises(ValueError, match=r"clearance must be positive, got -1.0"):
         build_cage(v, f, clearance=-1.0)
+    with pytest.raises(ValueError, match=r"frames must be \(t >= 1, 10, 3\), got \(2, 9, 3\)"):
+        build_cage(v, f, frames=np.zeros((2, 9, 3)))
+    with pytest.raises(ValueError, match=r"frames have NaN or infinite coordinates"):
+        build_cage(v, f, frames=np.full((2, 10, 3), np.nan))
