@@ -189,6 +189,9 @@ rule plan_fit:
     params:
         run=stage("plan_fit"),
         fraction=config["constraint_fraction"],
+        strategy=config["constraint_strategy"],
+        rotations="--rotations" if config["fit_rotations"] else "--no-rotations",
+        loss=config["fit_loss"],
         weight=config["laplacian_weight"],
         seed=config["seed"],
     conda:
@@ -199,7 +202,8 @@ rule plan_fit:
         f"{BENCH}/plan_fit.tsv"
     shell:
         "OMP_NUM_THREADS=1 {params.run} --rig {input}"
-        " --constraint-fraction {params.fraction} --laplacian-weight {params.weight}"
+        " --constraint-fraction {params.fraction} --constraint-strategy {params.strategy}"
+        " --laplacian-weight {params.weight} {params.rotations} --loss {params.loss}"
         " --seed {params.seed} --out {output} 2> {log}"
 
 

@@ -7,7 +7,10 @@ tet_edge_length: 0.02       # tet edge length, fraction of the cage's diagonal
 coordinates: harmonic       # generalized barycentric coordinates: harmonic, mean_value
 solver: cholespy            # sparse factorization of the harmonic solve
 constraint_fraction: 0.05   # share of template vertices constrained (the paper's Fig. 7)
+constraint_strategy: even   # random (the paper) or even coverage of the surface
 laplacian_weight: 0.1       # scale-free weight of the cage Laplacian term of eq. 3
+fit_rotations: true         # rotate each cage vertex's differential coordinate per frame
+fit_loss: l2                # l2 (the paper) or huber (robust to outlier constraints)
 seed: 0                     # seed of the random constraint choice
 frames_per_job: 25          # frames per fit / regenerate / score job
 overlay_frames: 3           # frames (evenly spaced) drawn as overlays in the overlay cameras

@@ -37,6 +37,18 @@ properties:
     exclusiveMinimum: 0
     maximum: 1
     default: 0.05
+  constraint_strategy:
+    description: "How the constrained vertices are chosen: random (uniformly, the paper's choice) or even (spread evenly over the template's surface)."
+    enum: [random, even]
+    default: even
+  fit_rotations:
+    description: Rotate each cage vertex's rest differential coordinate by its one-ring's rotation in the current fit (one refinement pass per frame).
+    type: boolean
+    default: true
+  fit_loss:
+    description: "Loss on the positional constraints: l2 (least squares, the paper) or huber (iteratively reweighted, bounded pull of outlier vertices)."
+    enum: [l2, huber]
+    default: l2
   laplacian_weight:
     description: Scale-free weight of the cage Laplacian smoothness term (0 = none).
     type: number
