@@ -23,6 +23,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from benchtable import table
 
 CRANE = Path(__file__).resolve().parents[3] / "shared" / "data" / "crane" / "meshes"
 
@@ -113,16 +114,6 @@ def median_run(spec: dict, repeat: int) -> dict:
         out[key] = float(np.median([r[key] for r in runs]))
     out["total_s"] = out["cage_s"] + out["check_s"] + out["tet_s"] + out["weights_s"]
     return out
-
-
-def table(rows: list[dict], columns: list[str]) -> str:
-    def fmt(v):
-        return f"{v:.3g}" if isinstance(v, float) else str(v)
-    cells = [[fmt(r.get(c, "")) for c in columns] for r in rows]
-    widths = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(columns)]
-    lines = ["  ".join(c.rjust(w) for c, w in zip(columns, widths))]
-    lines += ["  ".join(v.rjust(w) for v, w in zip(row, widths)) for row in cells]
-    return "\n".join(lines)
 
 
 def main():
