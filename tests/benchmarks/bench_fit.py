@@ -12,8 +12,8 @@ frames of |l - l*| / l*; volume variation the RMS over frames of (V - V*) / V*.
 
 Times are in-process medians over --repeat runs with BLAS pinned to one thread (set
 before numpy is imported), each next to a baseline measured in the same run. The
-scaling table runs every size in a fresh subprocess so its peak memory (ru_maxrss) is
-its own.
+scaling table runs every size in a fresh subprocess so its peak memory (VmHWM) is its
+own.
 """
 
 from __future__ import annotations
@@ -25,13 +25,13 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import json  # noqa: E402
-import resource  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from benchtable import table  # noqa: E402
 
 from cagetrack.constraints import select_constraints  # noqa: E402
 from cagetrack.deform import deform  # noqa: E402
@@ -57,14 +57,10 @@ def median_seconds(fn, repeat: int) -> float:
     return float(np.median(times))
 
 
-def table(title: str, header: list[str], rows: list[list]) -> None:
-    cells = [[f"{c:.4g}" if isinstance(c, float) else str(c) for c in r] for r in rows]
-    widths = [max(len(h), *(len(r[i]) for r in cells)) for i, h in enumerate(header)]
+def show(title: str, header: list[str], rows: list[list]) -> None:
+    """Print a titled table, one list of cells per row, in the order of ``header``."""
     print(f"\n{title}\n")
-    print("| " + " | ".join(h.ljust(w) for h, w in zip(header, widths)) + " |")
-    print("|" + "|".join("-" * (w + 2) for w in widths) + "|")
-    for r in cells:
-        print("| " + " | ".join(c.ljust(w) for c, w in zip(r, widths)) + " |")
+    print(table([dict(zip(header, r)) for r in rows], header))
 
 
 class Crane:
@@ -136,7 +132,7 @@ def fig5(crane: Crane, repeat: int) -> None:
                          e["volume"], ms])
         rows.append(["subspace optimum", crane.m, "-", floor["rms"], floor["max"], floor["edge"],
                      floor["volume"], "-"])
-        table(f"Fig. 5 on crane, {label}",
+        show(f"Fig. 5 on crane, {label}",
               ["constraints", "s", "weight", "RMS % diag", "max cm", "edge var", "volume var",
                "fit ms/frame"], rows)
 
@@ -158,7 +154,7 @@ def ablation(crane: Crane, repeat: int) -> None:
             e, ms = crane.fit_row(fitter, s, repeat)
             rows.append([f"{100 * fraction:g} %", label, w, e["rms"], e["max"], e["edge"],
                          e["volume"], ms])
-    table("What each choice brings (crane, seed 0; oracle = best weight in hindsight)",
+    show("What each choice brings (crane, seed 0; oracle = best weight in hindsight)",
           ["constraints", "fit", "weight", "RMS % diag", "max cm", "edge var", "volume var",
            "fit ms/frame"], rows)
 
@@ -178,7 +174,7 @@ def seeds(crane: Crane, repeat: int) -> None:
         rows.append([label, float(np.mean(rms)), float(np.min(rms)), float(np.max(rms)),
                      float(np.mean(mx)), float(np.max(mx))])
     floor = crane.errors(crane.subspace_optimum())["rms"]
-    table(f"5 % constraints on crane over seeds 0-4 (subspace optimum RMS {floor:.4g} %)",
+    show(f"5 % constraints on crane over seeds 0-4 (subspace optimum RMS {floor:.4g} %)",
           ["fit", "RMS mean", "RMS min", "RMS max", "max cm mean", "max cm worst"], rows)
 
 
@@ -224,7 +220,7 @@ def robustness(crane: Crane, repeat: int) -> None:
             row.append(crane.errors(smooth_in_time(plain, positions, weight=weight))["rms"])
         row.append(crane.errors(smooth_in_time(robust, positions, weight=0.3))["rms"])
         rows.append(row)
-    table("Robustness on crane, 5 % even constraints, weights by leave-one-out on clean "
+    show("Robustness on crane, 5 % even constraints, weights by leave-one-out on clean "
           "calibration frames; errors against the clean truth",
           ["targets", "LS RMS %", "LS max cm", "LS ms/fr", "Huber RMS %", "Huber max cm",
            "Huber ms/fr", "Huber2 RMS %", "Huber2 max cm", "Huber2 ms/fr",
@@ -268,7 +264,7 @@ def speed(crane: Crane, repeat: int) -> None:
     plain = 1e3 * median_seconds(lambda: _parse_plain_obj(data), repeat)
     rows.append(["read OBJ frame: general parser", general, "-", 1.0])
     rows.append(["read OBJ frame: plain fast path", plain, "-", plain / general])
-    table(f"Speed on crane in-process (m = {crane.m}, n = {crane.n}, s = {s.size}, F = {f}; "
+    show(f"Speed on crane in-process (m = {crane.m}, n = {crane.n}, s = {s.size}, F = {f}; "
           f"ratios against the first row of each group)",
           ["step", "ms per frame (batch of F)", "ms for one frame alone", "ratio"], rows)
 
@@ -303,7 +299,15 @@ def scaling_case(m: int, n: int, frames: int, repeat: int) -> dict:
     return {"m": m, "n": n, "s": int(s.size), "plan_s": plan, "fit_ms": fit["paper"],
             "fit_rot_ms": fit["rotations"], "regen_ms": regen,
             "h32_mb": h.nbytes / 2**20, "solver_mb": 2 * n * s.size * 8 / 2**20,
-            "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+            "peak_mb": peak_rss_mb()}
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory, MB: VmHWM belongs to the address space, so
+    unlike ru_maxrss it does not carry over the forking parent's size across exec."""
+    with open("/proc/self/status", encoding="ascii") as fh:
+        kb = next(int(line.split()[1]) for line in fh if line.startswith("VmHWM:"))
+    return kb / 1024
 
 
 def scaling(repeat: int, sizes: list[tuple[int, int]], frames: int) -> None:
@@ -318,9 +322,9 @@ def scaling(repeat: int, sizes: list[tuple[int, int]], frames: int) -> None:
         r = json.loads(proc.stdout.strip().splitlines()[-1])
         rows.append([m, n, r["s"], r["plan_s"], r["fit_ms"], r["fit_rot_ms"], r["regen_ms"],
                      r["h32_mb"], r["solver_mb"], r["peak_mb"]])
-    table(f"Scaling with synthetic dense H (5 % constraints, weight 0.1, {frames} frames per "
+    show(f"Scaling with synthetic dense H (5 % constraints, weight 0.1, {frames} frames per "
           "batch; plan = one QR solve; regenerate with float32 H; peak = the "
-          "subprocess's max RSS)",
+          "subprocess's peak resident memory)",
           ["m", "n", "s", "plan s", "fit ms/frame", "fit+rot ms/frame", "regen ms/frame",
            "H f32 MB", "P+H_S MB", "peak MB"], rows)
 
