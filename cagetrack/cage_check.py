@@ -4,8 +4,8 @@ mesh that strictly encloses the model (Savoye & Franco 2010).
 Harmonic coordinates are only defined for such a cage, so every defect is reported as an
 :class:`~cagetrack.errors.InputError` naming the file and saying how many elements are
 wrong. Also home of the geometric queries cage code shares: the generalized winding
-number (inside test), the unsigned distance to a triangle surface and the per-face
-self-intersection test.
+number (inside test of any surface), the unsigned and signed distance to a triangle
+surface and the per-face self-intersection test.
 """
 
 from __future__ import annotations
@@ -185,6 +185,66 @@ def surface_distance(points: np.ndarray, vertices: np.ndarray,
     return distance, nearest, np.stack([1 - v - w, v, w], axis=1)
 
 
+def signed_distance(points: np.ndarray, vertices: np.ndarray,
+                    faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Signed distance from points to a closed, 2-manifold, outward-oriented surface.
+
+    :func:`surface_distance`, signed by the angle-weighted pseudo-normal at the nearest
+    point (Baerentzen & Aanaes 2005): the face normal inside a face, the sum of the two
+    face normals on an edge, the angle-weighted vertex normal at a vertex. For a closed
+    2-manifold this is an exact inside test, and far cheaper than the winding number.
+
+    Parameters
+    ----------
+    points : (m, 3) float array
+        Query positions, same units as ``vertices``.
+    vertices : (n, 3) float array
+        Surface vertex positions.
+    faces : (f, 3) int array
+        Zero-based triangles, counter-clockwise seen from outside; closed and 2-manifold.
+
+    Returns
+    -------
+    distance : (m,) float64 array
+        Distance to the surface, in the units of ``vertices``: positive inside, negative
+        outside.
+    face, weights : (m,) int64 and (m, 3) float64 arrays
+        As :func:`surface_distance`.
+    """
+    points = _as_points(points, "points")
+    vertices, faces = _as_points(vertices, "vertices"), _as_faces(faces)
+    distance, face, weights = surface_distance(points, vertices, faces)
+    tri = vertices[faces]
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    # Corner angles weight the vertex normals.
+    edge_in = np.roll(tri, -1, axis=1) - tri                            # corner k -> k+1
+    edge_out = np.roll(tri, 1, axis=1) - tri                            # corner k -> k-1
+    cos = np.einsum("fki,fki->fk", edge_in, edge_out) / (
+        np.linalg.norm(edge_in, axis=2) * np.linalg.norm(edge_out, axis=2))
+    vertex_normals = np.zeros_like(vertices)
+    np.add.at(vertex_normals, faces.ravel(),
+              (np.arccos(np.clip(cos, -1.0, 1.0))[:, :, None] * normals[:, None, :])
+              .reshape(-1, 3))
+    # The face across the edge opposite each corner: both faces share its sorted key.
+    first, second = np.roll(faces, -1, axis=1).ravel(), np.roll(faces, 1, axis=1).ravel()
+    key = np.minimum(first, second) * vertices.shape[0] + np.maximum(first, second)
+    order = np.argsort(key, kind="stable")
+    across = np.empty(key.size, dtype=np.int64)
+    across[order[0::2]], across[order[1::2]] = order[1::2] // 3, order[0::2] // 3
+    # Region of the nearest point: on a vertex (two weights 0), an edge (one), or inside.
+    zero = weights <= 1e-12
+    corner = np.argmax(weights, axis=1)
+    opposite = np.argmax(zero, axis=1)
+    pseudo = np.where(
+        (zero.sum(axis=1) >= 2)[:, None], vertex_normals[faces[face, corner]],
+        np.where((zero.sum(axis=1) == 1)[:, None],
+                 normals[face] + normals[across[3 * face + opposite]], normals[face]))
+    nearest = np.einsum("mk,mki->mi", weights, tri[face])
+    inside = np.einsum("mi,mi->m", nearest - points, pseudo) > 0
+    return np.where(inside, distance, -distance), face, weights
+
+
 def self_intersecting_faces(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Faces that intersect another, non-adjacent part of the surface.
 
@@ -338,8 +398,8 @@ def check_cage(vertices: np.ndarray, faces: np.ndarray, *,
     if model_vertices is None:
         return report
     model = _as_points(model_vertices, "model_vertices")
-    dist, _, _ = surface_distance(model, vertices, faces)
-    outside = winding_number(model, vertices, faces) <= 0.5
+    signed, _, _ = signed_distance(model, vertices, faces)
+    dist, outside = np.abs(signed), signed <= 0
     if outside.any():
         lo, hi = model[outside].min(axis=0), model[outside].max(axis=0)
         worst = int(np.flatnonzero(outside)[np.argmax(dist[outside])])

@@ -4,7 +4,7 @@ queries agree with closed-form answers on an axis-aligned box."""
 import numpy as np
 import pytest
 
-from cagetrack.cage_check import check_cage, surface_distance, winding_number
+from cagetrack.cage_check import check_cage, signed_distance, surface_distance, winding_number
 from cagetrack.errors import InputError
 
 PATH = "cages/cage.obj"
@@ -186,6 +186,28 @@ def test_winding_number_is_one_inside_zero_outside():
     np.testing.assert_allclose(w, inside.astype(float), atol=1e-9)
     # Reversed orientation negates the winding number.
     np.testing.assert_allclose(winding_number(points, v, f[:, ::-1]), -w, atol=1e-12)
+
+
+def test_signed_distance_matches_box_and_the_winding_number():
+    rng = np.random.default_rng(5)
+    lo, hi = np.array([-1.0, -2.0, 0.0]), np.array([1.0, 2.0, 3.0])
+    v, f = box(lo, hi, k=2)
+    points = rng.uniform(-3, 5, size=(2000, 3))
+    inside = np.all((points > lo) & (points < hi), axis=1)
+    signed, _, _ = signed_distance(points, v, f)
+    np.testing.assert_allclose(np.abs(signed), surface_distance(points, v, f)[0], atol=0)
+    np.testing.assert_array_equal(signed > 0, inside)
+    # Spikes on the box: next to their sharp ridges and tips the nearest point is on an
+    # edge or a vertex, where one face's normal gives the wrong side (27 of these points
+    # here) and the pseudo-normals decide.
+    v, f = box(lo=(-1.0, -1.0, -1.0), hi=(1.0, 1.0, 1.0), k=2)
+    centres = np.flatnonzero((np.abs(v) < 1e-9).sum(axis=1) == 2)
+    v[centres] *= 5.0
+    points = (np.repeat(0.9 * v[centres], 400, axis=0)
+              + rng.normal(scale=0.3, size=(400 * centres.size, 3)))
+    signed, _, weights = signed_distance(points, v, f)
+    assert (weights <= 1e-12).any(axis=1).sum() > 500
+    np.testing.assert_array_equal(signed > 0, winding_number(points, v, f) > 0.5)
 
 
 def test_surface_distance_matches_box():
