@@ -137,6 +137,8 @@ rule prepare_cage:
         run=stage("prepare_cage"),
         vertices=config["cage_vertices"],
         clearance=config["cage_clearance"],
+        motion="--motion" if config["cage_from_motion"] else "--no-motion",
+        reference=config["cage_reference"],
         edge=config["tet_edge_length"],
     threads: 2
     resources:
@@ -149,7 +151,8 @@ rule prepare_cage:
         f"{BENCH}/prepare_cage.tsv"
     shell:
         "{params.run} --capture-json {input} --cage-vertices {params.vertices}"
-        " --clearance {params.clearance} --tet-edge-length {params.edge}"
+        " --clearance {params.clearance} {params.motion} --reference {params.reference}"
+        " --tet-edge-length {params.edge}"
         " --threads {threads} --out-cage {output.cage} --out-tets {output.tets}"
         " --out-report {output.report} 2> {log}"
 
@@ -159,6 +162,7 @@ rule rig:
         capture=rules.check_capture.output,
         cage=rules.prepare_cage.output.cage,
         tets=rules.prepare_cage.output.tets,
+        report=rules.prepare_cage.output.report,
     output:
         f"{OUT}/rig/rig.h5",
     params:
@@ -176,23 +180,34 @@ rule rig:
         f"{BENCH}/rig.tsv"
     shell:
         "OMP_NUM_THREADS={threads} {params.run} --capture-json {input.capture}"
-        " --cage {input.cage} --tets {input.tets} --coordinates {params.coordinates}"
+        " --cage {input.cage} --tets {input.tets} --cage-report {input.report}"
+        " --coordinates {params.coordinates}"
         " --solver {params.solver} --out {output}"
         " 2> {log}"
 
 
 rule plan_fit:
     input:
-        rules.rig.output,
+        rig=rules.rig.output,
+        capture=rules.check_capture.output,
+        # An explicit constraint list is an input: editing it refits.
+        constraints=[config["constraints_file"]] if config["constraints_file"] else [],
     output:
         f"{OUT}/fit/solver.h5",
     params:
         run=stage("plan_fit"),
         fraction=config["constraint_fraction"],
         strategy=config["constraint_strategy"],
+        constraints=lambda wildcards, input: (
+            f"--constraints-file {input.constraints}" if input.constraints else ""
+        ),
         rotations="--rotations" if config["fit_rotations"] else "--no-rotations",
         loss=config["fit_loss"],
+        huber=config["fit_huber_threshold"],
+        iterations=config["fit_iterations"],
+        temporal=config["fit_temporal_weight"],
         weight=config["laplacian_weight"],
+        calibration=config["weight_calibration_frames"],
         seed=config["seed"],
     conda:
         ENV
@@ -201,10 +216,12 @@ rule plan_fit:
     benchmark:
         f"{BENCH}/plan_fit.tsv"
     shell:
-        "OMP_NUM_THREADS=1 {params.run} --rig {input}"
+        "OMP_NUM_THREADS=1 {params.run} --rig {input.rig} --capture-json {input.capture}"
         " --constraint-fraction {params.fraction} --constraint-strategy {params.strategy}"
-        " --laplacian-weight {params.weight} {params.rotations} --loss {params.loss}"
-        " --seed {params.seed} --out {output} 2> {log}"
+        " {params.constraints} --laplacian-weight {params.weight}"
+        " --calibration-frames {params.calibration} {params.rotations} --loss {params.loss}"
+        " --huber-threshold {params.huber} --fit-iterations {params.iterations}"
+        " --temporal-weight {params.temporal} --seed {params.seed} --out {output} 2> {log}"
 
 
 rule fit:

@@ -5,21 +5,25 @@ body has a gap (between the legs, between an arm and the torso) the cage must ha
 too, or the two sides share cage vertices and move together. Recipe:
 
 1. Wrap the model in an offset surface with CGAL's alpha wrap (through MeshLab; closed,
-   2-manifold and free of self-intersections by construction). The ball is small (1 % of
-   the bounding-box diagonal) and the offset half the clearance, so the wrap fills creases
-   and contacts but follows the body into every gap wider than a few centimetres.
+   2-manifold and free of self-intersections by construction). The carving ball is small
+   (radius 1 % of the bounding-box diagonal) and the offset half the clearance, so the
+   wrap fills creases and contacts but follows the body into every gap wider than about
+   the ball's diameter.
 2. Simplify the wrap to the target vertex count with topology-preserving quadric edge
    collapse. Given the capture's frames, each vertex's quadric is weighted by how far its
    neighbourhood is from moving rigidly over the sequence: joints, and places where two
    limbs that move apart pass close by, keep more cage vertices; rigid segments fewer.
-3. Fit: move the cage vertices, by a sequence of small linear programs, the least (in L1)
-   that puts every model vertex inside with the requested clearance, with linearized
-   constraints that keep nearby, non-adjacent parts of the cage apart; a step that still
-   makes the cage cross itself is halved for the vertices involved.
+   A few weighting strengths are tried and the cage whose coordinates best span the
+   frames is kept.
+3. Fit: move the cage vertices, by a sequence of small linear programmes, the least (in
+   L1) that puts every model vertex inside with the requested clearance, with linearized
+   constraints that keep nearby, non-adjacent parts of the cage (vertex-face and
+   edge-edge pairs) apart; a step that still makes the cage cross itself is halved for
+   the vertices involved.
 
-If the fit cannot clear the model, the wrap is redone with a larger ball, which bridges
-the narrowest gaps. The result is validated with :func:`cagetrack.cage_check.check_cage`
-before it is returned.
+If the simplified wrap crosses itself or the fit cannot clear the model, the wrap is
+redone with a larger ball, which bridges the narrowest gaps. The result is validated with
+:func:`cagetrack.cage_check.check_cage` before it is returned.
 """
 
 from __future__ import annotations
@@ -31,8 +35,9 @@ from scipy.optimize import linprog
 from scipy.spatial import cKDTree
 
 from cagetrack.cage_check import (check_cage, closest_weights, self_intersecting_faces,
-                                  surface_distance, winding_number)
+                                  signed_distance)
 from cagetrack.errors import InputError
+from cagetrack.mean_value import mean_value_coordinates
 
 # Alpha-wrap ball sizes tried in turn, fractions of the bounding-box diagonal. The smallest
 # keeps limbs apart (crane's legs are 5 cm, 2.3 %, apart just below the crotch); the larger
@@ -44,20 +49,28 @@ _OFFSET = 0.5
 # Default clearance, fraction of the bounding-box diagonal.
 _CLEARANCE = 0.005
 # Motion weights: RMS rigid-fit residual of the _NEIGHBOURS template vertices nearest to
-# each of about _SAMPLES sample vertices, over at most _FRAMES evenly spaced frames; the
-# quadric weight is (residual / median) ** _EXPONENT (stronger weights over-refine the
-# crotch and starve the limbs).
+# each of about _SAMPLES sample vertices, over at most _FRAMES evenly spaced frames.
 _NEIGHBOURS = 48
 _SAMPLES = 1500
 _FRAMES = 35
-_EXPONENT = 0.5
+# Quadric weights (residual / median) ** exponent, one candidate cage per exponent: the
+# simplification reacts to small weight changes unpredictably, and which strength is best
+# differs from capture to capture, so the candidate whose span(H) (mean value
+# coordinates of about _SCORE_POINTS template vertices) best fits those frames is kept.
+_EXPONENTS = (0.25, 0.5, 0.75, 1.0)
+_SCORE_POINTS = 2000
+# Limb contacts: sample pairs closer than _CONTACT_NEAR of the diagonal in one frame and
+# _CONTACT_APART times farther in another (crane: 0 in its first frame, up to 434 later).
+_CONTACT_SAMPLES = 2500
+_CONTACT_NEAR = 0.02
+_CONTACT_APART = 4.0
 # Fit: aim a little beyond the clearance so it ends in a few passes, not asymptotically.
 _OVERSHOOT = 1.2
 # Per pass each coordinate of a cage vertex moves at most this fraction of its shortest
 # edge: small steps keep the linearization valid and fans from folding over.
 _TRUST = 0.3
-# Per pass, two nearby parts of the cage close at most this fraction of their gap (and
-# never come closer than this fraction of the clearance).
+# Two nearby parts of the cage may approach each other down to this fraction of the
+# clearance, and parts already closer may not approach further: they never touch.
 _GAP_KEEP = 0.5
 # Model vertices closer than the target plus this many clearances are constrained.
 _BAND = 1.0
@@ -86,7 +99,8 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
         Default: 0.5 % of the model's bounding-box diagonal.
     frames : (t, m, 3) float array, keyword-only
         The sequence the cage will animate, in correspondence with ``vertices`` (model
-        units). When given, the cage spends its vertices where the motion is least rigid.
+        units; at most 35 evenly spaced frames are used). When given, the cage spends its
+        vertices where the motion is least rigid.
 
     Returns
     -------
@@ -111,13 +125,19 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
     clearance = _CLEARANCE * diag if clearance is None else float(clearance)
     if not clearance > 0:
         raise ValueError(f"clearance must be positive, got {clearance!r}")
-    weights = None if frames is None else _decimation_weights(vertices, frames, diag)
+    # A rigid sequence has zero non-rigidity everywhere: the tiny floor makes its weights
+    # uniform instead of 0 / 0.
+    residual = None if frames is None else motion_nonrigidity(vertices, frames) + 1e-9 * diag
 
     failures = []
     for alpha in _ALPHAS:
         wrap_v, wrap_f = _wrap(vertices, faces, alpha * diag, _OFFSET * clearance)
-        quality = None if weights is None else weights[cKDTree(vertices).query(wrap_v)[1]]
-        cage_v, cage_f = _decimate(wrap_v, wrap_f, target_vertices, quality)
+        if frames is None:
+            cage_v, cage_f = _decimate(wrap_v, wrap_f, target_vertices, None)
+        else:
+            cage_v, cage_f = _best_weighted_decimation(
+                wrap_v, wrap_f, target_vertices, residual[cKDTree(vertices).query(wrap_v)[1]],
+                vertices, frames)
         try:
             cage_v = _fit_clearance(cage_v, cage_f, vertices, clearance)
             report = check_cage(cage_v, cage_f, model_vertices=vertices)
@@ -133,6 +153,57 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
         return cage_v, cage_f
     raise RuntimeError(f"could not build a valid {target_vertices}-vertex cage with clearance "
                        f"{clearance:.4g} ({'; '.join(failures)})")
+
+
+def build_sequence_cage(template: np.ndarray, faces: np.ndarray, frames: np.ndarray, *,
+                        target_vertices: int = 141, clearance: float | None = None,
+                        motion: bool = True,
+                        reference: str = "auto") -> tuple[np.ndarray, np.ndarray, int | None,
+                                                          dict]:
+    """A cage for a sequence: around the pose whose limbs touch least, weighed by the motion.
+
+    Parameters
+    ----------
+    template : (m, 3) float array
+        Template positions, model units.
+    faces : (f, 3) int array
+        Zero-based triangles of the template (and of every frame).
+    frames : (t, m, 3) float array
+        Frames in correspondence with the template, model units: those of
+        :func:`motion_frames` suffice.
+    target_vertices, clearance : keyword-only
+        As :func:`build_cage`.
+    motion : bool, keyword-only
+        Weigh the simplification by the frames' non-rigidity (:func:`build_cage`'s
+        ``frames``).
+    reference : {"auto", "template"}, keyword-only
+        Pose the cage is built around: the template, or the template or frame with the
+        fewest :func:`limb_contacts` (the template wins ties).
+
+    Returns
+    -------
+    cage_vertices : (n, 3) float64, model units, in the reference pose
+    cage_faces : (k, 3) int64
+    reference_index : int or None
+        Index into ``frames`` of the reference pose; None for the template.
+    contacts : dict
+        ``limb_contacts_template`` and ``limb_contacts_reference`` (empty without auto).
+    """
+    if reference not in ("auto", "template"):
+        raise ValueError(f"reference must be 'auto' or 'template', got {reference!r}")
+    template = np.asarray(template, dtype=np.float64)
+    frames = np.asarray(frames, dtype=np.float64)
+    index, model, contacts = None, template, {}
+    if reference == "auto":
+        counts = limb_contacts(np.concatenate([template[None], frames]))
+        best = int(np.argmin(counts))
+        contacts = {"limb_contacts_template": int(counts[0]),
+                    "limb_contacts_reference": int(counts[best])}
+        if best > 0:
+            index, model = best - 1, frames[best - 1]
+    cage_v, cage_f = build_cage(model, faces, target_vertices=target_vertices,
+                                clearance=clearance, frames=frames if motion else None)
+    return cage_v, cage_f, index, contacts
 
 
 def _checked_inputs(vertices, faces, frames):
@@ -179,8 +250,7 @@ def motion_nonrigidity(vertices: np.ndarray, frames: np.ndarray) -> np.ndarray:
         RMS rigid-fit residual, model units; 0 where the motion is rigid.
     """
     m = vertices.shape[0]
-    picks = np.unique(np.linspace(0, frames.shape[0] - 1, min(frames.shape[0], _FRAMES))
-                      .round().astype(np.int64))
+    picks = motion_frames(frames.shape[0])
     samples = np.arange(0, m, max(1, m // _SAMPLES))
     k = min(_NEIGHBOURS, m)
     _, hood = cKDTree(vertices).query(vertices[samples], k=k)            # (s, k)
@@ -197,11 +267,70 @@ def motion_nonrigidity(vertices: np.ndarray, frames: np.ndarray) -> np.ndarray:
     return residual[nearest]
 
 
-def _decimation_weights(vertices, frames, diag):
-    """Per-vertex quadric weights (m,), 1 at the median non-rigidity (1 everywhere if rigid)."""
-    residual = motion_nonrigidity(vertices, frames)
-    eps = 1e-9 * diag  # a rigid sequence gives 0 / 0: uniform weights
-    return ((residual + eps) / (np.median(residual) + eps)) ** _EXPONENT
+def limb_contacts(frames: np.ndarray) -> np.ndarray:
+    """How many places of the body touch in each frame, though they move apart elsewhere.
+
+    Pairs of about 2500 evenly spread vertices closer than 2 % of the bounding-box
+    diagonal (the median over the frames) in a frame, and more than 8 % apart in another frame of the sequence, are
+    counted: an arm resting on the torso, the legs together. A cage built around a frame
+    without such contacts keeps the limbs apart (a cage around touching limbs must join
+    them, and then moves them together).
+
+    Parameters
+    ----------
+    frames : (t, m, 3) float array
+        Frames in correspondence, model units (e.g. the template and some frames).
+
+    Returns
+    -------
+    (t,) int64: the number of touching pairs in each frame.
+    """
+    frames = np.asarray(frames, dtype=np.float64)
+    points = frames[:, ::max(1, frames.shape[1] // _CONTACT_SAMPLES)]
+    near = _CONTACT_NEAR * float(np.median(np.linalg.norm(np.ptp(frames, axis=1), axis=1)))
+    counts = np.zeros(frames.shape[0], dtype=np.int64)
+    for k, frame in enumerate(points):    # one cKDTree per frame; the pairs are vectorized
+        pairs = cKDTree(frame).query_pairs(near, output_type="ndarray")
+        apart = np.linalg.norm(points[:, pairs[:, 0]] - points[:, pairs[:, 1]], axis=2)
+        counts[k] = int((apart.max(axis=0) > _CONTACT_APART * near).sum())
+    return counts
+
+
+def motion_frames(count: int) -> np.ndarray:
+    """Which frames of a ``count``-frame sequence :func:`build_cage` looks at.
+
+    Returns (p,) int64 indices into the sequence, increasing: at most 35, evenly spaced,
+    first and last included. A caller reading frames from disk needs only these.
+    """
+    return np.unique(np.linspace(0, count - 1, min(count, _FRAMES)).round().astype(np.int64))
+
+
+def _subspace_rms(cage_v, cage_f, points, motion):
+    """RMS distance of the frames from their least-squares fit in span(H), model units.
+
+    ``H`` is the (s, n) mean value coordinates of the template ``points`` (s, 3) in the
+    cage; ``motion`` (t, s, 3) the same points in the frames. Points need not be inside.
+    """
+    q, _ = np.linalg.qr(mean_value_coordinates(points, cage_v, cage_f))
+    stacked = motion.transpose(1, 0, 2).reshape(points.shape[0], -1)
+    return float(np.sqrt(np.mean((stacked - q @ (q.T @ stacked)) ** 2) * 3))
+
+
+def _best_weighted_decimation(wrap_v, wrap_f, target, residual, vertices, frames):
+    """The motion-weighted simplification of the wrap that represents the frames best.
+
+    ``residual`` (w,) is the non-rigidity at each wrap vertex (positive); one candidate
+    per exponent in ``_EXPONENTS``, scored by :func:`_subspace_rms` on evenly spread
+    template vertices and frames. Returns (n, 3) float64 positions, (k, 3) int64 faces.
+    """
+    points = np.arange(0, vertices.shape[0], max(1, vertices.shape[0] // _SCORE_POINTS))
+    motion = frames[motion_frames(frames.shape[0])][:, points]
+    ratio = residual / np.median(residual)
+    candidates = [_decimate(wrap_v, wrap_f, target, ratio ** exponent)
+                  for exponent in _EXPONENTS]
+    scores = [_subspace_rms(cage_v, cage_f, vertices[points], motion)
+              for cage_v, cage_f in candidates]
+    return candidates[int(np.argmin(scores))]
 
 
 def _wrap(vertices, faces, alpha, offset):
@@ -259,21 +388,15 @@ def _shortest_edges(cage_v, cage_f):
 
 
 def _remeasure(model, cage_v, cage_f, state, band):
-    """Refresh, in place, the clearance of the model vertices that may be below ``horizon``.
+    """Refresh, in place, the clearance of the model vertices that may be below ``band``.
 
     ``state`` is (bound, face, weights): per model vertex a lower bound of its signed
     clearance (+ inside; exact where just measured), its nearest cage face and the
-    barycentric weights of the nearest point. A vertex whose bound is positive is still
-    inside (the surface has not moved as far as its distance), so only the others need
-    the winding number.
+    barycentric weights of the nearest point.
     """
     bound, face, weights = state
     check = np.flatnonzero(bound < band)
-    dist, face[check], weights[check] = surface_distance(model[check], cage_v, cage_f)
-    unsure = bound[check] <= 0
-    inside = np.ones(check.size, dtype=bool)
-    inside[unsure] = winding_number(model[check[unsure]], cage_v, cage_f) > 0.5
-    bound[check] = np.where(inside, dist, -dist)
+    bound[check], face[check], weights[check] = signed_distance(model[check], cage_v, cage_f)
 
 
 def _enclosure_rows(n, cage_f, normals, clear, face, weights, target):
@@ -321,8 +444,11 @@ def _edge_edge_contacts(cage_v, cage_f, radius):
     """
     edges = np.unique(np.sort(np.concatenate([cage_f[:, [0, 1]], cage_f[:, [1, 2]],
                                               cage_f[:, [2, 0]]]), axis=1), axis=0)
-    first, second = np.triu_indices(edges.shape[0], k=1)
-    e1, e2 = edges[first], edges[second]
+    # Segments closer than radius have midpoints closer than radius plus both half-lengths.
+    reach = radius + np.linalg.norm(cage_v[edges[:, 0]] - cage_v[edges[:, 1]], axis=1).max()
+    pairs = cKDTree(cage_v[edges].mean(axis=1)).query_pairs(reach, output_type="ndarray")
+    pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]  # a fixed row order for the LP
+    e1, e2 = edges[pairs[:, 0]], edges[pairs[:, 1]]
     apart = ~((e1[:, :, None] == e2[:, None, :]).any(axis=(1, 2)))
     e1, e2 = e1[apart], e2[apart]
     p1, p2 = cage_v[e1[:, 0]], cage_v[e2[:, 0]]
@@ -355,9 +481,8 @@ def _separation_rows(cage_v, cage_f, radius, floor):
     The contacts are vertex-face and edge-edge pairs closer than ``radius`` (together they
     are every way two triangles can come to cross). Moving the corners by d changes the
     gap, the length of the offset between the two nearest points, by
-    u . sum_i coef_i d_i with u the unit offset. The gap may shrink to ``_GAP_KEEP`` of
-    itself, and not below ``_GAP_KEEP * floor``. Returns sparse (p, 3n) A and (p,) b of
-    ``A d >= b``.
+    u . sum_i coef_i d_i with u the unit offset. After the step the gap must be at least
+    ``min(gap, _GAP_KEEP * floor)``. Returns sparse (p, 3n) A and (p,) b of ``A d >= b``.
     """
     n = cage_v.shape[0]
     corners, coefs, offset = (np.concatenate(parts) for parts in zip(
@@ -368,7 +493,7 @@ def _separation_rows(cage_v, cage_f, radius, floor):
     cols = 3 * corners[:, :, None] + np.arange(3)
     matrix = sp.csr_matrix((values.ravel(), (np.repeat(np.arange(gap.size), 12),
                                              cols.ravel())), shape=(gap.size, 3 * n))
-    return matrix, _GAP_KEEP * np.minimum(gap, floor) - gap
+    return matrix, np.minimum(gap, _GAP_KEEP * floor) - gap
 
 
 def _lp_step(cage_v, cage_f, clear, face, weights, trust, target, clearance):

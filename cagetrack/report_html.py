@@ -256,13 +256,37 @@ def _settings_rows(s: dict, capture: dict) -> list[tuple]:
         ("units", s["units"]),
         ("template", f"{s['model_vertices']} vertices, {s['model_faces']} triangles"),
         ("cage", f"{s['cage_vertices']} vertices, {cage.get('source', '?')}, "
-                 f"genus {cage.get('genus', '?')}"),
+                 f"genus {cage.get('genus', '?')}"
+                 + (f", built around frame {cage['reference_frame']}"
+                    if cage.get("reference_frame") is not None else "")),
         ("coordinates", s["coordinates"]),
-        ("constraints", f"{100 * s['constraint_fraction']:.3g}% of the vertices, seed {s['seed']}"),
-        ("Laplacian weight", f"{s['laplacian_weight']:g} (scale-free; "
-                             f"{s['laplacian_weight_effective']:.4g} effective)"
-         if s.get("laplacian_weight_effective") is not None else f"{s['laplacian_weight']:g}"),
+        ("constraints", f"{100 * s['constraint_fraction']:.3g}% of the vertices, "
+                        f"{s.get('constraint_strategy', 'random')}, seed {s['seed']}"),
+        ("Laplacian weight", _weight_text(s)),
+        ("fit", _fit_text(s.get("fit_options", {}))),
     ]
+
+
+def _weight_text(s: dict) -> str:
+    chosen = " chosen by leave-one-out" if s.get("weight_choice") == "loo" else ""
+    effective = s.get("laplacian_weight_effective")
+    return (f"{s['laplacian_weight']:g}{chosen} (scale-free"
+            + (f"; {effective:.4g} effective)" if effective is not None else ")"))
+
+
+def _fit_text(options: dict) -> str:
+    if not options:
+        return "least squares"
+    parts = ["rotation-aware" if options.get("rotations") else "fixed differential coordinates"]
+    loss = options.get("loss", "l2")
+    parts.append(f"huber loss at {options.get('huber_threshold', 4.0):g} sigma"
+                 if loss == "huber" else "least squares")
+    if options.get("rotations") or loss == "huber":
+        passes = options.get("iterations", 1)
+        parts.append(f"{passes} refinement pass{'es' if passes > 1 else ''}")
+    if options.get("temporal_weight"):
+        parts.append(f"temporal weight {options['temporal_weight']:g}")
+    return ", ".join(parts)
 
 
 def _summary_rows(s: dict) -> list[tuple]:

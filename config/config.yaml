@@ -2,15 +2,22 @@
 # Documented in schemas/config.schema.yaml.
 capture: synthetic          # "synthetic" (the embedded default) or a capture folder
 cage_vertices: 141          # target size of a generated cage (the paper's 141)
-cage_clearance: 0.01        # least template-to-cage distance, fraction of the diagonal
+cage_clearance: 0.005       # least template-to-cage distance, fraction of the diagonal
+cage_from_motion: true      # spend the cage's vertices where the motion is least rigid
+cage_reference: auto        # build the cage around: template, or auto (the frame whose limbs touch least)
 tet_edge_length: 0.02       # tet edge length, fraction of the cage's diagonal
 coordinates: harmonic       # generalized barycentric coordinates: harmonic, mean_value
 solver: cholespy            # sparse factorization of the harmonic solve
 constraint_fraction: 0.05   # share of template vertices constrained (the paper's Fig. 7)
 constraint_strategy: even   # random (the paper) or even coverage of the surface
-laplacian_weight: 0.1       # scale-free weight of the cage Laplacian term of eq. 3
+laplacian_weight: auto      # scale-free weight of the cage Laplacian term of eq. 3, or auto
+weight_calibration_frames: 8  # frames (evenly spaced) the automatic weight is chosen on
 fit_rotations: true         # rotate each cage vertex's differential coordinate per frame
 fit_loss: l2                # l2 (the paper) or huber (robust to outlier constraints)
+fit_huber_threshold: 4.0    # huber: residuals beyond this many robust sigmas are down-weighted
+fit_iterations: 1           # refinement passes per frame (rotations, huber reweighting)
+fit_temporal_weight: 0.0    # smoothing of the cage trajectories over time (0 = off)
+constraints_file: null      # explicit constrained vertex indices (overrides the two above)
 seed: 0                     # seed of the random constraint choice
 frames_per_job: 25          # frames per fit / regenerate / score job
 overlay_frames: 3           # frames (evenly spaced) drawn as overlays in the overlay cameras

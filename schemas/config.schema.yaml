@@ -16,7 +16,15 @@ properties:
     description: Least distance between template and generated cage, as a fraction of the template's bounding-box diagonal.
     type: number
     exclusiveMinimum: 0
-    default: 0.01
+    default: 0.005
+  cage_from_motion:
+    description: "Build the cage knowing the capture's motion: up to 35 evenly spaced frames are read, and the simplification keeps more cage vertices where the motion is least rigid (joints, limbs passing close by). false: from the template alone."
+    type: boolean
+    default: true
+  cage_reference:
+    description: "The pose a generated cage is built and rigged around: template, or auto: the template or the frame (of up to 35 evenly spaced ones) with the fewest limb contacts (places closer than 2% of the diagonal that are 8% apart in another frame), since a cage around touching limbs must join them. A capture's own cage is always rigged around the template."
+    enum: [auto, template]
+    default: auto
   tet_edge_length:
     description: Target tet edge length as a fraction of the cage's bounding-box diagonal (smaller is finer and slower).
     type: number
@@ -50,10 +58,36 @@ properties:
     enum: [l2, huber]
     default: l2
   laplacian_weight:
-    description: Scale-free weight of the cage Laplacian smoothness term (0 = none).
+    description: "Scale-free weight of the cage Laplacian smoothness term (0 = none), or auto: the candidate (quarter decades from 0.001 to 10) with the smallest leave-one-out error of the constraints on weight_calibration_frames frames."
+    oneOf:
+      - type: number
+        minimum: 0
+      - const: auto
+    default: auto
+  weight_calibration_frames:
+    description: Number of frames, evenly spaced over the sequence, on which laplacian_weight auto is chosen.
+    type: integer
+    minimum: 1
+    default: 8
+  fit_huber_threshold:
+    description: "With fit_loss huber: constraint residuals longer than this many robust standard deviations (the frame's median residual length / 1.538, a Gaussian's sigma) get a bounded pull."
+    type: number
+    exclusiveMinimum: 0
+    default: 4.0
+  fit_iterations:
+    description: Refinement passes per frame of the rotation-aware coordinates and the huber reweighting (each pass is one more solve with the same factorization).
+    type: integer
+    minimum: 1
+    default: 1
+  fit_temporal_weight:
+    description: "Weight of the smoothing of every cage vertex's trajectory over time, (I + w T)^-1 on the per-frame fits with T the path Laplacian (a penalty on frame-to-frame velocity) (0 = off; frame jobs read enough neighbouring frames that chunked results match the whole sequence)."
     type: number
     minimum: 0
-    default: 0.1
+    default: 0.0
+  constraints_file:
+    description: "A text file of zero-based template vertex indices to constrain (whitespace or comma separated); overrides constraint_fraction and constraint_strategy. null: chosen by the strategy."
+    type: [string, "null"]
+    default: null
   seed:
     description: Seed of the random constraint choice.
     type: integer

@@ -31,11 +31,14 @@ properties:
   model_vertices: {type: integer, minimum: 1, description: Template vertices m.}
   model_faces: {type: integer, minimum: 1, description: Template triangles.}
   cage_vertices: {type: integer, minimum: 4, description: Cage vertices n.}
-  cage: {type: object, description: "How the cage was obtained (source, genus)."}
+  cage: {type: object, description: "How the cage was obtained: source, genus, reference_frame (the frame it was built and rigged around; null: the template)."}
   coordinates: {type: string, description: "Generalized barycentric coordinates of the rig (harmonic, mean_value)."}
   constraint_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, description: Share of template vertices constrained.}
   laplacian_weight: {type: number, minimum: 0, description: Scale-free weight of the cage Laplacian term.}
   laplacian_weight_effective: {type: [number, "null"], minimum: 0, description: "The weight actually used, laplacian_weight times ||H_S||^2 / ||L||^2."}
+  weight_choice: {enum: [fixed, loo], description: "How laplacian_weight was set: fixed by the configuration, or loo (chosen by leave-one-out on calibration frames)."}
+  constraint_strategy: {enum: [random, even, explicit], description: How the constrained vertices were chosen.}
+  fit_options: {type: object, description: "The fit's options: rotations, loss, huber_threshold, iterations, temporal_weight."}
   seed: {type: integer, description: Seed of the constraint choice.}
   rms_error: {type: number, minimum: 0, description: "RMS vertex error over all vertices and frames, scene units."}
   max_error: {type: number, minimum: 0, description: "Largest vertex error over all frames, scene units."}

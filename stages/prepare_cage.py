@@ -1,10 +1,17 @@
-"""Prepare the cage: take the capture's or build one, validate it, tetrahedralize it."""
+"""Prepare the cage: take the capture's or build one, validate it, tetrahedralize it.
+
+A generated cage is built around the reference pose: the template, or with
+``--reference auto`` the frame whose limbs touch least (``reference_frame`` in the
+report; the rig stage computes the coordinates in that pose).
+"""
 
 import argparse
 from pathlib import Path
 
+import numpy as np
+
 from cagetrack import tetstore
-from cagetrack.cage_build import build_cage
+from cagetrack.cage_build import build_sequence_cage, motion_frames
 from cagetrack.cage_check import check_cage
 from cagetrack.capture import load_capture
 from cagetrack.cli import log, read_json, run, write_json
@@ -18,18 +25,27 @@ def main(args):
     capture = load_capture(info["root"])
     template, template_faces = read_mesh(capture.template_path)
     clearance = args.clearance * bbox_diagonal(template)
+    reference, model, extra = None, template, {}
     if capture.cage_path is not None:
         cage, cage_faces = read_mesh(capture.cage_path)
         source = str(capture.cage_path)
         log.info("using the capture's cage %s", source)
     else:
-        log.info("building a cage of about %d vertices around %d template vertices",
-                 args.cage_vertices, template.shape[0])
-        cage, cage_faces = build_cage(template, template_faces,
-                                      target_vertices=args.cage_vertices,
-                                      clearance=clearance)
-        source = "generated"
-    report = check_cage(cage, cage_faces, model_vertices=template,
+        picks = [capture.frames[i] for i in motion_frames(len(capture.frames))]
+        log.info("reading %d frames for the cage", len(picks))
+        frames = np.stack([capture.read_frame(f, expect_vertices=template.shape[0])
+                           for f in picks])
+        log.info("building a cage of about %d vertices", args.cage_vertices)
+        cage, cage_faces, index, extra = build_sequence_cage(
+            template, template_faces, frames, target_vertices=args.cage_vertices,
+            clearance=clearance, motion=args.motion, reference=args.reference)
+        if index is not None:
+            reference, model = picks[index], frames[index]
+            log.info("built around frame %d: %d limb contacts, the template has %d",
+                     reference, extra["limb_contacts_reference"],
+                     extra["limb_contacts_template"])
+        source = f"generated, weighed by {len(frames)} frames" if args.motion else "generated"
+    report = check_cage(cage, cage_faces, model_vertices=model,
                         path=capture.cage_path or args.out_cage)
     log.info("cage: %d vertices; tetrahedralizing (edge length %.3g of the diagonal)",
              cage.shape[0], args.tet_edge_length)
@@ -38,8 +54,8 @@ def main(args):
     log.info("tet mesh: %d vertices, %d tets", mesh.vertices.shape[0], mesh.tets.shape[0])
     write_mesh(args.out_cage, cage, cage_faces)
     tetstore.write_tetmesh(args.out_tets, mesh, {"edge_length": args.tet_edge_length})
-    write_json(args.out_report, {"source": source, **report,
-                                 "tet_vertices": int(mesh.vertices.shape[0]),
+    write_json(args.out_report, {"source": source, "reference_frame": reference, **extra,
+                                 **report, "tet_vertices": int(mesh.vertices.shape[0]),
                                  "tets": int(mesh.tets.shape[0]),
                                  "max_boundary_snap": mesh.max_snap})
 
@@ -47,8 +63,14 @@ def main(args):
 parser = argparse.ArgumentParser(prog="prepare_cage", description=__doc__)
 parser.add_argument("--capture-json", required=True, type=Path)
 parser.add_argument("--cage-vertices", type=int, default=141)
-parser.add_argument("--clearance", type=float, default=0.01,
+parser.add_argument("--clearance", type=float, default=0.005,
                     help="least distance between template and cage, fraction of the diagonal")
+parser.add_argument("--motion", action=argparse.BooleanOptionalAction, default=True,
+                    help="spend the generated cage's vertices where the frames move least "
+                         "rigidly (reads up to 35 frames)")
+parser.add_argument("--reference", choices=("auto", "template"), default="auto",
+                    help="pose the generated cage is built and rigged around: the template, "
+                         "or (auto) the frame with the fewest limb contacts")
 parser.add_argument("--tet-edge-length", type=float, default=0.02,
                     help="tet edge length, fraction of the cage's diagonal")
 parser.add_argument("--threads", type=int, default=1)

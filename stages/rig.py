@@ -13,8 +13,13 @@ from cagetrack.tetstore import read_tetmesh
 def main(args):
     capture = load_capture(read_json(args.capture_json)["root"])
     template, template_faces = read_mesh(capture.template_path)
+    reference = read_json(args.cage_report).get("reference_frame")
+    if reference is not None:
+        # The cage was built around this frame: it is the pose the coordinates live in.
+        template = capture.read_frame(reference, expect_vertices=template.shape[0])
+        log.info("rigging in the pose of frame %d (prepare_cage's reference)", reference)
     cage, cage_faces = read_mesh(args.cage)
-    params = {"cage": str(args.cage)}
+    params = {"cage": str(args.cage), "reference_frame": reference}
     if args.coordinates == "harmonic":
         mesh = read_tetmesh(args.tets)
         log.info("solving %d harmonic functions on %d tet vertices", cage.shape[0],
@@ -35,6 +40,8 @@ parser = argparse.ArgumentParser(prog="rig", description=__doc__)
 parser.add_argument("--capture-json", required=True, type=Path)
 parser.add_argument("--cage", required=True, type=Path)
 parser.add_argument("--tets", required=True, type=Path)
+parser.add_argument("--cage-report", required=True, type=Path,
+                    help="cage.json of prepare_cage (names the reference frame)")
 parser.add_argument("--coordinates", default="harmonic", choices=COORDINATES)
 parser.add_argument("--solver", default="cholespy", choices=["superlu", "cholespy"],
                     help="sparse factorization for harmonic coordinates")

@@ -7,7 +7,7 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from cagetrack.cage_build import build_cage, motion_nonrigidity
+from cagetrack.cage_build import build_cage, limb_contacts, motion_frames, motion_nonrigidity
 from cagetrack.cage_check import check_cage, surface_distance, winding_number
 from cagetrack.synth import bend, capsule
 
@@ -67,11 +67,17 @@ def test_cage_follows_the_surface(peanut, cage):
     assert dist.max() < 0.05 * np.linalg.norm(np.ptp(v, axis=0))
 
 
-def test_build_is_deterministic_and_independent_of_earlier_builds(peanut, cage):
+@pytest.fixture(scope="module")
+def bent_cage(peanut):
+    """Cage of the peanut given a sequence that bends it at the waist."""
     v, f = peanut
-    # A weighted build in between: MeshLab remembers filter options between calls, so a
-    # build that left "quality weighting" on must not change the next unweighted one.
-    build_cage(v, f, target_vertices=60, frames=bend(v, np.linspace(0.0, 0.8, 4)))
+    return build_cage(v, f, target_vertices=60, frames=bend(v, np.linspace(0.0, 0.8, 4)))
+
+
+def test_build_is_deterministic_and_independent_of_earlier_builds(peanut, cage, bent_cage):
+    # The weighted build ran in between (bent_cage): MeshLab remembers filter options
+    # between calls, so one that left "quality weighting" on must not change this one.
+    v, f = peanut
     again = build_cage(v, f, target_vertices=60)
     np.testing.assert_array_equal(again[0], cage[0])
     np.testing.assert_array_equal(again[1], cage[1])
@@ -116,10 +122,9 @@ def test_nonrigidity_is_zero_for_rigid_motion_and_peaks_at_the_joint():
     assert joint.min() > 3.0 * ends.max()
 
 
-def test_frames_keep_the_cage_valid(peanut):
-    v, f = peanut
-    cage_v, cage_f = build_cage(v, f, target_vertices=60,
-                                frames=bend(v, np.linspace(0.0, 0.8, 4)))
+def test_frames_keep_the_cage_valid(peanut, bent_cage):
+    v, _ = peanut
+    cage_v, cage_f = bent_cage
     report = check_cage(cage_v, cage_f, model_vertices=v)
     assert abs(report["vertices"] - 60) <= 6 and report["genus"] == 0
 
@@ -141,3 +146,21 @@ def test_bad_arguments():
         build_cage(v, f, frames=np.zeros((2, 9, 3)))
     with pytest.raises(ValueError, match=r"frames have NaN or infinite coordinates"):
         build_cage(v, f, frames=np.full((2, 10, 3), np.nan))
+
+
+def test_limb_contacts_count_folds_not_neighbours():
+    v, _ = capsule()
+    # Straight, gently bent, folded back on itself (the two halves 30 degrees apart).
+    seq = bend(v, np.radians([0.0, 40.0, 150.0]))
+    counts = limb_contacts(seq)
+    assert counts[0] == 0 and counts[1] == 0 and counts[2] > 50
+    # Counted against the whole sequence: without the folded frame nothing ever touches.
+    np.testing.assert_array_equal(limb_contacts(seq[:2]), [0, 0])
+    np.testing.assert_array_equal(limb_contacts(seq[::-1]), counts[::-1])
+
+
+def test_motion_frames_are_evenly_spaced_and_bounded():
+    np.testing.assert_array_equal(motion_frames(5), np.arange(5))
+    picks = motion_frames(175)
+    assert picks.size == 35 and picks[0] == 0 and picks[-1] == 174
+    assert np.ptp(np.diff(picks)) <= 1

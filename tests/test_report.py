@@ -220,3 +220,19 @@ def test_report_names_an_unreadable_overlay(tmp_path):
     with pytest.raises(InputError, match="cam1_frame0000_overlap.png: cannot read overlay"):
         render_figures(frame_rows(), camera_rows(), units="m", camera_names=CAMERAS,
                        worst=[], grid=grid)
+
+
+def test_report_states_the_fit_settings_used():
+    s = make_summary(fit={"constraint_fraction": 0.05, "laplacian_weight": 0.0316, "seed": 3,
+                          "weight_effective": 0.001, "weight_choice": "loo",
+                          "strategy": "even",
+                          "options": {"rotations": True, "loss": "huber",
+                                      "huber_threshold": 4.0, "iterations": 2,
+                                      "temporal_weight": 0.5}})
+    assert (s["weight_choice"], s["constraint_strategy"]) == ("loo", "even")
+    page = render_report(s, CAPTURE, frame_rows(), render_figures(
+        frame_rows(), camera_rows(), units="m", camera_names=CAMERAS, worst=[], grid={}))
+    assert "5% of the vertices, even, seed 3" in page
+    assert "0.0316 chosen by leave-one-out (scale-free; 0.001 effective)" in page
+    assert ("rotation-aware, huber loss at 4 sigma, 2 refinement passes, temporal weight 0.5"
+            in page)

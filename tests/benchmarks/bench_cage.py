@@ -2,16 +2,16 @@
 
     python tests/benchmarks/bench_cage.py                           # crane 0, 25, 95, 135 + figure
     python tests/benchmarks/bench_cage.py --harmonic                # + harmonic coordinates
-    python tests/benchmarks/bench_cage.py --previous 8db8743        # + the recipe of a git revision
+    python tests/benchmarks/bench_cage.py --previous 8db8743        # + recipe of a revision
     python tests/benchmarks/bench_cage.py --templates 0,35 --methods motion
 
 Methods: ``static`` is ``build_cage`` on the template alone; ``motion`` passes the whole
 sequence (``frames=``), so the cage spends its vertices where the motion is least rigid;
 ``previous`` is ``build_cage`` as of the git revision given with ``--previous`` (loaded
-with ``git show``), with that revision's default clearance. Templates are crane frames
-(``crane/N``: frame N is the template, the whole sequence is the motion) and a synthetic
-figure (``figure``: capsule limbs 4 and 6 cm from the torso and each other, arms and
-legs swinging; made with MeshLab's implicit surface).
+with ``git show``). Each method uses its own default clearance unless ``--clearance``.
+Templates are crane frames (``crane/N``: frame N is the template, the whole sequence is
+the motion) and a synthetic figure (``figure``: capsule limbs, the legs 6 cm apart, the
+arms 4 cm off the torso, swinging; made with MeshLab's implicit surface).
 
 Columns: cage vertices, genus, components, least model-to-cage distance (% of the
 template's bounding-box diagonal), cage volume over model volume, build seconds (one run,
@@ -34,89 +34,18 @@ import time
 from pathlib import Path
 
 import numpy as np
+from benchcases import load_case, subspace_error
 from benchtable import table
 
 REPO = Path(__file__).resolve().parents[2]
-CRANE = REPO.parent / "shared" / "data" / "crane" / "meshes"
-
-
-def crane_sequence(cache: Path) -> tuple[np.ndarray, np.ndarray]:
-    """All crane frames (175, 10002, 3) float64, cached as .npy, and the faces."""
-    from cagetrack.meshio import read_mesh
-
-    paths = sorted(CRANE.glob("mesh_*.obj"))
-    _, faces = read_mesh(paths[0])
-    if not cache.exists():
-        np.save(cache, np.stack([read_mesh(p)[0] for p in paths]))
-    return np.load(cache), faces
-
-
-def _capsule_sdf(a, b, radius: float) -> str:
-    """muparser expression of the signed distance to the capsule from a to b (y up)."""
-    (ax, ay, az), (bx, by, bz) = a, b
-    dx, dy, dz = bx - ax, by - ay, bz - az
-    t = (f"max(0, min(1, ((x-({ax}))*({dx}) + (y-({ay}))*({dy}) + (z-({az}))*({dz}))"
-         f" / {dx * dx + dy * dy + dz * dz}))")
-    return (f"(sqrt((x-({ax})-{t}*({dx}))^2 + (y-({ay})-{t}*({dy}))^2"
-            f" + (z-({az})-{t}*({dz}))^2) - {radius})")
-
-
-def synthetic_figure(frames: int = 24) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A capsule figure (legs 6 cm apart, arms 4 cm off the torso) and a swinging motion.
-
-    Returns the template (m, 3), faces (f, 3) and frames (frames, m, 3), metres, y up.
-    Arms and legs swing about the shoulders and hips in opposite phase; each limb's
-    rotation is blended in over 15 cm at its joint, so the joints stretch and fold.
-    """
-    import pymeshlab
-
-    parts = [((0, 0.95, 0), (0, 1.35, 0), 0.15), ((0, 1.6, 0), (0, 1.6, 0), 0.1),
-             ((0, 1.35, 0), (0, 1.6, 0), 0.05)]
-    parts += [((s * 0.1, 0.1, 0), (s * 0.1, 0.95, 0), 0.07) for s in (-1, 1)]
-    parts += [((s * 0.24, 1.38, 0), (s * 0.25, 0.8, 0), 0.05) for s in (-1, 1)]
-    parts += [((0, 1.3, 0), (s * 0.24, 1.38, 0), 0.06) for s in (-1, 1)]     # shoulders
-    expr = _capsule_sdf(*parts[0])
-    for part in parts[1:]:
-        expr = f"min({expr}, {_capsule_sdf(*part)})"
-    ms = pymeshlab.MeshSet()
-    ms.create_implicit_surface(voxelsize=0.015, minx=-0.4, maxx=0.4, miny=-0.05, maxy=1.8,
-                               minz=-0.25, maxz=0.25, expr=expr)
-    ms.meshing_merge_close_vertices()
-    ms.meshing_remove_null_faces()
-    mesh = ms.current_mesh()
-    v = np.asarray(mesh.vertex_matrix(), dtype=np.float64)
-    f = np.asarray(mesh.face_matrix(), dtype=np.int64)
-
-    def smooth(s):
-        s = np.clip(s, 0.0, 1.0)
-        return s * s * (3 - 2 * s)
-
-    side = np.sign(v[:, 0])
-    leg = smooth((0.95 - v[:, 1]) / 0.15)
-    arm = smooth((1.38 - v[:, 1]) / 0.15) * smooth((np.abs(v[:, 0]) - 0.15) / 0.04)
-    phase = np.sin(2 * np.pi * np.arange(frames) / frames)[:, None]
-    out = np.repeat(v[None], frames, axis=0)
-    for weight, pivot, amplitude in ((leg, 0.95, 0.6), (arm, 1.38, -0.8)):
-        angle = amplitude * phase * side * weight                # (frames, m)
-        y, z = out[..., 1] - pivot, out[..., 2]
-        out[..., 1] = pivot + np.cos(angle) * y - np.sin(angle) * z
-        out[..., 2] = np.sin(angle) * y + np.cos(angle) * z
-    return v, f, out
-
-
-def load_case(template: str, cache: Path):
-    """(template vertices, faces, frames) for ``crane/N`` or ``figure``."""
-    if template == "figure":
-        return synthetic_figure()
-    seq, faces = crane_sequence(cache)
-    return seq[int(template.split("/")[1])], faces, seq
 
 
 def previous_build_cage(revision: str):
     """``build_cage`` of a git revision, imported from ``git show`` output."""
     import importlib.util
 
-    source = subprocess.run(["git", "-C", str(REPO), "show", f"{revision}:cagetrack/cage_build.py"],
+    source = subprocess.run(["git", "-C", str(REPO), "show",
+                             f"{revision}:cagetrack/cage_build.py"],
                             capture_output=True, text=True, check=True).stdout
     path = Path(tempfile.mkdtemp()) / f"cage_build_{revision}.py"
     path.write_text(source)
@@ -124,16 +53,6 @@ def previous_build_cage(revision: str):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module.build_cage
-
-
-def subspace_error(weights: np.ndarray, seq: np.ndarray, diag: float) -> tuple[float, float]:
-    """RMS (% of diag) and max (cm) of the least-squares projection of all frames onto span(H)."""
-    q, _ = np.linalg.qr(weights)
-    m = weights.shape[0]
-    stacked = seq.transpose(1, 0, 2).reshape(m, -1)
-    residual = (stacked - q @ (q.T @ stacked)).reshape(m, seq.shape[0], 3)
-    dist = np.linalg.norm(residual, axis=2)
-    return 100 * np.sqrt(np.mean(dist ** 2)) / diag, 100 * dist.max()
 
 
 def run_one(spec: dict) -> dict:
@@ -151,6 +70,8 @@ def run_one(spec: dict) -> dict:
     else:
         build = build_cage
         kwargs = {"frames": seq} if spec["method"] == "motion" else {}
+    if spec["clearance"] is not None:
+        kwargs["clearance"] = spec["clearance"] * diag
     start = time.perf_counter()
     cv, cf = build(template, faces, target_vertices=spec["cage_vertices"], **kwargs)
     out = {"build_s": time.perf_counter() - start}
@@ -194,6 +115,8 @@ def main():
                         help="also harmonic coordinates for --harmonic-methods")
     parser.add_argument("--harmonic-methods", default="motion")
     parser.add_argument("--cage-vertices", type=int, default=141)
+    parser.add_argument("--clearance", type=float,
+                        help="fraction of the diagonal (default: each method's own)")
     parser.add_argument("--edge-length", type=float, default=0.02)
     parser.add_argument("--solver", default="cholespy")
     parser.add_argument("--threads", type=int, default=2)
@@ -204,7 +127,8 @@ def main():
     if args.one:
         print(json.dumps(run_one(json.loads(args.one))))
         return
-    methods = ([f"previous@{args.previous}"] if args.previous else []) + args.methods.split(",")
+    methods = ([f"previous@{args.previous}"] if args.previous else [])
+    methods += [m for m in args.methods.split(",") if m]
     templates = [f"crane/{t}" for t in args.templates.split(",") if t]
     templates += [] if args.no_figure else ["figure"]
     rows = []
@@ -212,7 +136,8 @@ def main():
         for method in methods:
             name, _, revision = method.partition("@")
             spec = {"template": template, "method": name, "revision": revision,
-                    "cage_vertices": args.cage_vertices, "edge_length": args.edge_length,
+                    "cage_vertices": args.cage_vertices, "clearance": args.clearance,
+                    "edge_length": args.edge_length,
                     "solver": args.solver, "threads": args.threads, "cache": str(args.cache),
                     "harmonic": args.harmonic and name in args.harmonic_methods.split(",")}
             rows.append({"method": method, "template": template, **in_subprocess(spec)})

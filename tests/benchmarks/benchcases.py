@@ -1,0 +1,100 @@
+"""Cases the benchmarks share: the crane sequence, a synthetic capsule figure, and the
+cage quality figure (the subspace optimum)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+CRANE = Path(__file__).resolve().parents[3] / "shared" / "data" / "crane" / "meshes"
+
+
+def crane_sequence(cache: Path) -> tuple[np.ndarray, np.ndarray]:
+    """All crane frames (175, 10002, 3) float64, cached as .npy, and the faces."""
+    from cagetrack.meshio import read_mesh
+
+    paths = sorted(CRANE.glob("mesh_*.obj"))
+    _, faces = read_mesh(paths[0])
+    if not cache.exists():
+        np.save(cache, np.stack([read_mesh(p)[0] for p in paths]))
+    return np.load(cache), faces
+
+
+def _capsule_sdf(a, b, radius: float) -> str:
+    """muparser expression of the signed distance to the capsule from a to b (y up)."""
+    (ax, ay, az), (bx, by, bz) = a, b
+    dx, dy, dz = bx - ax, by - ay, bz - az
+    t = (f"max(0, min(1, ((x-({ax}))*({dx}) + (y-({ay}))*({dy}) + (z-({az}))*({dz}))"
+         f" / {dx * dx + dy * dy + dz * dz}))")
+    return (f"(sqrt((x-({ax})-{t}*({dx}))^2 + (y-({ay})-{t}*({dy}))^2"
+            f" + (z-({az})-{t}*({dz}))^2) - {radius})")
+
+
+def synthetic_figure(frames: int = 24) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A capsule figure (legs 6 cm apart, arms 4 cm off the torso) and a swinging motion.
+
+    Returns the template (m, 3), faces (f, 3) and frames (frames, m, 3), metres, y up.
+    Arms and legs swing about the shoulders and hips in opposite phase; each limb's
+    rotation is blended in over 15 cm at its joint, so the joints stretch and fold.
+    """
+    import pymeshlab
+
+    parts = [((0, 0.95, 0), (0, 1.35, 0), 0.15), ((0, 1.6, 0), (0, 1.6, 0), 0.1),
+             ((0, 1.35, 0), (0, 1.6, 0), 0.05)]
+    parts += [((s * 0.1, 0.1, 0), (s * 0.1, 0.95, 0), 0.07) for s in (-1, 1)]
+    parts += [((s * 0.24, 1.38, 0), (s * 0.25, 0.8, 0), 0.05) for s in (-1, 1)]
+    parts += [((0, 1.3, 0), (s * 0.24, 1.38, 0), 0.06) for s in (-1, 1)]     # shoulders
+    expr = _capsule_sdf(*parts[0])
+    for part in parts[1:]:
+        expr = f"min({expr}, {_capsule_sdf(*part)})"
+    ms = pymeshlab.MeshSet()
+    ms.create_implicit_surface(voxelsize=0.015, minx=-0.4, maxx=0.4, miny=-0.05, maxy=1.8,
+                               minz=-0.25, maxz=0.25, expr=expr)
+    ms.meshing_merge_close_vertices()
+    ms.meshing_remove_null_faces()
+    mesh = ms.current_mesh()
+    v = np.asarray(mesh.vertex_matrix(), dtype=np.float64)
+    f = np.asarray(mesh.face_matrix(), dtype=np.int64)
+
+    def smooth(s):
+        s = np.clip(s, 0.0, 1.0)
+        return s * s * (3 - 2 * s)
+
+    side = np.sign(v[:, 0])
+    leg = smooth((0.95 - v[:, 1]) / 0.15)
+    arm = smooth((1.38 - v[:, 1]) / 0.15) * smooth((np.abs(v[:, 0]) - 0.15) / 0.04)
+    phase = np.sin(2 * np.pi * np.arange(frames) / frames)[:, None]
+    out = np.repeat(v[None], frames, axis=0)
+    for weight, pivot, amplitude in ((leg, 0.95, 0.6), (arm, 1.38, -0.8)):
+        angle = amplitude * phase * side * weight                # (frames, m)
+        y, z = out[..., 1] - pivot, out[..., 2]
+        out[..., 1] = pivot + np.cos(angle) * y - np.sin(angle) * z
+        out[..., 2] = np.sin(angle) * y + np.cos(angle) * z
+    return v, f, out
+
+
+def load_case(template: str, cache: Path):
+    """(template vertices, faces, frames) for ``crane/N`` or ``figure``."""
+    if template == "figure":
+        return synthetic_figure()
+    seq, faces = crane_sequence(cache)
+    return seq[int(template.split("/")[1])], faces, seq
+
+
+def subspace_error(weights: np.ndarray, seq: np.ndarray, diag: float) -> tuple[float, float]:
+    """RMS (% of diag) and max (cm) of the least-squares projection of all frames onto span(H)."""
+    q, _ = np.linalg.qr(weights)
+    m = weights.shape[0]
+    stacked = seq.transpose(1, 0, 2).reshape(m, -1)
+    residual = (stacked - q @ (q.T @ stacked)).reshape(m, seq.shape[0], 3)
+    dist = np.linalg.norm(residual, axis=2)
+    return 100 * np.sqrt(np.mean(dist ** 2)) / diag, 100 * dist.max()
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident memory, MB: VmHWM belongs to the address space, so
+    unlike ru_maxrss it does not carry over the forking parent's size across exec."""
+    with open("/proc/self/status", encoding="ascii") as fh:
+        kb = next(int(line.split()[1]) for line in fh if line.startswith("VmHWM:"))
+    return kb / 1024

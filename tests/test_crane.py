@@ -1,0 +1,47 @@
+"""A short real-data check on a few frames of the MIT crane sequence (../shared/data/crane),
+skipped where the data is absent: the cage built from the motion is valid and spans it."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cagetrack.cage_build import build_cage, limb_contacts
+from cagetrack.cage_check import check_cage
+from cagetrack.geometry import bbox_diagonal
+from cagetrack.mean_value import mean_value_coordinates
+from cagetrack.meshio import read_mesh
+
+CRANE = Path(__file__).resolve().parents[2] / "shared" / "data" / "crane" / "meshes"
+FRAMES = (0, 20, 45, 70, 95, 120, 150, 174)
+
+pytestmark = pytest.mark.skipif(not CRANE.is_dir(), reason="crane data not available")
+
+
+@pytest.fixture(scope="module")
+def crane():
+    faces = read_mesh(CRANE / "mesh_0000.obj")[1]
+    return np.stack([read_mesh(CRANE / f"mesh_{f:04d}.obj")[0] for f in FRAMES]), faces
+
+
+def test_limb_contacts_prefer_the_open_pose(crane):
+    seq, _ = crane
+    counts = limb_contacts(seq)
+    assert counts[FRAMES.index(0)] == 0            # arms out, legs apart
+    assert counts[FRAMES.index(95)] > 20           # a leg raised against the other
+
+
+def test_motion_cage_is_valid_and_spans_the_frames(crane):
+    seq, faces = crane
+    cage_v, cage_f = build_cage(seq[0], faces, target_vertices=141, frames=seq)
+    diag = bbox_diagonal(seq[0])
+    report = check_cage(cage_v, cage_f, model_vertices=seq[0])
+    assert abs(report["vertices"] - 141) <= 14 and report["genus"] == 0
+    assert report["min_clearance"] >= 0.005 * diag * (1 - 1e-9)
+    # Subspace optimum over these frames (least squares onto span(H), every 5th vertex),
+    # mean value coordinates: 0.28 % of the diagonal on the whole sequence (benchmark).
+    points = np.arange(0, seq.shape[1], 5)
+    q, _ = np.linalg.qr(mean_value_coordinates(seq[0, points], cage_v, cage_f))
+    stacked = seq[:, points].transpose(1, 0, 2).reshape(points.size, -1)
+    rms = np.sqrt(3 * np.mean((stacked - q @ (q.T @ stacked)) ** 2))
+    assert rms < 0.0035 * diag
