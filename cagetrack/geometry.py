@@ -60,11 +60,13 @@ def locate_in_tets(points: np.ndarray, vertices: np.ndarray, tets: np.ndarray,
     """Find the tet containing each point and its barycentric coordinates.
 
     Candidate tets are the nearest by centroid; among them the one whose smallest
-    barycentric coordinate is largest wins. A point outside every candidate (off the
-    mesh, e.g. where a boundary triangle cuts a convex cage edge as a chord) keeps its
-    best tet's raw coordinates: interpolation extrapolates that tet's linear function,
-    so partition of unity and linear precision still hold exactly (clipping would break
-    both); how far outside it was is reported as ``outside``.
+    barycentric coordinate is largest wins. A point no candidate contains (a long tet's
+    centroid can be far from the point) is then tried against every tet. A point outside
+    every tet (off the mesh, e.g. where a boundary triangle cuts a convex cage edge as a
+    chord) keeps the raw coordinates of the tet it is least outside: interpolation
+    extrapolates that tet's linear function, so partition of unity and linear precision
+    still hold exactly (clipping would break both); how far outside it was is reported
+    as ``outside``.
 
     Parameters
     ----------
@@ -72,7 +74,7 @@ def locate_in_tets(points: np.ndarray, vertices: np.ndarray, tets: np.ndarray,
     vertices : (p, 3) float array
     tets : (t, 4) int array
     candidates : int, keyword-only
-        Nearest tets tried per point.
+        Nearest tets tried per point first.
     chunk : int, keyword-only
         Points per batch, bounding memory to about ``chunk * candidates * 200`` bytes.
 
@@ -94,12 +96,28 @@ def locate_in_tets(points: np.ndarray, vertices: np.ndarray, tets: np.ndarray,
     for s in range(0, q.shape[0], chunk):
         qs = q[s:s + chunk]
         cand = tree.query(qs, k=k)[1].reshape(qs.shape[0], k)
-        cc = corners[cand]                                      # (c, k, 4, 3)
-        d = np.swapaxes(cc[:, :, 1:] - cc[:, :, :1], -1, -2)    # columns p_i - p_0
-        lam = np.linalg.solve(d, (qs[:, None] - cc[:, :, 0])[..., None])[..., 0]
-        bary = np.concatenate([1 - lam.sum(-1, keepdims=True), lam], axis=-1)
-        best = bary.min(axis=-1).argmax(axis=1)
-        rows = np.arange(qs.shape[0])
-        tet[s:s + chunk] = cand[rows, best]
-        b[s:s + chunk] = bary[rows, best]
+        tet[s:s + chunk], b[s:s + chunk] = _best_tet(qs, corners, cand)
+    missed = np.flatnonzero(b.min(axis=1) < 0)
+    if missed.size:
+        # Every tet for each missed point, in batches of about 0.5M (point, tet) pairs
+        # (~100 MB of temporaries).
+        every = np.broadcast_to(np.arange(t.shape[0]), (missed.size, t.shape[0]))
+        step = max(1, (1 << 19) // t.shape[0])
+        for s in range(0, missed.size, step):
+            rows = missed[s:s + step]
+            tet[rows], b[rows] = _best_tet(q[rows], corners, every[s:s + step])
     return tet, b, np.maximum(-b.min(axis=1), 0.0)
+
+
+def _best_tet(points, corners, cand):
+    """Among candidate tets (c, k) of each point (c, 3), the one it is most inside.
+
+    Returns the (c,) tet indices and (c, 4) barycentric coordinates in them.
+    """
+    cc = corners[cand]                                          # (c, k, 4, 3)
+    d = np.swapaxes(cc[:, :, 1:] - cc[:, :, :1], -1, -2)        # columns p_i - p_0
+    lam = np.linalg.solve(d, (points[:, None] - cc[:, :, 0])[..., None])[..., 0]
+    bary = np.concatenate([1 - lam.sum(-1, keepdims=True), lam], axis=-1)
+    best = bary.min(axis=-1).argmax(axis=1)
+    rows = np.arange(points.shape[0])
+    return cand[rows, best], bary[rows, best]

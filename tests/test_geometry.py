@@ -39,3 +39,24 @@ def test_locate_in_tets_reproduces_points():
     assert out[0] > 0.2
     np.testing.assert_allclose(bary.sum(axis=1), 1.0, atol=1e-14)
     np.testing.assert_allclose(np.einsum("qc,qcd->qd", bary, CUBE_V[tets[tet]]), far, atol=1e-12)
+
+
+def test_locate_in_tets_finds_points_no_candidate_contains():
+    # Delaunay tets of random points are uneven: the tet of the nearest centroid often
+    # does not hold the point, and then every tet is tried.
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(4)
+    v = rng.uniform(0, 1, size=(60, 3))
+    tets = Delaunay(v).simplices.astype(np.int64)
+    neg = tet_signed_volumes(v, tets) < 0
+    tets[neg] = tets[neg][:, [0, 2, 1, 3]]
+    inside = rng.dirichlet(np.ones(4), size=2000)
+    owner = rng.integers(0, tets.shape[0], size=2000)
+    q = np.einsum("qc,qcd->qd", inside, v[tets[owner]])
+    centroids = v[tets].mean(axis=1)
+    nearest = np.argmin(((q[:, None] - centroids[None]) ** 2).sum(-1), axis=1)
+    tet, bary, outside = locate_in_tets(q, v, tets, candidates=1)
+    assert (tet != nearest).sum() > 100
+    assert outside.max() == 0.0 and bary.min() >= 0.0
+    np.testing.assert_allclose(np.einsum("qc,qcd->qd", bary, v[tets[tet]]), q, atol=1e-12)
