@@ -140,6 +140,7 @@ rule prepare_cage:
         motion="--motion" if config["cage_from_motion"] else "--no-motion",
         reference=config["cage_reference"],
         edge=config["tet_edge_length"],
+        stop=config["tet_stop_energy"],
     threads: 2
     resources:
         mem_mb=4000,
@@ -152,7 +153,7 @@ rule prepare_cage:
     shell:
         "{params.run} --capture-json {input} --cage-vertices {params.vertices}"
         " --clearance {params.clearance} {params.motion} --reference {params.reference}"
-        " --tet-edge-length {params.edge}"
+        " --tet-edge-length {params.edge} --tet-stop-energy {params.stop}"
         " --threads {threads} --out-cage {output.cage} --out-tets {output.tets}"
         " --out-report {output.report} 2> {log}"
 

@@ -4,7 +4,10 @@ fTetWild does not keep the input surface exactly: its boundary lies within an en
 of the cage, its tets may come out negatively oriented, and it writes a scratch file
 (``__tracked_surface.stl``) into the working directory. This module hides all three:
 it runs in a temporary directory, orients every tet positively, and snaps the boundary
-vertices onto the cage so the boundary conforms to it.
+vertices onto the cage so the boundary conforms to it. fTetWild is not reproducible
+(two runs, even on one thread, give different meshes of about the same size), so the
+workflow keeps the tet mesh it used (``cage/tetmesh.h5``) and the rig is reproducible
+from it.
 """
 
 from __future__ import annotations
@@ -19,6 +22,11 @@ from scipy.spatial import cKDTree
 
 from cagetrack.cage_check import surface_distance
 from cagetrack.geometry import tet_signed_volumes
+
+
+# fTetWild's optimization passes (its default 80): on crane the energy target was met or
+# the weights were non-negative after 10, while the time of a pass varies widely.
+_OPTIMIZATION_PASSES = 10
 
 
 @dataclass(frozen=True)
@@ -83,7 +91,7 @@ def boundary_faces(tets: np.ndarray) -> np.ndarray:
 
 def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
                         edge_length: float = 0.05, epsilon: float = 1e-3,
-                        stop_energy: float = 50.0, threads: int = 1) -> TetMesh:
+                        stop_energy: float = 10.0, threads: int = 1) -> TetMesh:
     """Tetrahedralize the interior of a closed cage and snap its boundary onto the cage.
 
     Parameters
@@ -98,9 +106,10 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
     epsilon : float, keyword-only
         fTetWild's envelope, as a fraction of the diagonal.
     stop_energy : float, keyword-only
-        fTetWild stops optimizing tet quality when the AMIPS energy falls below this.
-        fTetWild's own default, 10, took 2.2x longer on crane (26 s against 12 s at
-        edge length 0.02) for the same subspace error and no negative weights.
+        fTetWild optimizes tet quality until the AMIPS energy falls below this, for at most
+        ``_OPTIMIZATION_PASSES`` passes. On crane, 50 took half the time of 10 but left
+        slivers: harmonic weights down to -0.013..-0.05 against none below -1e-4 with 10
+        (and a 3 % lower subspace error).
     threads : int, keyword-only
         Threads fTetWild may use.
 
@@ -115,7 +124,9 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
     with _in_temporary_directory():
         verts, tets = pytetwild.tetrahedralize(cv, cf.astype(np.int32),
                                                edge_length_fac=edge_length, epsilon=epsilon,
-                                               stop_energy=stop_energy, num_threads=threads,
+                                               stop_energy=stop_energy,
+                                               num_opt_iter=_OPTIMIZATION_PASSES,
+                                               num_threads=threads,
                                                quiet=True)
     verts = np.asarray(verts, dtype=np.float64)
     tets = np.asarray(tets, dtype=np.int64)

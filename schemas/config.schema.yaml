@@ -31,6 +31,11 @@ properties:
     exclusiveMinimum: 0
     maximum: 0.5
     default: 0.02
+  tet_stop_energy:
+    description: "fTetWild optimizes the tets until their AMIPS energy is below this (at most 10 passes). Larger is faster with worse tets: on crane 50 took half the time and gave harmonic weights down to -0.05; 10 kept them non-negative."
+    type: number
+    exclusiveMinimum: 3
+    default: 10
   coordinates:
     description: "Generalized barycentric coordinates of the rig: harmonic (Joshi et al. 2007, the paper's choice; Laplace's equation on a tet mesh) or mean_value (Ju et al. 2005; closed form, may be negative)."
     enum: [harmonic, mean_value]

@@ -50,10 +50,11 @@ def main(args):
     log.info("cage: %d vertices; tetrahedralizing (edge length %.3g of the diagonal)",
              cage.shape[0], args.tet_edge_length)
     mesh = tetrahedralize_cage(cage, cage_faces, edge_length=args.tet_edge_length,
-                               threads=args.threads)
+                               stop_energy=args.tet_stop_energy, threads=args.threads)
     log.info("tet mesh: %d vertices, %d tets", mesh.vertices.shape[0], mesh.tets.shape[0])
     write_mesh(args.out_cage, cage, cage_faces)
-    tetstore.write_tetmesh(args.out_tets, mesh, {"edge_length": args.tet_edge_length})
+    tetstore.write_tetmesh(args.out_tets, mesh, {"edge_length": args.tet_edge_length,
+                                                 "stop_energy": args.tet_stop_energy})
     write_json(args.out_report, {"source": source, "reference_frame": reference, **extra,
                                  **report, "tet_vertices": int(mesh.vertices.shape[0]),
                                  "tets": int(mesh.tets.shape[0]),
@@ -73,6 +74,9 @@ parser.add_argument("--reference", choices=("auto", "template"), default="auto",
                          "or (auto) the frame with the fewest limb contacts")
 parser.add_argument("--tet-edge-length", type=float, default=0.02,
                     help="tet edge length, fraction of the cage's diagonal")
+parser.add_argument("--tet-stop-energy", type=float, default=10.0,
+                    help="fTetWild's tet quality target (AMIPS energy; larger is faster, "
+                         "with worse tets)")
 parser.add_argument("--threads", type=int, default=1)
 parser.add_argument("--out-cage", required=True, type=Path)
 parser.add_argument("--out-tets", required=True, type=Path)

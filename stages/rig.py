@@ -33,6 +33,10 @@ def main(args):
                                    parameters=params)
     for key, value in rig.checks.items():
         log.info("check %s = %s", key, value)
+    if args.coordinates == "harmonic" and rig.checks["min_weight"] < -1e-3:
+        # Exact harmonic coordinates are non-negative: this is discretization error.
+        log.warning("harmonic weights go down to %.3g: the tets are poor; lower "
+                    "tet_stop_energy or tet_edge_length", rig.checks["min_weight"])
     write_rig(args.out, rig)
 
 

@@ -137,7 +137,7 @@ def main():
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--edge-length", type=float, default=0.02)
-    parser.add_argument("--stop-energy", type=float, default=50.0)
+    parser.add_argument("--stop-energy", type=float, default=10.0)
     parser.add_argument("--solver", default="cholespy")
     parser.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir()) / "crane.npy",
                         help="crane frames as one .npy (made on first use)")
