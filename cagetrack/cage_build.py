@@ -28,6 +28,8 @@ redone with a larger ball, which bridges the narrowest gaps. The result is valid
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 import pymeshlab
 import scipy.sparse as sp
@@ -38,6 +40,8 @@ from cagetrack.cage_check import (check_cage, closest_weights, self_intersecting
                                   signed_distance)
 from cagetrack.errors import InputError
 from cagetrack.mean_value import mean_value_coordinates
+
+log = logging.getLogger(__name__)
 
 # Alpha-wrap ball sizes tried in turn, fractions of the bounding-box diagonal. The smallest
 # keeps limbs apart (crane's legs are 5 cm, 2.3 %, apart just below the crotch); the larger
@@ -143,14 +147,15 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
             report = check_cage(cage_v, cage_f, model_vertices=vertices)
         except InputError as exc:
             failures.append(f"alpha {alpha:g}: {exc.problem}")
-            continue
         except RuntimeError as exc:
             failures.append(f"alpha {alpha:g}: {exc}")
-            continue
-        if abs(report["vertices"] - target_vertices) > _VERTEX_TOLERANCE * target_vertices:
+        else:
+            if abs(report["vertices"] - target_vertices) <= _VERTEX_TOLERANCE * target_vertices:
+                return cage_v, cage_f
             failures.append(f"alpha {alpha:g}: {report['vertices']} vertices")
-            continue
-        return cage_v, cage_f
+        if alpha != _ALPHAS[-1]:
+            log.info("cage with wrap ball %g of the diagonal failed (%s); trying a larger "
+                     "ball", alpha, failures[-1].partition(": ")[2])
     raise RuntimeError(f"could not build a valid {target_vertices}-vertex cage with clearance "
                        f"{clearance:.4g} ({'; '.join(failures)})")
 
