@@ -13,7 +13,7 @@ attributes:
   parameters: {description: "JSON object: coordinates, solver, tet edge length, cage source"}
   checks: {description: "JSON object: max_row_sum_error, linear_precision_error (scene units), linear_precision_error_pct_diag, min_weight, cage_interpolation_error, template_vertices_outside_tets, tet_vertices, tets, max_boundary_snap"}
 datasets:
-  H: {shape: [m, n], dtype: float, description: "weight matrix, rows = template vertices, chunked by rows"}
+  H: {shape: [m, n], dtype: float, description: "weight matrix, rows = template vertices, float64, chunked by rows. float64 keeps the stored checks (row sums to 1e-15) true for any reader; the regenerate stage casts it to float32, which measured no loss (crane subspace optimum 0.283 % RMS, 7.11 cm max with either)"}
   cage/vertices: {shape: [n, 3], dtype: float, description: "rest cage positions"}
   cage/faces: {shape: [k, 3], dtype: int, description: "cage triangles, zero-based, outward"}
   cage/delta: {shape: [n, 3], dtype: float, description: "differential coordinates L @ cage/vertices"}
