@@ -150,8 +150,11 @@ rule prepare_cage:
         f"{LOGS}/prepare_cage.log",
     benchmark:
         f"{BENCH}/prepare_cage.tsv"
+    # fTetWild gets the threads; BLAS one (its matrices here are small, and spinning BLAS
+    # threads slowed a QR 100x on a busy machine).
     shell:
-        "{params.run} --capture-json {input} --cage-vertices {params.vertices}"
+        "OMP_NUM_THREADS=1 {params.run} --capture-json {input}"
+        " --cage-vertices {params.vertices}"
         " --clearance {params.clearance} {params.motion} --reference {params.reference}"
         " --tet-edge-length {params.edge} --tet-stop-energy {params.stop}"
         " --threads {threads} --out-cage {output.cage} --out-tets {output.tets}"
