@@ -34,7 +34,6 @@ import scipy.linalg as la
 import scipy.sparse as sp
 
 from cagetrack import h5store, temporal
-from cagetrack.deform import frames_product
 from cagetrack.errors import InputError
 from cagetrack.robust import LOSSES, huber_weights
 from cagetrack.rotations import OneRings
@@ -62,9 +61,10 @@ class FitOptions:
     ----------
     rotations : bool
         Rotate every cage vertex's rest differential coordinate by its one-ring's rotation
-        in the current fit (default True: on crane it lowers the volume loss by a quarter
-        at 5 % constraints and by two thirds at 1 %, where it also lowers the error by a
-        fifth; it costs about 0.25 ms per frame).
+        in the current fit (default True: on crane, with leave-one-out weights and even
+        constraints, it lowers the volume loss by 15 % at 5 % constraints and by almost
+        half at 1 %, where it also lowers the RMS error by 7-12 %; it costs about 0.07 ms
+        per frame in batches of frames on a quiet machine, the linear fit 0.01).
     loss : {"l2", "huber"}
         ``"l2"``: the paper's least squares; ``"huber"``: IRLS with Huber weights on each
         constraint's residual length, so outlier targets have a bounded pull.
@@ -204,7 +204,7 @@ class CageFitter:
 
         Returns
         -------
-        (n, 3) or (F, n, 3) float64, scene units.
+        (n, 3) or (F, n, 3) float64, C-contiguous, scene units.
         """
         v = np.asarray(targets, dtype=np.float64)
         if v.ndim not in (2, 3) or v.shape[-2:] != (self.matrix.shape[1], 3):
@@ -212,19 +212,26 @@ class CageFitter:
                              f"(F, {self.matrix.shape[1]}, 3), got {v.shape}")
         single = v.ndim == 2
         v = v[None] if single else v
-        pulled = frames_product(self.matrix, v)              # P v_S: the same in every pass
-        cages = self.offset + pulled
+        (n, s), f = self.matrix.shape, v.shape[0]
+        # Frames-last, (s, 3, F) and (n, 3, F): each product below is one matrix product for
+        # the whole batch, and the one-ring rotations run on contiguous rows.
+        v = np.ascontiguousarray(v.transpose(1, 2, 0))
+        pulled = (self.matrix @ v.reshape(s, 3 * f)).reshape(n, 3, f)   # the same every pass
+        linear = pulled + self.offset[:, :, None]
+        cages = linear
         opts = self.options
         for _ in range(opts.iterations if opts.refines else 0):
-            delta = (self._rings.rotate(self.delta, cages) if opts.rotations
-                     else self.delta[None])
-            linear = frames_product(self.delta_map, delta) + pulled
+            if opts.rotations:
+                delta = self._rings.rotate_frames_last(self.delta, cages)
+                linear = (self.delta_map @ delta.reshape(n, 3 * f)).reshape(n, 3, f) + pulled
             if opts.loss == "huber":
-                lengths = np.linalg.norm(v - frames_product(self.weights_s, cages), axis=2)
+                fitted = (self.weights_s @ cages.reshape(n, 3 * f)).reshape(s, 3, f)
+                lengths = np.linalg.norm(v - fitted, axis=1).T
                 weights = huber_weights(lengths, threshold=opts.huber_threshold)
                 cages = self._reweighted(linear, v, weights)
             else:
                 cages = linear
+        cages = np.ascontiguousarray(cages.transpose(2, 0, 1))
         return cages[0] if single else cages
 
     def _reweighted(self, linear: np.ndarray, v: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -232,18 +239,21 @@ class CageFitter:
 
         ``M0 c_linear`` is the right-hand side of the unweighted fit (with this pass's
         differential coordinates); only the down-weighted constraints O change the
-        system, so each frame costs ``|O| n² + n³/3``, not ``s n²``.
+        system, so each frame costs ``|O| n² + n³/3``, not ``s n²``. ``linear`` (n, 3, F)
+        and ``v`` (s, 3, F) are frames-last, ``weights`` is (F, s); returns (n, 3, F).
         """
-        rhs = frames_product(self.normal_matrix, linear)
+        n, _, f = linear.shape
+        rhs = (self.normal_matrix @ linear.reshape(n, 3 * f)).reshape(n, 3, f)
         out = linear.copy()
-        for f in range(v.shape[0]):
-            down = np.flatnonzero(weights[f] < 1.0)
+        for i in range(f):
+            down = np.flatnonzero(weights[i] < 1.0)
             if down.size == 0:
                 continue
-            shrink = (1.0 - weights[f, down])[:, None]
+            shrink = (1.0 - weights[i, down])[:, None]
             h_o = self.weights_s[down]
             system = self.normal_matrix - h_o.T @ (shrink * h_o)
-            out[f] = la.cho_solve(la.cho_factor(system), rhs[f] - h_o.T @ (shrink * v[f, down]))
+            out[:, :, i] = la.cho_solve(la.cho_factor(system),
+                                        rhs[:, :, i] - h_o.T @ (shrink * v[down, :, i]))
         return out
 
 

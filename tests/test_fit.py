@@ -9,6 +9,7 @@ from cagetrack.errors import InputError
 from cagetrack.fit import CageFitter, FitOptions, fit_frames, read_solver, write_solver
 from cagetrack.geometry import bbox_diagonal
 from cagetrack.robust import huber_weights
+from cagetrack.rotations import OneRings
 
 PAPER = FitOptions(rotations=False)
 
@@ -46,6 +47,21 @@ def test_rotation_aware_recovers_a_rigid_motion_the_paper_flattens(small_rig):
     paper = CageFitter.solve(small_rig, s, weight=1.0, options=PAPER)
     np.testing.assert_allclose(aware.fit(targets), cage, atol=1e-10)
     assert np.abs(paper.fit(targets) - cage).max() > 0.03
+
+
+def test_one_rotation_pass_is_the_linear_fit_with_rotated_deltas(small_rig):
+    # c = D (R_k delta_k) + P v per frame, R from the linear fit c0 = offset + P v.
+    frames = small_rig.weights @ moved_cages(small_rig, 3, seed=10)
+    s = constrained(small_rig, 0.3)
+    fitter = CageFitter.solve(small_rig, s, weight=0.3)
+    linear = CageFitter.solve(small_rig, s, weight=0.3, options=PAPER).fit(frames[:, s])
+    rotations = OneRings(small_rig.cage_vertices, small_rig.cage_faces).rotations(linear)
+    for f in range(3):
+        rotated = np.einsum("nij,nj->ni", rotations[f], fitter.delta)
+        expected = fitter.delta_map @ rotated + fitter.matrix @ frames[f, s]
+        np.testing.assert_allclose(fitter.fit(frames[f, s]), expected, atol=1e-12)
+    got = fitter.fit(frames[:, s])
+    assert got.flags.c_contiguous and got.shape == (3,) + small_rig.cage_vertices.shape
 
 
 @pytest.mark.parametrize("options", [PAPER, FitOptions(), FitOptions(loss="huber")])

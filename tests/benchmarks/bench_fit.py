@@ -5,10 +5,11 @@
     python tests/benchmarks/bench_fit.py --only scaling                      # synthetic H only
 
 RIG.h5 is a crane rig (cagetrack.rig.write_rig); FRAMES.npy the 175 crane frames as one
-(F, m, 3) float64 array (made from --meshes on first use). Errors are against the true
-frames, over all vertices and frames: RMS in % of the template's bounding-box diagonal,
-max in cm (scene units are metres); edge-length variation is the mean over edges and
-frames of |l - l*| / l*; volume variation the RMS over frames of (V - V*) / V*.
+(F, m, 3) float64 array (made from ../shared's meshes on first use); every table but the
+scaling one needs both. Errors are against the true frames, over all vertices and frames:
+RMS and max in % of the template's bounding-box diagonal, max also in cm (scene units are
+metres); edge-length variation is the mean over edges and frames of |l - l*| / l*;
+volume variation the RMS over frames of (V - V*) / V*.
 
 Times are in-process medians over --repeat runs with BLAS pinned to one thread (set
 before numpy is imported), each next to a baseline measured in the same run. The
@@ -31,6 +32,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from benchcases import CRANE, crane_sequence, peak_rss_mb  # noqa: E402
 from benchtable import table  # noqa: E402
 
 from cagetrack.constraints import select_constraints  # noqa: E402
@@ -42,9 +44,9 @@ from cagetrack.metrics import shape_errors  # noqa: E402
 from cagetrack.temporal import smooth_in_time  # noqa: E402
 
 FRACTIONS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
+TEMPORAL = (0.03, 0.1, 0.3)                 # temporal smoothing weights tried on LS fits
 PAPER = FitOptions(rotations=False)
 OURS = FitOptions()
-CRANE = Path(__file__).resolve().parents[3] / "shared" / "data" / "crane" / "meshes"
 
 
 def median_seconds(fn, repeat: int) -> float:
@@ -66,16 +68,11 @@ def show(title: str, header: list[str], rows: list[list]) -> None:
 class Crane:
     """The rig, the true frames and the error measures of one benchmark run."""
 
-    def __init__(self, rig_path: Path, frames_path: Path, meshes: Path):
+    def __init__(self, rig_path: Path, frames_path: Path):
         from cagetrack.rig import read_rig
 
         self.rig = read_rig(rig_path)
-        if not frames_path.is_file():
-            from cagetrack.meshio import read_mesh
-
-            paths = sorted(meshes.glob("mesh_*.obj"))
-            np.save(frames_path, np.stack([read_mesh(p)[0] for p in paths]))
-        self.frames = np.load(frames_path)
+        self.frames = crane_sequence(frames_path)[0]
         self.diag = bbox_diagonal(self.rig.template_vertices)
         self.m, self.n = self.rig.weights.shape
 
@@ -83,7 +80,8 @@ class Crane:
         meshes = deform(self.rig.weights, cages)
         e = shape_errors(meshes, self.frames, self.rig.template_faces)
         dist = np.linalg.norm(meshes - self.frames, axis=2)
-        return {"rms": 100 * np.sqrt(np.mean(dist ** 2)) / self.diag, "max": 100 * dist.max(),
+        return {"rms": 100 * np.sqrt(np.mean(dist ** 2)) / self.diag,
+                "max_diag": 100 * dist.max() / self.diag, "max": 100 * dist.max(),
                 "edge": float(np.mean(e["edge_length_variation"])),
                 "volume": float(np.sqrt(np.mean(e["volume_variation"] ** 2)))}
 
@@ -128,13 +126,13 @@ def fig5(crane: Crane, repeat: int) -> None:
             fitter, s, w = crane.plan(fraction, strategy=strategy, seed=0, weight=weight,
                                       options=options)
             e, ms = crane.fit_row(fitter, s, repeat)
-            rows.append([f"{100 * fraction:g} %", s.size, w, e["rms"], e["max"], e["edge"],
-                         e["volume"], ms])
-        rows.append(["subspace optimum", crane.m, "-", floor["rms"], floor["max"], floor["edge"],
-                     floor["volume"], "-"])
+            rows.append([f"{100 * fraction:g} %", s.size, w, e["rms"], e["max_diag"], e["max"],
+                         e["edge"], e["volume"], ms])
+        rows.append(["subspace optimum", crane.m, "-", floor["rms"], floor["max_diag"],
+                     floor["max"], floor["edge"], floor["volume"], "-"])
         show(f"Fig. 5 on crane, {label}",
-              ["constraints", "s", "weight", "RMS % diag", "max cm", "edge var", "volume var",
-               "fit ms/frame"], rows)
+              ["constraints", "s", "weight", "RMS % diag", "max % diag", "max cm", "edge var",
+               "volume var", "fit ms/frame"], rows)
 
 
 def ablation(crane: Crane, repeat: int) -> None:
@@ -216,15 +214,19 @@ def robustness(crane: Crane, repeat: int) -> None:
             row += [e["rms"], e["max"], ms]
         plain = fitters["least squares"].fit(v)
         robust = fitters["Huber 4, 5 iterations"].fit(v)
-        for weight in (0.1, 0.3):
+        for weight in TEMPORAL:
             row.append(crane.errors(smooth_in_time(plain, positions, weight=weight))["rms"])
         row.append(crane.errors(smooth_in_time(robust, positions, weight=0.3))["rms"])
         rows.append(row)
     show("Robustness on crane, 5 % even constraints, weights by leave-one-out on clean "
           "calibration frames; errors against the clean truth",
           ["targets", "LS RMS %", "LS max cm", "LS ms/fr", "Huber RMS %", "Huber max cm",
-           "Huber ms/fr", "Huber2 RMS %", "Huber2 max cm", "Huber2 ms/fr",
-           "LS+temporal 0.1", "LS+temporal 0.3", "Huber+temporal 0.3"], rows)
+           "Huber ms/fr", "Huber2 RMS %", "Huber2 max cm", "Huber2 ms/fr"]
+          + [f"LS+temporal {w:g}" for w in TEMPORAL] + ["Huber+temporal 0.3"], rows)
+    clean, smoothed = rows[0][1], rows[0][10:10 + len(TEMPORAL)]
+    verdict = "helps" if min(smoothed) < clean else "does not help"
+    print(f"\nTemporal smoothing on clean crane {verdict}: LS RMS {clean:.4g} % -> "
+          + ", ".join(f"{e:.4g} % (weight {w:g})" for w, e in zip(TEMPORAL, smoothed)))
 
 
 def speed(crane: Crane, repeat: int) -> None:
@@ -244,6 +246,10 @@ def speed(crane: Crane, repeat: int) -> None:
         one = 1e3 * median_seconds(lambda: fitter.fit(v[7]), repeat)
         base = base or t
         rows.append([f"fit: {label}", t, one, t / base])
+        if options == OURS:                       # the fit stage's chunks of 25 frames
+            t = 1e3 * median_seconds(lambda: [fitter.fit(v[i:i + 25]) for i in range(0, f, 25)],
+                                     repeat) / f
+            rows.append([f"fit: {label}, batches of 25 frames", t, "-", t / base])
     fitter = CageFitter.solve(crane.rig, s, weight=0.1, options=PAPER)
     gather = 1e3 * median_seconds(lambda: crane.frames[:, s], repeat) / f
     rows.append(["fit: gathering v_S from full frames", gather, "-", gather / base])
@@ -302,14 +308,6 @@ def scaling_case(m: int, n: int, frames: int, repeat: int) -> dict:
             "peak_mb": peak_rss_mb()}
 
 
-def peak_rss_mb() -> float:
-    """This process's peak resident memory, MB: VmHWM belongs to the address space, so
-    unlike ru_maxrss it does not carry over the forking parent's size across exec."""
-    with open("/proc/self/status", encoding="ascii") as fh:
-        kb = next(int(line.split()[1]) for line in fh if line.startswith("VmHWM:"))
-    return kb / 1024
-
-
 def scaling(repeat: int, sizes: list[tuple[int, int]], frames: int) -> None:
     rows = []
     for m, n in sizes:
@@ -332,10 +330,9 @@ def scaling(repeat: int, sizes: list[tuple[int, int]], frames: int) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--rig", type=Path, default=Path("/work/scratch/fit/crane_rig.h5"))
-    parser.add_argument("--frames", type=Path,
-                        default=Path("/work/scratch/fit/crane_frames.npy"))
-    parser.add_argument("--meshes", type=Path, default=CRANE)
+    parser.add_argument("--rig", type=Path, help="crane rig (every table but scaling)")
+    parser.add_argument("--frames", type=Path, help="crane frames as one .npy (made on "
+                        "first use from ../shared's meshes)")
     parser.add_argument("--repeat", type=int, default=7)
     parser.add_argument("--only", default="fig5,ablation,seeds,robustness,speed,scaling")
     parser.add_argument("--scaling-frames", type=int, default=25)
@@ -352,7 +349,9 @@ def main() -> None:
     print(f"# bench_fit: {' '.join(sys.argv[1:]) or '(defaults)'}; BLAS threads "
           f"{os.environ['OMP_NUM_THREADS']}; load average {os.getloadavg()[0]:.2f} at start")
     if set(parts) - {"scaling"}:
-        crane = Crane(args.rig, args.frames, args.meshes)
+        if args.rig is None or args.frames is None:
+            parser.error(f"--rig and --frames are needed for {sorted(set(parts) - {'scaling'})}")
+        crane = Crane(args.rig, args.frames)
         print(f"# crane: {crane.frames.shape[0]} frames, m = {crane.m}, n = {crane.n}, "
               f"diagonal {crane.diag:.4g} m; rig {args.rig}")
         for name, fn in (("fig5", fig5), ("ablation", ablation), ("seeds", seeds),
