@@ -7,7 +7,8 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from cagetrack.cage_build import build_cage, limb_contacts, motion_frames, motion_nonrigidity
+from cagetrack.cage_build import (build_cage, build_sequence_cage, limb_contacts, motion_frames,
+                                  motion_nonrigidity)
 from cagetrack.cage_check import check_cage, surface_distance, winding_number
 from cagetrack.synth import bend, capsule
 
@@ -164,3 +165,16 @@ def test_motion_frames_are_evenly_spaced_and_bounded():
     picks = motion_frames(175)
     assert picks.size == 35 and picks[0] == 0 and picks[-1] == 174
     assert np.ptp(np.diff(picks)) <= 1
+
+
+def test_sequence_cage_is_built_around_the_open_pose():
+    v, f = capsule()
+    folded, straight, bent = bend(v, np.radians([150.0, 0.0, 60.0]))
+    frames = np.stack([straight, bent])
+    cage_v, cage_f, index, contacts = build_sequence_cage(folded, f, frames, target_vertices=60)
+    assert index == 0 and contacts["limb_contacts_template"] > 0
+    assert contacts["limb_contacts_reference"] == 0
+    check_cage(cage_v, cage_f, model_vertices=straight)          # encloses the chosen pose
+    _, _, index, contacts = build_sequence_cage(folded, f, frames, target_vertices=60,
+                                                reference="template")
+    assert index is None and contacts == {}
