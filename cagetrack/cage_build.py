@@ -40,6 +40,7 @@ from cagetrack.cage_check import (check_cage, closest_weights, self_intersecting
                                   signed_distance)
 from cagetrack.errors import InputError
 from cagetrack.mean_value import mean_value_coordinates
+from cagetrack.metrics import subspace_projection
 
 log = logging.getLogger(__name__)
 
@@ -316,9 +317,8 @@ def _subspace_rms(cage_v, cage_f, points, motion):
     ``H`` is the (s, n) mean value coordinates of the template ``points`` (s, 3) in the
     cage; ``motion`` (t, s, 3) the same points in the frames. Points need not be inside.
     """
-    q, _ = np.linalg.qr(mean_value_coordinates(points, cage_v, cage_f))
-    stacked = motion.transpose(1, 0, 2).reshape(points.shape[0], -1)
-    return float(np.sqrt(np.mean((stacked - q @ (q.T @ stacked)) ** 2) * 3))
+    fitted = subspace_projection(mean_value_coordinates(points, cage_v, cage_f), motion)
+    return float(np.sqrt(np.mean(np.sum((motion - fitted) ** 2, axis=2))))
 
 
 def _best_weighted_decimation(wrap_v, wrap_f, target, residual, vertices, frames):

@@ -11,6 +11,7 @@ from cagetrack.cage_check import check_cage
 from cagetrack.geometry import bbox_diagonal
 from cagetrack.mean_value import mean_value_coordinates
 from cagetrack.meshio import read_mesh
+from cagetrack.metrics import subspace_projection
 
 CRANE = Path(__file__).resolve().parents[2] / "shared" / "data" / "crane" / "meshes"
 FRAMES = (0, 20, 45, 70, 95, 120, 150, 174)
@@ -41,7 +42,7 @@ def test_motion_cage_is_valid_and_spans_the_frames(crane):
     # Subspace optimum over these frames (least squares onto span(H), every 5th vertex),
     # mean value coordinates: 0.28 % of the diagonal on the whole sequence (benchmark).
     points = np.arange(0, seq.shape[1], 5)
-    q, _ = np.linalg.qr(mean_value_coordinates(seq[0, points], cage_v, cage_f))
-    stacked = seq[:, points].transpose(1, 0, 2).reshape(points.size, -1)
-    rms = np.sqrt(3 * np.mean((stacked - q @ (q.T @ stacked)) ** 2))
+    motion = seq[:, points]
+    fitted = subspace_projection(mean_value_coordinates(seq[0, points], cage_v, cage_f), motion)
+    rms = np.sqrt(np.mean(np.sum((motion - fitted) ** 2, axis=2)))
     assert rms < 0.0035 * diag

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cagetrack.metrics import shape_errors
+from cagetrack.metrics import shape_errors, subspace_projection
 from cagetrack.synth import capsule
 
 
@@ -30,3 +30,17 @@ def test_shape_mismatch():
     v, f = capsule(around=10, along=6, cap_rings=3)
     with pytest.raises(ValueError, match="must both be"):
         shape_errors(v[None], v[None, :-1], f)
+
+
+def test_subspace_projection_recovers_the_span_and_leaves_orthogonal_residuals():
+    rng = np.random.default_rng(9)
+    h = rng.uniform(size=(200, 12))
+    h /= h.sum(axis=1, keepdims=True)
+    inside = np.einsum("mn,tnd->tmd", h, rng.normal(size=(4, 12, 3)))
+    np.testing.assert_allclose(subspace_projection(h, inside), inside, atol=1e-12)
+    frames = rng.normal(size=(4, 200, 3))
+    residual = frames - subspace_projection(h, frames)
+    np.testing.assert_allclose(np.einsum("mn,tmd->tnd", h, residual), 0.0, atol=1e-12)
+    assert np.abs(residual).max() > 0.1
+    with pytest.raises(ValueError, match="need"):
+        subspace_projection(h, frames[:, :100])

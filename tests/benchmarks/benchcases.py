@@ -84,11 +84,9 @@ def load_case(template: str, cache: Path):
 
 def subspace_error(weights: np.ndarray, seq: np.ndarray, diag: float) -> tuple[float, float]:
     """RMS (% of diag) and max (cm) of the least-squares projection of all frames onto span(H)."""
-    q, _ = np.linalg.qr(weights)
-    m = weights.shape[0]
-    stacked = seq.transpose(1, 0, 2).reshape(m, -1)
-    residual = (stacked - q @ (q.T @ stacked)).reshape(m, seq.shape[0], 3)
-    dist = np.linalg.norm(residual, axis=2)
+    from cagetrack.metrics import subspace_projection
+
+    dist = np.linalg.norm(seq - subspace_projection(weights, seq), axis=2)
     return 100 * np.sqrt(np.mean(dist ** 2)) / diag, 100 * dist.max()
 
 
