@@ -131,7 +131,6 @@ rule prepare_cage:
         rules.check_capture.output,
     output:
         cage=f"{OUT}/cage/cage.obj",
-        tets=f"{OUT}/cage/tetmesh.h5",
         report=f"{OUT}/cage/cage.json",
     params:
         run=stage("prepare_cage"),
@@ -139,9 +138,6 @@ rule prepare_cage:
         clearance=config["cage_clearance"],
         motion="--motion" if config["cage_from_motion"] else "--no-motion",
         reference=config["cage_reference"],
-        edge=config["tet_edge_length"],
-        stop=config["tet_stop_energy"],
-    threads: 2
     resources:
         mem_mb=4000,
     conda:
@@ -150,22 +146,45 @@ rule prepare_cage:
         f"{LOGS}/prepare_cage.log",
     benchmark:
         f"{BENCH}/prepare_cage.tsv"
-    # fTetWild gets the threads; BLAS one (its matrices here are small, and spinning BLAS
-    # threads slowed a QR 100x on a busy machine).
     shell:
         "OMP_NUM_THREADS=1 {params.run} --capture-json {input}"
-        " --cage-vertices {params.vertices}"
-        " --clearance {params.clearance} {params.motion} --reference {params.reference}"
-        " --tet-edge-length {params.edge} --tet-stop-energy {params.stop}"
-        " --threads {threads} --out-cage {output.cage} --out-tets {output.tets}"
-        " --out-report {output.report} 2> {log}"
+        " --cage-vertices {params.vertices} --clearance {params.clearance}"
+        " {params.motion} --reference {params.reference}"
+        " --out-cage {output.cage} --out-report {output.report} 2> {log}"
+
+
+rule tetrahedralize:
+    input:
+        rules.prepare_cage.output.cage,
+    output:
+        f"{OUT}/cage/tetmesh.h5",
+    params:
+        run=stage("tetrahedralize"),
+        edge=config["tet_edge_length"],
+        stop=config["tet_stop_energy"],
+    threads: 2
+    resources:
+        mem_mb=4000,
+    conda:
+        ENV
+    log:
+        f"{LOGS}/tetrahedralize.log",
+    benchmark:
+        f"{BENCH}/tetrahedralize.tsv"
+    shell:
+        "{params.run} --cage {input} --edge-length {params.edge}"
+        " --stop-energy {params.stop} --threads {threads} --out {output} 2> {log}"
+
+
+# Only harmonic coordinates need the tets.
+HARMONIC = config["coordinates"] == "harmonic"
 
 
 rule rig:
     input:
         capture=rules.check_capture.output,
         cage=rules.prepare_cage.output.cage,
-        tets=rules.prepare_cage.output.tets,
+        tets=rules.tetrahedralize.output if HARMONIC else [],
         report=rules.prepare_cage.output.report,
     output:
         f"{OUT}/rig/rig.h5",
@@ -173,6 +192,7 @@ rule rig:
         run=stage("rig"),
         coordinates=config["coordinates"],
         solver=config["solver"],
+        tets=lambda wildcards, input: f"--tets {input.tets}" if input.tets else "",
     threads: 2
     resources:
         mem_mb=8000,
@@ -184,7 +204,7 @@ rule rig:
         f"{BENCH}/rig.tsv"
     shell:
         "OMP_NUM_THREADS={threads} {params.run} --capture-json {input.capture}"
-        " --cage {input.cage} --tets {input.tets} --cage-report {input.report}"
+        " --cage {input.cage} {params.tets} --cage-report {input.report}"
         " --coordinates {params.coordinates}"
         " --solver {params.solver} --out {output}"
         " 2> {log}"
@@ -325,7 +345,9 @@ rule report:
         usd=rules.export.output.usd,
         scores=per_chunk(f"{OUT}/scores/{{chunk}}"),
         b_check=f"{BENCH}/check_capture.tsv",
-        b_prepare=f"{BENCH}/prepare_cage.tsv",
+        # The report's "prepare_cage" time includes the tets.
+        b_prepare=[f"{BENCH}/prepare_cage.tsv"]
+        + ([f"{BENCH}/tetrahedralize.tsv"] if HARMONIC else []),
         b_rig=f"{BENCH}/rig.tsv",
         b_plan=f"{BENCH}/plan_fit.tsv",
         b_fit=per_chunk(f"{BENCH}/fit/{{chunk}}.tsv"),

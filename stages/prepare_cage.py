@@ -1,4 +1,4 @@
-"""Prepare the cage: take the capture's or build one, validate it, tetrahedralize it.
+"""Prepare the cage: take the capture's or build one, and validate it.
 
 A generated cage is built around the reference pose: the template, or with
 ``--reference auto`` the frame whose limbs touch least (``reference_frame`` in the
@@ -10,14 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack import tetstore
 from cagetrack.cage_build import build_sequence_cage, motion_frames
 from cagetrack.cage_check import check_cage
 from cagetrack.capture import load_capture
 from cagetrack.cli import log, read_json, run, write_json
 from cagetrack.geometry import bbox_diagonal
 from cagetrack.meshio import read_mesh, write_mesh
-from cagetrack.tetmesh import tetrahedralize_cage
 
 
 def main(args):
@@ -47,18 +45,11 @@ def main(args):
         source = f"generated, weighed by {len(frames)} frames" if args.motion else "generated"
     report = check_cage(cage, cage_faces, model_vertices=model,
                         path=capture.cage_path or args.out_cage)
-    log.info("cage: %d vertices; tetrahedralizing (edge length %.3g of the diagonal)",
-             cage.shape[0], args.tet_edge_length)
-    mesh = tetrahedralize_cage(cage, cage_faces, edge_length=args.tet_edge_length,
-                               stop_energy=args.tet_stop_energy, threads=args.threads)
-    log.info("tet mesh: %d vertices, %d tets", mesh.vertices.shape[0], mesh.tets.shape[0])
+    log.info("cage: %d vertices, genus %d, %.3g from the model at the closest",
+             cage.shape[0], report["genus"], report["min_clearance"])
     write_mesh(args.out_cage, cage, cage_faces)
-    tetstore.write_tetmesh(args.out_tets, mesh, {"edge_length": args.tet_edge_length,
-                                                 "stop_energy": args.tet_stop_energy})
     write_json(args.out_report, {"source": source, "reference_frame": reference, **extra,
-                                 **report, "tet_vertices": int(mesh.vertices.shape[0]),
-                                 "tets": int(mesh.tets.shape[0]),
-                                 "max_boundary_snap": mesh.max_snap})
+                                 **report})
 
 
 parser = argparse.ArgumentParser(prog="prepare_cage", description=__doc__)
@@ -72,14 +63,7 @@ parser.add_argument("--motion", action=argparse.BooleanOptionalAction, default=T
 parser.add_argument("--reference", choices=("auto", "template"), default="auto",
                     help="pose the generated cage is built and rigged around: the template, "
                          "or (auto) the frame with the fewest limb contacts")
-parser.add_argument("--tet-edge-length", type=float, default=0.02,
-                    help="tet edge length, fraction of the cage's diagonal")
-parser.add_argument("--tet-stop-energy", type=float, default=10.0,
-                    help="fTetWild's tet quality target (AMIPS energy; larger is faster, "
-                         "with worse tets)")
-parser.add_argument("--threads", type=int, default=1)
 parser.add_argument("--out-cage", required=True, type=Path)
-parser.add_argument("--out-tets", required=True, type=Path)
 parser.add_argument("--out-report", required=True, type=Path)
 
 if __name__ == "__main__":

@@ -21,6 +21,8 @@ def main(args):
     cage, cage_faces = read_mesh(args.cage)
     params = {"cage": str(args.cage), "reference_frame": reference}
     if args.coordinates == "harmonic":
+        if args.tets is None:
+            parser.error("--coordinates harmonic needs --tets")
         mesh = read_tetmesh(args.tets)
         log.info("solving %d harmonic functions on %d tet vertices", cage.shape[0],
                  mesh.vertices.shape[0])
@@ -43,7 +45,7 @@ def main(args):
 parser = argparse.ArgumentParser(prog="rig", description=__doc__)
 parser.add_argument("--capture-json", required=True, type=Path)
 parser.add_argument("--cage", required=True, type=Path)
-parser.add_argument("--tets", required=True, type=Path)
+parser.add_argument("--tets", type=Path, help="tet mesh of the cage (harmonic coordinates)")
 parser.add_argument("--cage-report", required=True, type=Path,
                     help="cage.json of prepare_cage (names the reference frame)")
 parser.add_argument("--coordinates", default="harmonic", choices=COORDINATES)
