@@ -277,10 +277,10 @@ def limb_contacts(frames: np.ndarray) -> np.ndarray:
     """How many places of the body touch in each frame, though they move apart elsewhere.
 
     Pairs of about 2500 evenly spread vertices closer than 2 % of the bounding-box
-    diagonal (the median over the frames) in a frame, and more than 8 % apart in another frame of the sequence, are
-    counted: an arm resting on the torso, the legs together. A cage built around a frame
-    without such contacts keeps the limbs apart (a cage around touching limbs must join
-    them, and then moves them together).
+    diagonal (the median over the frames) in a frame, and more than 8 % apart in another
+    frame of the sequence, are counted: an arm resting on the torso, the legs together. A
+    cage built around a frame without such contacts keeps the limbs apart (a cage around
+    touching limbs must join them, and then moves them together).
 
     Parameters
     ----------
