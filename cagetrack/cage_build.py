@@ -326,16 +326,20 @@ def _best_weighted_decimation(wrap_v, wrap_f, target, residual, vertices, frames
 
     ``residual`` (w,) is the non-rigidity at each wrap vertex (positive); one candidate
     per exponent in ``_EXPONENTS``, scored by :func:`_subspace_rms` on evenly spread
-    template vertices and frames. Returns (n, 3) float64 positions, (k, 3) int64 faces.
+    template vertices and frames. Candidates that cross themselves (on crane, one of the
+    four) cannot be fitted and are passed over, unless all do; then the caller's fit
+    fails and tries a larger wrap ball. Returns (n, 3) float64 positions, (k, 3) int64
+    faces.
     """
     points = np.arange(0, vertices.shape[0], max(1, vertices.shape[0] // _SCORE_POINTS))
     motion = frames[motion_frames(frames.shape[0])][:, points]
     ratio = residual / np.median(residual)
     candidates = [_decimate(wrap_v, wrap_f, target, ratio ** exponent)
                   for exponent in _EXPONENTS]
+    usable = [c for c in candidates if not self_intersecting_faces(*c).any()] or candidates
     scores = [_subspace_rms(cage_v, cage_f, vertices[points], motion)
-              for cage_v, cage_f in candidates]
-    return candidates[int(np.argmin(scores))]
+              for cage_v, cage_f in usable]
+    return usable[int(np.argmin(scores))]
 
 
 def _wrap(vertices, faces, alpha, offset):
