@@ -582,11 +582,17 @@ def _fit_clearance(cage_v, cage_f, model, clearance):
     band = target + _BAND * clearance
     state = (np.full(model.shape[0], -np.inf), np.zeros(model.shape[0], dtype=np.int64),
              np.zeros((model.shape[0], 3)))
+    closest = -np.inf
     for _ in range(_MAX_PASSES):
         _remeasure(model, cage_v, cage_f, state, band)
         bound, face, weights = state
         if bound.min() >= clearance:
             return cage_v
+        if bound.min() <= closest:
+            # No progress since the best pass: the linearization flips between nearby
+            # faces (a 2-cycle in a swung pose). Smaller steps where it is still too close.
+            trust[np.unique(cage_f[face[bound < clearance]])] *= 0.5
+        closest = max(closest, float(bound.min()))
         rows = np.flatnonzero(bound < band)
         step, cut = _guarded(cage_v, cage_f, _lp_step(cage_v, cage_f, bound[rows], face[rows],
                                                       weights[rows], trust, target, clearance))
