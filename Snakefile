@@ -161,6 +161,7 @@ rule tetrahedralize:
     params:
         run=stage("tetrahedralize"),
         edge=config["tet_edge_length"],
+        refinements=config["tet_refinements"],
         stop=config["tet_stop_energy"],
     threads: 2
     resources:
@@ -173,7 +174,8 @@ rule tetrahedralize:
         f"{BENCH}/tetrahedralize.tsv"
     shell:
         "{params.run} --cage {input} --edge-length {params.edge}"
-        " --stop-energy {params.stop} --threads {threads} --out {output} 2> {log}"
+        " --refinements {params.refinements} --stop-energy {params.stop}"
+        " --threads {threads} --out {output} 2> {log}"
 
 
 # Only harmonic coordinates need the tets.

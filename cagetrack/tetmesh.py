@@ -13,6 +13,7 @@ from it.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import tempfile
 from dataclasses import dataclass
@@ -89,9 +90,60 @@ def boundary_faces(tets: np.ndarray) -> np.ndarray:
     return faces[counts[inverse.ravel()] == 1]
 
 
+# Red refinement: the corner tets and the octahedron around each of its three diagonals,
+# in local edge numbering (0: v0v1, 1: v0v2, 2: v0v3, 3: v1v2, 4: v1v3, 5: v2v3; vertices
+# 0-3 are the corners, 4-9 the midpoints of edges 0-5).
+_EDGES = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
+_CORNER_TETS = np.array([[0, 4, 5, 6], [4, 1, 7, 8], [5, 7, 2, 9], [6, 8, 9, 3]])
+# Per diagonal (m01-m23, m02-m13, m03-m12): its ends and the equator's cycle around it.
+_OCTAHEDRA = [((4, 9), (5, 7, 8, 6)), ((5, 8), (4, 6, 9, 7)), ((6, 7), (4, 5, 9, 8))]
+
+
+def refine_tets(vertices: np.ndarray, tets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Split every tet in eight at its edge midpoints (red refinement, Bey 1995).
+
+    Four corner tets and four around the shortest diagonal of the inner octahedron, the
+    choice that keeps the children's shapes within three similarity classes of the
+    parent. Conforming: the two tets of a face split it the same way.
+
+    Parameters
+    ----------
+    vertices : (p, 3) float array, scene units
+    tets : (t, 4) int array
+
+    Returns
+    -------
+    vertices : (p + e, 3) float64, the old ones first, then the e edge midpoints
+    tets : (8 t, 4) int64, orientation as the parents'
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    t = np.asarray(tets, dtype=np.int64)
+    edges = np.sort(t[:, _EDGES], axis=2).reshape(-1, 2)
+    unique, inverse = np.unique(edges, axis=0, return_inverse=True)
+    out_v = np.vstack([v, v[unique].mean(axis=1)])
+    local = np.hstack([t, v.shape[0] + inverse.reshape(-1, 6)])            # (t, 10)
+    pieces = [local[:, corner] for corner in _CORNER_TETS]
+    lengths = np.stack([np.linalg.norm(out_v[local[:, a]] - out_v[local[:, b]], axis=1)
+                        for (a, b), _ in _OCTAHEDRA], axis=1)
+    diagonal = np.argmin(lengths, axis=1)
+    inner = np.empty((t.shape[0], 4, 4), dtype=np.int64)
+    for k, ((a, b), cycle) in enumerate(_OCTAHEDRA):
+        rows = diagonal == k
+        for i in range(4):
+            inner[rows, i] = local[rows][:, [a, b, cycle[i], cycle[(i + 1) % 4]]]
+    out_t = np.concatenate(pieces + [inner[:, i] for i in range(4)])
+    # The octahedron's tets come out with either orientation: match the parents'.
+    parent = np.sign(tet_signed_volumes(v, t))
+    sign = np.concatenate([np.tile(parent, 4), np.tile(parent, 4)])
+    flip = np.sign(tet_signed_volumes(out_v, out_t)) != sign
+    out_t[flip] = out_t[flip][:, [0, 2, 1, 3]]
+    return out_v, out_t
+
+
 def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
-                        edge_length: float = 0.05, epsilon: float = 1e-3,
-                        stop_energy: float = 10.0, threads: int = 1) -> TetMesh:
+                        edge_length: float = 0.05, refinements: int = 1,
+                        epsilon: float = 1e-3, stop_energy: float = 10.0,
+                        threads: int = 1) -> TetMesh:
     """Tetrahedralize the interior of a closed cage and snap its boundary onto the cage.
 
     Parameters
@@ -101,8 +153,14 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
     cage_faces : (k, 3) int array
         Closed, outward-oriented cage triangles.
     edge_length : float, keyword-only
-        Target tet edge length as a fraction of the cage's bounding-box diagonal
-        (fTetWild's ``edge_length_fac``); smaller is finer.
+        Target tet edge length as a fraction of the cage's bounding-box diagonal; smaller
+        is finer.
+    refinements : int, keyword-only
+        fTetWild meshes at ``edge_length * 2**refinements`` and every tet is then split in
+        eight that many times (:func:`refine_tets`). On crane (edge length 0.02, one
+        refinement) this took 4-9 s instead of 22-35 s for fTetWild at 0.02, with the same
+        subspace error (0.27 %) and non-negative weights at the template vertices: most of
+        fTetWild's time goes into optimizing tets over the cage's whole bounding box.
     epsilon : float, keyword-only
         fTetWild's envelope, as a fraction of the diagonal.
     stop_energy : float, keyword-only
@@ -119,11 +177,14 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
     """
     import pytetwild
 
+    if int(refinements) != refinements or refinements < 0:
+        raise ValueError(f"refinements must be an integer >= 0, got {refinements!r}")
     cv = np.asarray(cage_vertices, dtype=np.float64)
     cf = np.asarray(cage_faces, dtype=np.int64)
     with _in_temporary_directory():
         verts, tets = pytetwild.tetrahedralize(cv, cf.astype(np.int32),
-                                               edge_length_fac=edge_length, epsilon=epsilon,
+                                               edge_length_fac=edge_length * 2**refinements,
+                                               epsilon=epsilon,
                                                stop_energy=stop_energy,
                                                num_opt_iter=_OPTIMIZATION_PASSES,
                                                num_threads=threads,
@@ -132,6 +193,19 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
     tets = np.asarray(tets, dtype=np.int64)
     flip = tet_signed_volumes(verts, tets) < 0
     tets[flip] = tets[flip][:, [0, 2, 1, 3]]
+    # Snap (and pin the corners) on fTetWild's own mesh, where the cage corners are
+    # usually vertices already; refined meshes keep those and only need their new
+    # boundary midpoints projected.
+    mesh = _snapped(verts, tets, cv, cf)
+    max_snap = mesh.max_snap
+    for _ in range(int(refinements)):
+        mesh = _snapped(*refine_tets(mesh.vertices, mesh.tets), cv, cf)
+        max_snap = max(max_snap, mesh.max_snap)
+    return dataclasses.replace(mesh, max_snap=max_snap)
+
+
+def _snapped(verts, tets, cv, cf):
+    """The tet mesh with its boundary vertices moved onto the cage, as a TetMesh."""
     bnd = np.unique(boundary_faces(tets))
     _, face, bary = surface_distance(verts[bnd], cv, cf)
     projected = np.einsum("bk,bkd->bd", bary, cv[cf[face]])

@@ -6,6 +6,7 @@ cage_clearance: 0.005       # least template-to-cage distance, fraction of the d
 cage_from_motion: true      # spend the cage's vertices where the motion is least rigid
 cage_reference: auto        # build the cage around: template, or auto (the frame whose limbs touch least)
 tet_edge_length: 0.02       # tet edge length, fraction of the cage's diagonal
+tet_refinements: 1          # fTetWild meshes 2^this coarser, then each tet is split in 8
 tet_stop_energy: 10         # fTetWild's tet quality target (larger: faster, worse tets)
 coordinates: harmonic       # generalized barycentric coordinates: harmonic, mean_value
 solver: cholespy            # sparse factorization of the harmonic solve

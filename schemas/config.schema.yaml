@@ -31,6 +31,12 @@ properties:
     exclusiveMinimum: 0
     maximum: 0.5
     default: 0.02
+  tet_refinements:
+    description: "fTetWild meshes at tet_edge_length x 2^tet_refinements, then every tet is split in eight at its edge midpoints that many times (red refinement). On crane one refinement took 4-9 s instead of 22-35 s for the same final edge length, with the same accuracy: most of fTetWild's time goes into optimizing tets over the cage's whole bounding box."
+    type: integer
+    minimum: 0
+    maximum: 3
+    default: 1
   tet_stop_energy:
     description: "fTetWild optimizes the tets until their AMIPS energy is below this (at most 10 passes). Larger is faster with worse tets: on crane 50 took half the time and gave harmonic weights down to -0.05; 10 kept them non-negative."
     type: number

@@ -10,7 +10,7 @@ attributes:
   format_version: {description: "integer; this layout is version 1"}
   cagetrack_version: {description: "version of cagetrack that wrote the file"}
   max_snap: {description: "largest distance a boundary vertex moved onto the cage, scene units"}
-  parameters: {description: "JSON object: edge_length (fraction of the cage diagonal), stop_energy (fTetWild AMIPS target)"}
+  parameters: {description: "JSON object: edge_length (final, fraction of the cage diagonal), refinements (red refinements after fTetWild), stop_energy (fTetWild AMIPS target)"}
 datasets:
   vertices: {shape: [p, 3], dtype: float, description: "tet vertex positions, scene units"}
   tets: {shape: [t, 4], dtype: int, description: "tetrahedra, positively oriented"}

@@ -15,13 +15,16 @@ from cagetrack.tetmesh import tetrahedralize_cage
 
 def main(args):
     cage, cage_faces = read_mesh(args.cage)
-    log.info("tetrahedralizing a %d-vertex cage (edge length %.3g of the diagonal, "
-             "stop energy %g)", cage.shape[0], args.edge_length, args.stop_energy)
+    log.info("tetrahedralizing a %d-vertex cage (edge length %.3g of the diagonal after %d "
+             "refinements, stop energy %g)", cage.shape[0], args.edge_length,
+             args.refinements, args.stop_energy)
     mesh = tetrahedralize_cage(cage, cage_faces, edge_length=args.edge_length,
-                               stop_energy=args.stop_energy, threads=args.threads)
+                               refinements=args.refinements, stop_energy=args.stop_energy,
+                               threads=args.threads)
     log.info("tet mesh: %d vertices, %d tets; boundary snapped by up to %.3g",
              mesh.vertices.shape[0], mesh.tets.shape[0], mesh.max_snap)
     tetstore.write_tetmesh(args.out, mesh, {"edge_length": args.edge_length,
+                                            "refinements": args.refinements,
                                             "stop_energy": args.stop_energy})
 
 
@@ -29,6 +32,9 @@ parser = argparse.ArgumentParser(prog="tetrahedralize", description=__doc__)
 parser.add_argument("--cage", required=True, type=Path)
 parser.add_argument("--edge-length", type=float, default=0.02,
                     help="tet edge length, fraction of the cage's diagonal")
+parser.add_argument("--refinements", type=int, default=1,
+                    help="fTetWild meshes 2^refinements times coarser, then every tet is "
+                         "split in eight that many times")
 parser.add_argument("--stop-energy", type=float, default=10.0,
                     help="fTetWild's tet quality target (AMIPS energy; larger is faster, "
                          "with worse tets)")

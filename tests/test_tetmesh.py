@@ -1,0 +1,48 @@
+"""Tests for cagetrack.tetmesh.refine_tets: red refinement of a tet mesh."""
+
+import numpy as np
+from scipy.spatial import Delaunay
+
+from cagetrack.geometry import tet_signed_volumes
+from cagetrack.tetmesh import boundary_faces, refine_tets
+
+
+def random_mesh(seed=1, points=40):
+    rng = np.random.default_rng(seed)
+    v = rng.uniform(0, 1, size=(points, 3))
+    t = Delaunay(v).simplices.astype(np.int64)
+    neg = tet_signed_volumes(v, t) < 0
+    t[neg] = t[neg][:, [0, 2, 1, 3]]
+    return v, t
+
+
+def test_refinement_splits_each_tet_in_eight_conformingly():
+    v, t = random_mesh()
+    edges = np.unique(np.sort(t[:, [[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]]],
+                              axis=2).reshape(-1, 2), axis=0)
+    rv, rt = refine_tets(v, t)
+    assert rt.shape == (8 * t.shape[0], 4)
+    assert rv.shape[0] == v.shape[0] + edges.shape[0]           # one vertex per edge
+    np.testing.assert_array_equal(rv[:v.shape[0]], v)
+    vol = tet_signed_volumes(rv, rt)
+    assert vol.min() > 0                                         # orientation kept
+    np.testing.assert_allclose(vol.sum(), tet_signed_volumes(v, t).sum(), rtol=1e-12)
+    # Conforming: every boundary triangle splits in four, no interior face is left alone.
+    assert boundary_faces(rt).shape[0] == 4 * boundary_faces(t).shape[0]
+    # Each child lies in its parent: a child's centroid has positive barycentrics there.
+    parent = np.tile(np.arange(t.shape[0]), 8)
+    corners = v[t[parent]]
+    lam = np.linalg.solve(np.swapaxes(corners[:, 1:] - corners[:, :1], 1, 2),
+                          (rv[rt].mean(axis=1) - corners[:, 0])[..., None])[..., 0]
+    assert lam.min() > 0 and lam.sum(axis=1).max() < 1
+
+
+def test_refinement_uses_the_shortest_octahedron_diagonal():
+    # m02 - m13 = (v1 + v3 - v0 - v2) / 2 is short here, the other two diagonals long.
+    v = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.3, 1.0], [0.0, 0.0, 1.0]])
+    rv, rt = refine_tets(v, np.array([[0, 1, 2, 3]]))
+    at = {tuple(np.round(p, 9)): i for i, p in enumerate(rv)}
+    m02, m13 = at[(0.5, 0.15, 0.5)], at[(0.5, 0.0, 0.5)]
+    inner = [tet for tet in rt if not set(tet) & {0, 1, 2, 3}]
+    assert len(inner) == 4
+    assert all(m02 in tet and m13 in tet for tet in inner)
