@@ -158,9 +158,10 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
     refinements : int, keyword-only
         fTetWild meshes at ``edge_length * 2**refinements`` and every tet is then split in
         eight that many times (:func:`refine_tets`). On crane (edge length 0.02, one
-        refinement) this took 4-9 s instead of 22-35 s for fTetWild at 0.02, with the same
-        subspace error (0.27 %) and non-negative weights at the template vertices: most of
-        fTetWild's time goes into optimizing tets over the cage's whole bounding box.
+        refinement) this took 7-10 s instead of 22-35 s for fTetWild at 0.02, with the same
+        subspace error (0.27 %); the weights at the template vertices dipped to -0.0009,
+        -0.0016 and -0.0077 in 3 of 6 runs (fTetWild at 0.02: 0). Most of fTetWild's time
+        goes into optimizing tets over the cage's whole bounding box.
     epsilon : float, keyword-only
         fTetWild's envelope, as a fraction of the diagonal.
     stop_energy : float, keyword-only
