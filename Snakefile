@@ -146,6 +146,8 @@ rule prepare_cage:
         f"{LOGS}/prepare_cage.log",
     benchmark:
         f"{BENCH}/prepare_cage.tsv"
+    # BLAS on one thread: its matrices here are small, and spinning BLAS threads slowed a
+    # QR 100x on a busy machine.
     shell:
         "OMP_NUM_THREADS=1 {params.run} --capture-json {input}"
         " --cage-vertices {params.vertices} --clearance {params.clearance}"
