@@ -1,5 +1,6 @@
 # cagetrack settings; each can be overridden with `snakemake --config key=value`.
-# Documented in schemas/config.schema.yaml.
+# Their one home is cagetrack/schemas/config.schema.yaml (types, allowed values, defaults,
+# meaning); the tests check that this file holds exactly its defaults.
 capture: synthetic          # "synthetic" (the embedded default) or a capture folder
 cage_vertices: 141          # target size of a generated cage (the paper's 141)
 cage_clearance: 0.005       # least template-to-cage distance, fraction of the diagonal
@@ -12,10 +13,10 @@ coordinates: harmonic       # generalized barycentric coordinates: harmonic, mea
 solver: cholespy            # sparse factorization of the harmonic solve
 constraint_fraction: 0.05   # share of template vertices constrained (the paper's Fig. 7)
 constraint_strategy: even   # random (the paper) or even coverage of the surface
-laplacian_weight: auto      # scale-free weight of the cage Laplacian term of eq. 3, or auto
-weight_calibration_frames: 8  # frames (evenly spaced) the automatic weight is chosen on
 fit_rotations: true         # rotate each cage vertex's differential coordinate per frame
 fit_loss: l2                # l2 (the paper) or huber (robust to outlier constraints)
+laplacian_weight: auto      # scale-free weight of the cage Laplacian term of eq. 3, or auto
+weight_calibration_frames: 8  # frames (evenly spaced) the automatic weight is chosen on
 fit_huber_threshold: 4.0    # huber: residuals beyond this many robust sigmas are down-weighted
 fit_iterations: 1           # refinement passes per frame (rotations, huber reweighting)
 fit_temporal_weight: 0.0    # smoothing of the cage trajectories over time (0 = off)

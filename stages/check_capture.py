@@ -8,13 +8,14 @@ them, and that the first silhouette of each camera has the camera's image size.
 import argparse
 from pathlib import Path
 
-from cagetrack.cameras import check_in_front
-from cagetrack.capture import load_capture, missing_files
-from cagetrack.cli import log, run, write_json
+from cagetrack.capture.cameras import check_in_front
+from cagetrack.capture.folder import load_capture, missing_files
+from cagetrack.cli import log, run
 from cagetrack.errors import InputError
-from cagetrack.geometry import bbox_diagonal
-from cagetrack.images import read_mask
-from cagetrack.meshio import read_mesh
+from cagetrack.geom.mesh import bbox_diagonal
+from cagetrack.io.images import read_mask
+from cagetrack.io.jsonio import write_json
+from cagetrack.io.meshio import read_mesh
 
 
 def main(args):

@@ -6,13 +6,16 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.cagestore import read_cages
-from cagetrack.capture import load_capture
-from cagetrack.cli import log, read_json, run
+from cagetrack.cage.store import read_cages
+from cagetrack.capture.folder import load_capture
+from cagetrack.cli import log, run
+from cagetrack.coords.deform import deform
 from cagetrack.errors import InputError
-from cagetrack.export import SEQUENCE_FORMATS, regenerate, write_animation, write_sequence
-from cagetrack.rig import read_rig
-from cagetrack.usd_animation import meters_per_unit, write_usd
+from cagetrack.export.animation import SEQUENCE_FORMATS, write_animation, write_sequence
+from cagetrack.export.usd import meters_per_unit, write_usd
+from cagetrack.io.jsonio import read_json
+from cagetrack.rig.store import read_rig
+from cagetrack.settings import default
 
 
 def main(args):
@@ -30,7 +33,7 @@ def main(args):
     frames, cages = frames[order], np.concatenate([c for _, c in chunks])[order]
     write_animation(args.out, rig, frames, cages, fps=info["fps"], name=info["name"],
                     units=units, up=up)
-    meshes = regenerate(rig.weights, cages)
+    meshes = deform(rig.weights, cages)
     write_usd(args.usd, name=info["name"], frames=frames, fps=info["fps"], mesh_points=meshes,
               mesh_faces=rig.template_faces, cage_points=cages, cage_faces=rig.cage_faces,
               up=up, units=units)
@@ -52,7 +55,8 @@ parser.add_argument("--usd", required=True, type=Path,
                     help="USD file to write (.usd, .usdc, .usda)")
 parser.add_argument("--sequence", required=True, type=Path,
                     help="folder for mesh_NNNN and cage_NNNN files")
-parser.add_argument("--sequence-format", choices=SEQUENCE_FORMATS, default="ply")
+parser.add_argument("--sequence-format", choices=SEQUENCE_FORMATS,
+                    default=default("sequence_format"))
 
 if __name__ == "__main__":
     run(main, parser)

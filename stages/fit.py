@@ -3,11 +3,13 @@
 import argparse
 from pathlib import Path
 
-from cagetrack.cagestore import write_cages
-from cagetrack.capture import load_capture
-from cagetrack.cli import log, parse_frames, read_json, run
+from cagetrack.cage.store import write_cages
+from cagetrack.capture.folder import load_capture
+from cagetrack.capture.frames import parse_frames
+from cagetrack.cli import log, run
 from cagetrack.errors import InputError
-from cagetrack.fit import fit_frames, read_solver
+from cagetrack.fit.solver import fit_frames, read_solver
+from cagetrack.io.jsonio import read_json
 
 
 def main(args):

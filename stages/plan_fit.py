@@ -5,13 +5,16 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.capture import load_capture
-from cagetrack.cli import log, read_json, run
-from cagetrack.constraints import STRATEGIES, read_constraint_list, select_constraints
-from cagetrack.fit import CageFitter, FitOptions, write_solver
-from cagetrack.fit_weight import CANDIDATES, calibration_frames, choose_weight
-from cagetrack.robust import LOSSES
-from cagetrack.rig import read_rig
+from cagetrack.capture.folder import load_capture
+from cagetrack.capture.frames import evenly_spaced
+from cagetrack.cli import log, run
+from cagetrack.fit.constraints import STRATEGIES, read_constraint_list, select_constraints
+from cagetrack.fit.robust import LOSSES
+from cagetrack.fit.solver import CageFitter, FitOptions, write_solver
+from cagetrack.fit.weight import CANDIDATES, choose_weight
+from cagetrack.io.jsonio import read_json
+from cagetrack.rig.store import read_rig
+from cagetrack.settings import default
 
 
 def weight_arg(text):
@@ -43,7 +46,7 @@ def main(args):
             parser.error("--laplacian-weight auto needs --capture-json")
         info = read_json(args.capture_json)
         capture = load_capture(info["root"])
-        frames = calibration_frames(capture.frames, args.calibration_frames)
+        frames = evenly_spaced(capture.frames, args.calibration_frames)
         targets = np.stack([capture.read_frame(f, expect_vertices=m)[constraints]
                             for f in frames])
         fitter, weight, scores = choose_weight(rig, constraints, targets, options=options)
@@ -63,20 +66,27 @@ parser = argparse.ArgumentParser(prog="plan_fit", description=__doc__)
 parser.add_argument("--rig", required=True, type=Path)
 parser.add_argument("--capture-json", type=Path,
                     help="capture.json of the check stage; needed by --laplacian-weight auto")
-parser.add_argument("--constraint-fraction", type=float, default=0.05)
-parser.add_argument("--constraint-strategy", choices=STRATEGIES, default="even")
+parser.add_argument("--constraint-fraction", type=float,
+                    default=default("constraint_fraction"))
+parser.add_argument("--constraint-strategy", choices=STRATEGIES,
+                    default=default("constraint_strategy"))
 parser.add_argument("--constraints-file", type=Path,
                     help="explicit zero-based vertex indices; overrides fraction and strategy")
-parser.add_argument("--laplacian-weight", type=weight_arg, default="auto",
+parser.add_argument("--laplacian-weight", type=weight_arg,
+                    default=default("laplacian_weight"),
                     help="scale-free weight, or 'auto' (leave-one-out on calibration frames)")
-parser.add_argument("--calibration-frames", type=int, default=8)
-parser.add_argument("--rotations", action=argparse.BooleanOptionalAction, default=True,
+parser.add_argument("--calibration-frames", type=int,
+                    default=default("weight_calibration_frames"))
+parser.add_argument("--rotations", action=argparse.BooleanOptionalAction,
+                    default=default("fit_rotations"),
                     help="rotation-aware differential coordinates")
-parser.add_argument("--loss", choices=LOSSES, default="l2")
-parser.add_argument("--huber-threshold", type=float, default=4.0)
-parser.add_argument("--fit-iterations", type=int, default=1)
-parser.add_argument("--temporal-weight", type=float, default=0.0)
-parser.add_argument("--seed", type=int, default=0)
+parser.add_argument("--loss", choices=LOSSES, default=default("fit_loss"))
+parser.add_argument("--huber-threshold", type=float,
+                    default=default("fit_huber_threshold"))
+parser.add_argument("--fit-iterations", type=int, default=default("fit_iterations"))
+parser.add_argument("--temporal-weight", type=float,
+                    default=default("fit_temporal_weight"))
+parser.add_argument("--seed", type=int, default=default("seed"))
 parser.add_argument("--out", required=True, type=Path)
 
 if __name__ == "__main__":

@@ -10,12 +10,15 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.cage_build import build_sequence_cage, motion_frames
-from cagetrack.cage_check import check_cage
-from cagetrack.capture import load_capture
-from cagetrack.cli import log, read_json, run, write_json
-from cagetrack.geometry import bbox_diagonal
-from cagetrack.meshio import read_mesh, write_mesh
+from cagetrack.cage.build import REFERENCES, build_sequence_cage
+from cagetrack.cage.check import check_cage
+from cagetrack.cage.motion import motion_frames
+from cagetrack.capture.folder import load_capture
+from cagetrack.cli import log, run
+from cagetrack.geom.mesh import bbox_diagonal
+from cagetrack.io.jsonio import read_json, write_json
+from cagetrack.io.meshio import read_mesh, write_mesh
+from cagetrack.settings import default
 
 
 def main(args):
@@ -54,13 +57,14 @@ def main(args):
 
 parser = argparse.ArgumentParser(prog="prepare_cage", description=__doc__)
 parser.add_argument("--capture-json", required=True, type=Path)
-parser.add_argument("--cage-vertices", type=int, default=141)
-parser.add_argument("--clearance", type=float, default=0.005,
+parser.add_argument("--cage-vertices", type=int, default=default("cage_vertices"))
+parser.add_argument("--clearance", type=float, default=default("cage_clearance"),
                     help="least distance between template and cage, fraction of the diagonal")
-parser.add_argument("--motion", action=argparse.BooleanOptionalAction, default=True,
+parser.add_argument("--motion", action=argparse.BooleanOptionalAction,
+                    default=default("cage_from_motion"),
                     help="spend the generated cage's vertices where the frames move least "
                          "rigidly (reads up to 35 frames)")
-parser.add_argument("--reference", choices=("auto", "template"), default="auto",
+parser.add_argument("--reference", choices=REFERENCES, default=default("cage_reference"),
                     help="pose the generated cage is built and rigged around: the template, "
                          "or (auto) the frame with the fewest limb contacts")
 parser.add_argument("--out-cage", required=True, type=Path)

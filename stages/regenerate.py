@@ -5,11 +5,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.cagestore import read_cages
+from cagetrack.cage.store import read_cages
 from cagetrack.cli import log, run
-from cagetrack.deform import deform
-from cagetrack.meshio import write_mesh
-from cagetrack.rig import read_rig
+from cagetrack.coords.deform import deform
+from cagetrack.io.meshio import write_mesh
+from cagetrack.rig.store import read_rig
 
 
 def main(args):

@@ -5,16 +5,18 @@ import argparse
 import time
 from pathlib import Path
 
-from cagetrack.atomic import write_text
-from cagetrack.capture import load_capture
-from cagetrack.cli import log, read_json, run, write_json
-from cagetrack.export import read_animation, regenerate_frame, storage_bytes
-from cagetrack.h5store import get_json, open_checked
-from cagetrack.report_html import render_figures, render_report
-from cagetrack.scoring import draw_view
-from cagetrack.summary import benchmark_stats, summarize, validate_summary, worst_views
-from cagetrack.tables import read_table, write_table
-from cagetrack.view_overlays import find_overlays
+from cagetrack.capture.folder import load_capture
+from cagetrack.cli import log, run
+from cagetrack.export.animation import read_animation, regenerate_frame, storage_bytes
+from cagetrack.io.atomic import write_text
+from cagetrack.io.h5store import get_json, open_checked
+from cagetrack.io.jsonio import read_json, write_json
+from cagetrack.io.tables import read_table, write_table
+from cagetrack.report.page import render_figures, render_report
+from cagetrack.report.summary import benchmark_stats, summarize, validate_summary, worst_views
+from cagetrack.score.overlays import find_overlays
+from cagetrack.score.scoring import draw_view
+from cagetrack.settings import default
 
 START = time.perf_counter()
 
@@ -86,7 +88,7 @@ parser.add_argument("--usd", required=True, type=Path, help="export/cage_animati
 parser.add_argument("--scores", required=True, type=Path, nargs="+", help="score folders")
 for stage in ("check", "prepare", "rig", "fit", "regenerate", "score", "export"):
     parser.add_argument(f"--bench-{stage}", type=Path, nargs="+", required=True)
-parser.add_argument("--worst-views", type=int, default=4,
+parser.add_argument("--worst-views", type=int, default=default("report_worst_views"),
                     help="views with the largest silhouette error to draw (one per frame)")
 parser.add_argument("--summary", required=True, type=Path)
 parser.add_argument("--metrics", required=True, type=Path, help="per-frame table (CSV)")

@@ -3,11 +3,15 @@
 import argparse
 from pathlib import Path
 
-from cagetrack.capture import load_capture
-from cagetrack.cli import log, read_json, run
-from cagetrack.meshio import read_mesh
-from cagetrack.rig import COORDINATES, build_harmonic_rig, build_mean_value_rig, write_rig
-from cagetrack.tetstore import read_tetmesh
+from cagetrack.capture.folder import load_capture
+from cagetrack.cli import log, run
+from cagetrack.coords.harmonic import SOLVERS
+from cagetrack.coords.tetstore import read_tetmesh
+from cagetrack.io.jsonio import read_json
+from cagetrack.io.meshio import read_mesh
+from cagetrack.rig.build import COORDINATES, build_harmonic_rig, build_mean_value_rig
+from cagetrack.rig.store import write_rig
+from cagetrack.settings import default
 
 
 def main(args):
@@ -48,8 +52,8 @@ parser.add_argument("--cage", required=True, type=Path)
 parser.add_argument("--tets", type=Path, help="tet mesh of the cage (harmonic coordinates)")
 parser.add_argument("--cage-report", required=True, type=Path,
                     help="cage.json of prepare_cage (names the reference frame)")
-parser.add_argument("--coordinates", default="harmonic", choices=COORDINATES)
-parser.add_argument("--solver", default="cholespy", choices=["superlu", "cholespy"],
+parser.add_argument("--coordinates", default=default("coordinates"), choices=COORDINATES)
+parser.add_argument("--solver", default=default("solver"), choices=SOLVERS,
                     help="sparse factorization for harmonic coordinates")
 parser.add_argument("--out", required=True, type=Path)
 

@@ -6,14 +6,16 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.capture import load_capture
-from cagetrack.cli import log, parse_frames, read_json, run
+from cagetrack.capture.folder import load_capture
+from cagetrack.capture.frames import parse_frames
+from cagetrack.cli import log, run
 from cagetrack.errors import InputError
-from cagetrack.images import write_image
-from cagetrack.meshio import read_mesh
-from cagetrack.scoring import score_frames
-from cagetrack.tables import write_table
-from cagetrack.view_overlays import overlay_name
+from cagetrack.io.images import write_image
+from cagetrack.io.jsonio import read_json
+from cagetrack.io.meshio import read_mesh
+from cagetrack.io.tables import write_table
+from cagetrack.score.overlays import overlay_name
+from cagetrack.score.scoring import score_frames
 
 
 def main(args):

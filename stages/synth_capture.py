@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack import synth
 from cagetrack.cli import log, run
 from cagetrack.errors import InputError
-from cagetrack.meshio import read_mesh
+from cagetrack.io.meshio import read_mesh
+from cagetrack.synth import capture as synth
 
 
 def main(args):

@@ -7,10 +7,11 @@ reproducible, so the rig can be rebuilt from exactly the mesh it used.
 import argparse
 from pathlib import Path
 
-from cagetrack import tetstore
 from cagetrack.cli import log, run
-from cagetrack.meshio import read_mesh
-from cagetrack.tetmesh import tetrahedralize_cage
+from cagetrack.coords import tetstore
+from cagetrack.coords.tetmesh import tetrahedralize_cage
+from cagetrack.io.meshio import read_mesh
+from cagetrack.settings import default
 
 
 def main(args):
@@ -30,12 +31,12 @@ def main(args):
 
 parser = argparse.ArgumentParser(prog="tetrahedralize", description=__doc__)
 parser.add_argument("--cage", required=True, type=Path)
-parser.add_argument("--edge-length", type=float, default=0.02,
+parser.add_argument("--edge-length", type=float, default=default("tet_edge_length"),
                     help="tet edge length, fraction of the cage's diagonal")
-parser.add_argument("--refinements", type=int, default=1,
+parser.add_argument("--refinements", type=int, default=default("tet_refinements"),
                     help="fTetWild meshes 2^refinements times coarser, then every tet is "
                          "split in eight that many times")
-parser.add_argument("--stop-energy", type=float, default=10.0,
+parser.add_argument("--stop-energy", type=float, default=default("tet_stop_energy"),
                     help="fTetWild's tet quality target (AMIPS energy; larger is faster, "
                          "with worse tets)")
 parser.add_argument("--threads", type=int, default=1)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from cagetrack.rig import build_harmonic_rig
-from cagetrack.synth import capsule
-from cagetrack.tetmesh import tetrahedralize_cage
+from cagetrack.coords.tetmesh import tetrahedralize_cage
+from cagetrack.rig.build import build_harmonic_rig
+from cagetrack.synth.figures import capsule
 
 
 def box_cage(lo, hi):

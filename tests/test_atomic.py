@@ -2,7 +2,7 @@ import os
 
 import pytest
 
-from cagetrack.atomic import atomic_path, write_text
+from cagetrack.io.atomic import atomic_path, write_text
 
 
 def test_replaces_only_on_success_and_leaves_no_temporary(tmp_path):

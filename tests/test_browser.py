@@ -10,13 +10,13 @@ import cv2
 import numpy as np
 import pytest
 
-from cagetrack.capture import load_capture
-from cagetrack.meshio import read_mesh
-from cagetrack.report_html import SECTIONS, render_figures, render_report
-from cagetrack.scoring import draw_view, score_frames
-from cagetrack.summary import summarize
-from cagetrack.synth import default_capture
-from cagetrack.tables import columns
+from cagetrack.capture.folder import load_capture
+from cagetrack.io.meshio import read_mesh
+from cagetrack.io.tables import columns
+from cagetrack.report.page import SECTIONS, render_figures, render_report
+from cagetrack.report.summary import summarize
+from cagetrack.score.scoring import draw_view, score_frames
+from cagetrack.synth.capture import default_capture
 
 CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser",
                                                "google-chrome")) if p), None)

@@ -7,10 +7,11 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from cagetrack.cage_build import (build_cage, build_sequence_cage, limb_contacts, motion_frames,
-                                  motion_nonrigidity)
-from cagetrack.cage_check import check_cage, surface_distance, winding_number
-from cagetrack.synth import bend, capsule
+from cagetrack.cage.build import build_cage, build_sequence_cage
+from cagetrack.cage.check import check_cage
+from cagetrack.cage.motion import limb_contacts, motion_frames, motion_nonrigidity
+from cagetrack.geom.distance import surface_distance, winding_number
+from cagetrack.synth.figures import bend, capsule
 
 
 @pytest.fixture(scope="module")

@@ -4,8 +4,9 @@ queries agree with closed-form answers on an axis-aligned box."""
 import numpy as np
 import pytest
 
-from cagetrack.cage_check import check_cage, signed_distance, surface_distance, winding_number
+from cagetrack.cage.check import check_cage
 from cagetrack.errors import InputError
+from cagetrack.geom.distance import signed_distance, surface_distance, winding_number
 
 PATH = "cages/cage.obj"
 

@@ -2,9 +2,10 @@ import numpy as np
 import pytest
 import yaml
 
-from cagetrack.cameras import (Camera, check_in_front, read_cameras_file, read_pmat,
-                               ring_cameras, write_cameras_file)
+from cagetrack.capture.camera_files import read_cameras_file, read_pmat, write_cameras_file
+from cagetrack.capture.cameras import Camera, check_in_front
 from cagetrack.errors import InputError
+from cagetrack.synth.cameras import ring_cameras
 
 K = np.array([[100.0, 0.0, 50.0], [0.0, 200.0, 40.0], [0.0, 0.0, 1.0]])
 # 90 degrees about y: world x -> camera z, world z -> camera -x.

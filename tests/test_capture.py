@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import yaml
 
-from cagetrack.capture import load_capture, missing_files
+from cagetrack.capture.folder import load_capture, missing_files
 from cagetrack.errors import InputError
-from cagetrack.manifest import load_manifest, verify
-from cagetrack.synth import default_capture
+from cagetrack.io.manifest import load_manifest, verify
+from cagetrack.synth.capture import default_capture
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -94,7 +94,7 @@ def test_check_stage_reports_missing_frames_in_one_line(copy, tmp_path):
 
 
 def test_check_stage_reports_wrong_image_size(copy, tmp_path):
-    from cagetrack.images import write_image
+    from cagetrack.io.images import write_image
 
     write_image(copy / "cam0" / "silhouette_0000.png", np.zeros((10, 10), bool))
     proc = run_check(copy, tmp_path)

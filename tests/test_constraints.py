@@ -2,9 +2,13 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
-from cagetrack.constraints import (constraint_count, farthest_points, read_constraint_list,
-                                   select_constraints)
 from cagetrack.errors import InputError
+from cagetrack.fit.constraints import (
+    constraint_count,
+    farthest_points,
+    read_constraint_list,
+    select_constraints,
+)
 
 
 def cloud(m, seed=0):

@@ -6,12 +6,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cagetrack.cage_build import build_cage, limb_contacts
-from cagetrack.cage_check import check_cage
-from cagetrack.geometry import bbox_diagonal
-from cagetrack.mean_value import mean_value_coordinates
-from cagetrack.meshio import read_mesh
-from cagetrack.metrics import subspace_projection
+from cagetrack.cage.build import build_cage
+from cagetrack.cage.check import check_cage
+from cagetrack.cage.motion import limb_contacts
+from cagetrack.coords.mean_value import mean_value_coordinates
+from cagetrack.coords.subspace import subspace_projection
+from cagetrack.geom.mesh import bbox_diagonal
+from cagetrack.io.meshio import read_mesh
 
 CRANE = Path(__file__).resolve().parents[2] / "shared" / "data" / "crane" / "meshes"
 FRAMES = (0, 20, 45, 70, 95, 120, 150, 174)

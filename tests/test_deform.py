@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cagetrack.deform import deform, frames_product
+from cagetrack.coords.deform import deform, frames_product
 
 
 def test_deform_one_and_many_frames():

@@ -4,15 +4,21 @@ import h5py
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from conftest import box_cage
 from pxr import Usd, UsdGeom
 
+from cagetrack.coords.deform import deform
 from cagetrack.errors import InputError
-from cagetrack.export import (read_animation, regenerate, regenerate_frame, storage_bytes,
-                              write_animation, write_sequence)
-from cagetrack.meshio import read_mesh
-from cagetrack.rig import Rig
-from cagetrack.usd_animation import meters_per_unit, write_usd
-from conftest import box_cage
+from cagetrack.export.animation import (
+    read_animation,
+    regenerate_frame,
+    storage_bytes,
+    write_animation,
+    write_sequence,
+)
+from cagetrack.export.usd import meters_per_unit, write_usd
+from cagetrack.io.meshio import read_mesh
+from cagetrack.rig.build import Rig
 
 FRAMES = np.array([10, 11, 12, 14])
 
@@ -34,12 +40,12 @@ def animation():
 
 def test_regenerate_is_h_times_each_cage(animation):
     rig, cages = animation
-    meshes = regenerate(rig.weights, cages)
+    meshes = deform(rig.weights, cages)
     assert meshes.shape == (4, 50, 3)
     for k in range(4):
         np.testing.assert_allclose(meshes[k], rig.weights @ cages[k], rtol=0, atol=1e-14)
-    with pytest.raises(ValueError, match=r"cages must be \(F, 8, 3\) .* got \(4, 7, 3\)"):
-        regenerate(rig.weights, cages[:, :7])
+    with pytest.raises(ValueError, match=r"cages must be \(8, 3\) or \(F, 8, 3\), got \(4, 7, 3\)"):
+        deform(rig.weights, cages[:, :7])
 
 
 def test_animation_round_trip_regenerates_every_frame(animation, tmp_path):
@@ -74,7 +80,7 @@ def test_animation_of_another_version_is_refused(animation, tmp_path):
 
 def test_usd_reads_back_with_time_samples(animation, tmp_path):
     rig, cages = animation
-    meshes = regenerate(rig.weights, cages)
+    meshes = deform(rig.weights, cages)
     path = tmp_path / "anim.usd"
     write_usd(path, name="crane 2", frames=FRAMES, fps=24.0, mesh_points=meshes,
               mesh_faces=rig.template_faces, cage_points=cages, cage_faces=rig.cage_faces,
@@ -107,7 +113,7 @@ def test_usd_reads_back_with_time_samples(animation, tmp_path):
 def test_usd_x_up_is_rotated_to_y_up(animation, tmp_path):
     rig, cages = animation
     path = tmp_path / "anim.usda"
-    write_usd(path, name="box", frames=FRAMES, fps=30.0, mesh_points=regenerate(rig.weights, cages),
+    write_usd(path, name="box", frames=FRAMES, fps=30.0, mesh_points=deform(rig.weights, cages),
               mesh_faces=rig.template_faces, cage_points=cages, cage_faces=rig.cage_faces, up="x")
     stage = Usd.Stage.Open(str(path))
     assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y
@@ -118,7 +124,7 @@ def test_usd_x_up_is_rotated_to_y_up(animation, tmp_path):
 
 def test_usd_rejects_bad_input(animation, tmp_path):
     rig, cages = animation
-    meshes = regenerate(rig.weights, cages)
+    meshes = deform(rig.weights, cages)
     args = dict(name="box", fps=30.0, mesh_points=meshes, mesh_faces=rig.template_faces,
                 cage_points=cages, cage_faces=rig.cage_faces)
     with pytest.raises(ValueError, match="increasing"):
@@ -134,7 +140,7 @@ def test_usd_rejects_bad_input(animation, tmp_path):
 @pytest.mark.parametrize("fmt", ["obj", "ply"])
 def test_sequence_files_read_back(animation, tmp_path, fmt):
     rig, cages = animation
-    meshes = regenerate(rig.weights, cages)
+    meshes = deform(rig.weights, cages)
     paths = write_sequence(tmp_path / "seq", FRAMES, meshes, rig.template_faces, stem="mesh",
                            fmt=fmt)
     assert [p.name for p in paths] == [f"mesh_{f:04d}.{fmt}" for f in FRAMES]

@@ -4,12 +4,12 @@ import pytest
 import scipy.linalg as la
 from scipy.spatial.transform import Rotation
 
-from cagetrack.constraints import select_constraints
 from cagetrack.errors import InputError
-from cagetrack.fit import CageFitter, FitOptions, fit_frames, read_solver, write_solver
-from cagetrack.geometry import bbox_diagonal
-from cagetrack.robust import huber_weights
-from cagetrack.rotations import OneRings
+from cagetrack.fit.constraints import select_constraints
+from cagetrack.fit.robust import huber_weights
+from cagetrack.fit.solver import CageFitter, FitOptions, fit_frames, read_solver, write_solver
+from cagetrack.geom.mesh import bbox_diagonal
+from cagetrack.geom.rotations import OneRings
 
 PAPER = FitOptions(rotations=False)
 

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from cagetrack.constraints import select_constraints
-from cagetrack.fit import CageFitter, FitOptions, effective_weight
-from cagetrack.fit_weight import calibration_frames, choose_weight, loo_rms
+from cagetrack.fit.constraints import select_constraints
+from cagetrack.fit.solver import CageFitter, FitOptions, effective_weight
+from cagetrack.fit.weight import choose_weight, loo_rms
 
 PAPER = FitOptions(rotations=False)
 
@@ -12,14 +12,6 @@ def noisy_frames(rig, count, seed):
     rng = np.random.default_rng(seed)
     cages = rig.cage_vertices + rng.normal(scale=0.05, size=(count,) + rig.cage_vertices.shape)
     return rig.weights @ cages + rng.normal(scale=0.01, size=(count,) + rig.template_vertices.shape)
-
-
-def test_calibration_frames_by_hand():
-    assert calibration_frames(range(10, 20), 4) == [10, 13, 16, 19]
-    assert calibration_frames([3, 5], 8) == [3, 5]
-    assert calibration_frames(range(100), 1) == [0]
-    with pytest.raises(ValueError):
-        calibration_frames(range(5), 0)
 
 
 def test_closed_form_leave_one_out_equals_refitting(small_rig):

@@ -1,7 +1,12 @@
 import numpy as np
 
-from cagetrack.geometry import (bbox_diagonal, locate_in_tets, mesh_volume, tet_signed_volumes,
-                                unique_edges)
+from cagetrack.geom.mesh import (
+    bbox_diagonal,
+    locate_in_tets,
+    mesh_volume,
+    tet_signed_volumes,
+    unique_edges,
+)
 
 CUBE_V = np.array([[x, y, z] for x in (0.0, 1) for y in (0.0, 1) for z in (0.0, 1)])
 CUBE_T = np.array([[0, 1, 3, 7], [0, 3, 2, 7], [0, 2, 6, 7], [0, 6, 4, 7], [0, 4, 5, 7],

@@ -1,7 +1,7 @@
 import numpy as np
 
-from cagetrack.harmonic import stiffness_matrix
-from cagetrack.rig import read_rig, write_rig
+from cagetrack.coords.harmonic import stiffness_matrix
+from cagetrack.rig.store import read_rig, write_rig
 
 
 def test_single_tet_stiffness_hand_values():
@@ -47,8 +47,8 @@ def test_rig_file_round_trip(tmp_path, small_rig):
 
 
 def test_solvers_agree(small_rig):
-    from cagetrack.harmonic import harmonic_weights_on_tets
-    from cagetrack.tetmesh import tetrahedralize_cage
+    from cagetrack.coords.harmonic import harmonic_weights_on_tets
+    from cagetrack.coords.tetmesh import tetrahedralize_cage
 
     mesh = tetrahedralize_cage(small_rig.cage_vertices, small_rig.cage_faces, edge_length=0.1)
     n = small_rig.cage_vertices.shape[0]

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from cagetrack.errors import InputError
-from cagetrack.images import read_image, read_mask, write_image
+from cagetrack.io.images import read_image, read_mask, write_image
 
 
 @pytest.fixture

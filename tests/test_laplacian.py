@@ -1,6 +1,6 @@
 import numpy as np
 
-from cagetrack.laplacian import cotangent_laplacian
+from cagetrack.geom.laplacian import cotangent_laplacian
 
 
 def regular_tetrahedron():

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
-
-from cagetrack.mean_value import mean_value_coordinates
-from cagetrack.rig import build_mean_value_rig
 from conftest import box_cage
+
+from cagetrack.coords.mean_value import mean_value_coordinates
+from cagetrack.rig.build import build_mean_value_rig
 
 
 def test_partition_of_unity_and_linear_precision():

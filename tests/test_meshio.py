@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from cagetrack.errors import InputError
-from cagetrack.meshio import read_mesh, write_mesh
+from cagetrack.io.meshio import read_mesh, write_mesh
 
 TET_V = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
 TET_F = np.array([[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]])

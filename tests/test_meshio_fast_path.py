@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from cagetrack.meshio import _parse_obj, _parse_plain_obj, read_mesh, write_mesh
+from cagetrack.io.meshio import _parse_obj, _parse_plain_obj, read_mesh, write_mesh
 
 
 def plain_obj(seed=0):

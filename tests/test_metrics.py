@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
 
-from cagetrack.metrics import shape_errors, subspace_projection
-from cagetrack.synth import capsule
+from cagetrack.coords.subspace import subspace_projection
+from cagetrack.score.metrics import shape_errors
+from cagetrack.synth.figures import capsule
 
 
 def test_uniform_scaling_known_values():

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cagetrack.overlap import overlap_error, overlap_overlay, wireframe_overlay
+from cagetrack.score.overlap import overlap_error, overlap_overlay, wireframe_overlay
 
 OBSERVED = np.array([[1, 1, 0],
                      [1, 1, 0],

@@ -2,8 +2,8 @@ import cv2
 import numpy as np
 import pytest
 
-import cagetrack.raster as raster
-from cagetrack.raster import rasterize_silhouette, render_shaded
+import cagetrack.geom.raster as raster
+from cagetrack.geom.raster import rasterize_silhouette, render_shaded
 
 W, H = 64, 48
 TWO = np.array([[[5.3, 4.1], [50.7, 10.2], [20.2, 40.9]],    # overlapping triangles

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from cagetrack.errors import InputError
-from cagetrack.images import write_image
-from cagetrack.report_html import SECTIONS, render_figures, render_report
-from cagetrack.summary import benchmark_stats, summarize, validate_summary, worst_views
-from cagetrack.tables import columns, read_table, sidecar_path, write_table
-from cagetrack.view_overlays import overlay_name
+from cagetrack.io.images import write_image
+from cagetrack.io.tables import columns, read_table, sidecar_path, write_table
+from cagetrack.report.page import SECTIONS, render_figures, render_report
+from cagetrack.report.summary import benchmark_stats, summarize, validate_summary, worst_views
+from cagetrack.score.overlays import overlay_name
 
 CAMERAS = ["1", "2", "3"]
 FRAMES = [0, 1, 2, 3, 4, 5]

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cagetrack.robust import huber_weights, residual_scale
+from cagetrack.fit.robust import huber_weights, residual_scale
 
 
 def test_huber_weights_by_hand():

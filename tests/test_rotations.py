@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from cagetrack import rotations
-from cagetrack.rotations import OneRings, nearest_rotations
+from cagetrack.geom import rotations
+from cagetrack.geom.rotations import OneRings, nearest_rotations
 
 
 def svd_rotations(a):

@@ -5,18 +5,29 @@ import cv2
 import numpy as np
 import pytest
 
-from cagetrack.cameras import Camera
-from cagetrack.capture import load_capture
+from cagetrack.capture.cameras import Camera
+from cagetrack.capture.folder import load_capture
 from cagetrack.errors import InputError
-from cagetrack.images import read_mask, write_image
-from cagetrack.meshio import read_mesh
-from cagetrack.overlap import wireframe_overlay
-from cagetrack.scoring import (_read_mask_fast, compare_silhouettes, draw_view, read_observed,
-                               render_silhouette, score_frames)
-from cagetrack.synth import default_capture
-from cagetrack.tables import columns
-from cagetrack.view_overlays import (crop_box, find_overlays, overlay_name, parse_overlay_name,
-                                     view_overlays)
+from cagetrack.io.images import read_mask, write_image
+from cagetrack.io.meshio import read_mesh
+from cagetrack.io.tables import columns
+from cagetrack.score.overlap import wireframe_overlay
+from cagetrack.score.overlays import (
+    crop_box,
+    find_overlays,
+    overlay_name,
+    parse_overlay_name,
+    view_overlays,
+)
+from cagetrack.score.scoring import (
+    _read_mask_fast,
+    compare_silhouettes,
+    draw_view,
+    read_observed,
+    render_silhouette,
+    score_frames,
+)
+from cagetrack.synth.capture import default_capture
 
 # A camera 5 units in front of the z = 0 plane, 100 px focal length, 100 x 80 pixels:
 # x in scene units maps to u = 20 x + 49.5, y to v = 20 y + 39.5.

@@ -2,7 +2,7 @@ import cv2
 import numpy as np
 import pytest
 
-from cagetrack.silhouettes import extract_silhouette
+from cagetrack.capture.silhouettes import extract_silhouette
 
 H, W = 120, 160
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cagetrack.temporal import halo, smooth_in_time, window
+from cagetrack.fit.temporal import halo, smooth_in_time, window
 
 
 def test_halo_is_the_first_length_below_tolerance():

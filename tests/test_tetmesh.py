@@ -3,8 +3,8 @@
 import numpy as np
 from scipy.spatial import Delaunay
 
-from cagetrack.geometry import tet_signed_volumes
-from cagetrack.tetmesh import boundary_faces, refine_tets
+from cagetrack.coords.tetmesh import boundary_faces, refine_tets
+from cagetrack.geom.mesh import tet_signed_volumes
 
 
 def random_mesh(seed=1, points=40):

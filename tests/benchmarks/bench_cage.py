@@ -33,7 +33,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 from benchcases import load_case, subspace_error
 from benchtable import table
 
@@ -57,11 +56,11 @@ def previous_build_cage(revision: str):
 
 def run_one(spec: dict) -> dict:
     """One (method, template), in this process: build, check, rig, subspace figures."""
-    from cagetrack.cage_build import build_cage
-    from cagetrack.cage_check import check_cage
-    from cagetrack.geometry import bbox_diagonal, mesh_volume
-    from cagetrack.rig import build_harmonic_rig, build_mean_value_rig
-    from cagetrack.tetmesh import tetrahedralize_cage
+    from cagetrack.cage.build import build_cage
+    from cagetrack.cage.check import check_cage
+    from cagetrack.coords.tetmesh import tetrahedralize_cage
+    from cagetrack.geom.mesh import bbox_diagonal, mesh_volume
+    from cagetrack.rig.build import build_harmonic_rig, build_mean_value_rig
 
     template, faces, seq = load_case(spec["template"], Path(spec["cache"]))
     diag = bbox_diagonal(template)

@@ -35,13 +35,14 @@ import numpy as np  # noqa: E402
 from benchcases import CRANE, crane_sequence, peak_rss_mb  # noqa: E402
 from benchtable import table  # noqa: E402
 
-from cagetrack.constraints import select_constraints  # noqa: E402
-from cagetrack.deform import deform  # noqa: E402
-from cagetrack.fit import CageFitter, FitOptions  # noqa: E402
-from cagetrack.fit_weight import calibration_frames, choose_weight  # noqa: E402
-from cagetrack.geometry import bbox_diagonal  # noqa: E402
-from cagetrack.metrics import shape_errors  # noqa: E402
-from cagetrack.temporal import smooth_in_time  # noqa: E402
+from cagetrack.capture.frames import evenly_spaced  # noqa: E402
+from cagetrack.coords.deform import deform  # noqa: E402
+from cagetrack.fit.constraints import select_constraints  # noqa: E402
+from cagetrack.fit.solver import CageFitter, FitOptions  # noqa: E402
+from cagetrack.fit.temporal import smooth_in_time  # noqa: E402
+from cagetrack.fit.weight import choose_weight  # noqa: E402
+from cagetrack.geom.mesh import bbox_diagonal  # noqa: E402
+from cagetrack.score.metrics import shape_errors  # noqa: E402
 
 FRACTIONS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
 TEMPORAL = (0.03, 0.1, 0.3)                 # temporal smoothing weights tried on LS fits
@@ -69,7 +70,7 @@ class Crane:
     """The rig, the true frames and the error measures of one benchmark run."""
 
     def __init__(self, rig_path: Path, frames_path: Path):
-        from cagetrack.rig import read_rig
+        from cagetrack.rig.store import read_rig
 
         self.rig = read_rig(rig_path)
         self.frames = crane_sequence(frames_path)[0]
@@ -96,7 +97,7 @@ class Crane:
         s = select_constraints(self.rig.template_vertices, fraction=fraction, seed=seed,
                                strategy=strategy)
         if weight == "auto":
-            cal = calibration_frames(range(self.frames.shape[0]), 8)
+            cal = evenly_spaced(range(self.frames.shape[0]), 8)
             fitter, w, _ = choose_weight(self.rig, s, self.frames[cal][:, s], options=options)
             return fitter, s, w
         if weight == "oracle":                    # best in hindsight, against the truth
@@ -198,7 +199,7 @@ def corrupted(crane: Crane, s: np.ndarray, kind: str, seed: int = 1) -> np.ndarr
 
 def robustness(crane: Crane, repeat: int) -> None:
     s = select_constraints(crane.rig.template_vertices, fraction=0.05, seed=0)
-    cal = calibration_frames(range(crane.frames.shape[0]), 8)
+    cal = evenly_spaced(range(crane.frames.shape[0]), 8)
     fitters = {}
     for label, options in (("least squares", OURS),
                            ("Huber 4, 5 iterations", FitOptions(loss="huber", iterations=5)),
@@ -230,7 +231,7 @@ def robustness(crane: Crane, repeat: int) -> None:
 
 
 def speed(crane: Crane, repeat: int) -> None:
-    from cagetrack.meshio import _parse_obj, _parse_plain_obj
+    from cagetrack.io.meshio import _parse_obj, _parse_plain_obj
 
     s = select_constraints(crane.rig.template_vertices, fraction=0.05, seed=0)
     v = np.ascontiguousarray(crane.frames[:, s])
@@ -279,8 +280,8 @@ def scaling_case(m: int, n: int, frames: int, repeat: int) -> dict:
     """Times and memory of plan, fit and regenerate for a synthetic rig (m × n)."""
     from scipy.spatial import ConvexHull
 
-    from cagetrack.laplacian import cotangent_laplacian
-    from cagetrack.rig import Rig
+    from cagetrack.geom.laplacian import cotangent_laplacian
+    from cagetrack.rig.build import Rig
 
     rng = np.random.default_rng(0)
     sphere = rng.normal(size=(n, 3))

@@ -33,17 +33,19 @@ import numpy as np
 from benchcases import load_case, peak_rss_mb, subspace_error
 from benchtable import table
 
+
 def run_one(spec: dict) -> dict:
     """One configuration, in this process: build, check, tetrahedralize, solve.
 
     The cage is made as the workflow's prepare_cage makes it (build_sequence_cage with the
     frames of motion_frames, default clearance), unless ``spec["static"]``.
     """
-    from cagetrack.cage_build import build_cage, build_sequence_cage, motion_frames
-    from cagetrack.cage_check import check_cage
-    from cagetrack.geometry import bbox_diagonal
-    from cagetrack.rig import build_harmonic_rig, build_mean_value_rig
-    from cagetrack.tetmesh import tetrahedralize_cage
+    from cagetrack.cage.build import build_cage, build_sequence_cage
+    from cagetrack.cage.check import check_cage
+    from cagetrack.cage.motion import motion_frames
+    from cagetrack.coords.tetmesh import tetrahedralize_cage
+    from cagetrack.geom.mesh import bbox_diagonal
+    from cagetrack.rig.build import build_harmonic_rig, build_mean_value_rig
 
     template, faces, seq = load_case(spec["template"], Path(spec["cache"]))
     if spec.get("subdivide"):

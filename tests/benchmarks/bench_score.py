@@ -20,13 +20,18 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.capture import load_capture
-from cagetrack.images import read_mask
-from cagetrack.meshio import read_mesh
-from cagetrack.overlap import overlap_error
-from cagetrack.raster import rasterize_silhouette
-from cagetrack.scoring import _read_mask_fast, compare_silhouettes, read_observed, \
-    render_silhouette, score_frames
+from cagetrack.capture.folder import load_capture
+from cagetrack.geom.raster import rasterize_silhouette
+from cagetrack.io.images import read_mask
+from cagetrack.io.meshio import read_mesh
+from cagetrack.score.overlap import overlap_error
+from cagetrack.score.scoring import (
+    _read_mask_fast,
+    compare_silhouettes,
+    read_observed,
+    render_silhouette,
+    score_frames,
+)
 
 
 def median_ms(fns, calls, repeats):

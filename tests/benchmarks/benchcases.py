@@ -12,7 +12,7 @@ CRANE = Path(__file__).resolve().parents[3] / "shared" / "data" / "crane" / "mes
 
 def crane_sequence(cache: Path) -> tuple[np.ndarray, np.ndarray]:
     """All crane frames (175, 10002, 3) float64, cached as .npy, and the faces."""
-    from cagetrack.meshio import read_mesh
+    from cagetrack.io.meshio import read_mesh
 
     paths = sorted(CRANE.glob("mesh_*.obj"))
     _, faces = read_mesh(paths[0])
@@ -84,7 +84,7 @@ def load_case(template: str, cache: Path):
 
 def subspace_error(weights: np.ndarray, seq: np.ndarray, diag: float) -> tuple[float, float]:
     """RMS (% of diag) and max (cm) of the least-squares projection of all frames onto span(H)."""
-    from cagetrack.metrics import subspace_projection
+    from cagetrack.coords.subspace import subspace_projection
 
     dist = np.linalg.norm(seq - subspace_projection(weights, seq), axis=2)
     return 100 * np.sqrt(np.mean(dist ** 2)) / diag, 100 * dist.max()

@@ -1,0 +1,172 @@
+"""A capture folder: its manifest (``capture.yaml``), frames, cameras and image paths.
+
+The folder is only read, never written. Its layout is documented in the README and
+validated against ``schemas/capture.schema.yaml``.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import yaml
+
+from cagetrack.errors import InputError
+from cagetrack.io.h5store import SCHEMA_DIR
+from cagetrack.io.meshio import read_mesh
+
+MANIFEST = "capture.yaml"
+
+
+def validate_yaml(path: Path, schema_name: str) -> dict:
+    """Load a YAML file and validate it against ``schemas/<schema_name>``, with defaults.
+
+    Raises
+    ------
+    InputError
+        Naming the file and, for a schema violation, where in the document it is.
+    """
+    try:
+        with open(path, encoding="utf-8") as fh:
+            doc = yaml.safe_load(fh)
+    except OSError as exc:
+        raise InputError(path, f"cannot read ({exc.strerror or exc})") from None
+    except yaml.YAMLError as exc:
+        raise InputError(path, f"not valid YAML ({' '.join(str(exc).split())})") from None
+    with open(SCHEMA_DIR / schema_name, encoding="utf-8") as fh:
+        schema = yaml.safe_load(fh)
+    errors = sorted(jsonschema.Draft202012Validator(schema).iter_errors(doc),
+                    key=lambda e: list(e.absolute_path))
+    if errors:
+        err = errors[0]
+        where = "/".join(str(p) for p in err.absolute_path) or "top level"
+        raise InputError(path, f"at {where}: {err.message}")
+    return doc
+
+
+@dataclass(frozen=True)
+class Capture:
+    """A validated capture folder.
+
+    Attributes
+    ----------
+    root : Path
+        The folder holding ``capture.yaml``.
+    manifest : dict
+        The validated manifest.
+    """
+
+    root: Path
+    manifest: dict
+
+    @property
+    def name(self) -> str:
+        return self.manifest["name"]
+
+    @property
+    def fps(self) -> float:
+        return float(self.manifest.get("fps", 30))
+
+    @property
+    def frames(self) -> list[int]:
+        fr = self.manifest["frames"]
+        return list(range(fr["first"], fr["last"] + 1, fr.get("step", 1)))
+
+    def mesh_path(self, frame: int) -> Path:
+        return self.root / self.manifest["meshes"].format(frame=frame)
+
+    @property
+    def template_path(self) -> Path:
+        template = self.manifest.get("template")
+        return self.root / template if template else self.mesh_path(self.frames[0])
+
+    @property
+    def cage_path(self) -> Path | None:
+        cage = self.manifest.get("cage")
+        return self.root / cage if cage else None
+
+    def has(self, kind: str) -> bool:
+        """Whether the capture has ``images``, ``silhouettes`` or ``backgrounds``."""
+        return kind in self.manifest
+
+    def image_path(self, kind: str, camera: str, frame: int | None = None) -> Path:
+        """Path of an ``images``, ``silhouettes`` or ``backgrounds`` file."""
+        return self.root / self.manifest[kind].format(camera=camera, frame=frame)
+
+    def load_cameras(self):
+        """The capture's cameras as :class:`cagetrack.cameras.Camera` objects."""
+        from cagetrack.capture.camera_files import read_cameras_file, read_pmat
+        from cagetrack.capture.cameras import Camera
+
+        spec = self.manifest["cameras"]
+        if "file" in spec:
+            return read_cameras_file(self.root / spec["file"])
+        cams = []
+        for name in spec["names"]:
+            path = self.root / spec["pmat"].format(camera=name)
+            cams.append(Camera.from_projection(read_pmat(path), width=spec["width"],
+                                               height=spec["height"], name=str(name),
+                                               path=path))
+        return cams
+
+    def read_frame(self, frame: int, *, expect_vertices: int) -> np.ndarray:
+        """Vertex positions of one frame, (m, 3) float64, scene units.
+
+        Raises
+        ------
+        InputError
+            If the file is missing or malformed, has NaN coordinates, or its vertex count
+            differs from the template's.
+        """
+        path = self.mesh_path(frame)
+        vertices, _ = read_mesh(path)
+        if vertices.shape[0] != expect_vertices:
+            raise InputError(path, f"has {vertices.shape[0]} vertices, the template has "
+                                   f"{expect_vertices}: frames must be in full correspondence")
+        return vertices
+
+
+def load_capture(folder: str | os.PathLike) -> Capture:
+    """Read and validate ``<folder>/capture.yaml``.
+
+    Checks the schema, the frame range and that every pattern formats; file existence is
+    checked by :func:`missing_files`.
+    """
+    root = Path(folder).resolve()
+    path = root / MANIFEST
+    if not path.is_file():
+        raise InputError(path, "not found: a capture folder needs a capture.yaml manifest")
+    doc = validate_yaml(path, "capture.schema.yaml")
+    fr = doc["frames"]
+    if fr["last"] < fr["first"]:
+        raise InputError(path, f"frames: last ({fr['last']}) is before first ({fr['first']})")
+    for key in ("meshes", "images", "silhouettes", "backgrounds"):
+        if key in doc:
+            try:
+                doc[key].format(frame=fr["first"], camera="1")
+            except (KeyError, IndexError, ValueError) as exc:
+                raise InputError(path, f"{key}: pattern {doc[key]!r} does not format "
+                                       f"with {{frame}} and {{camera}} ({exc})") from None
+    return Capture(root=root, manifest=doc)
+
+
+def capture_name(folder: str | os.PathLike) -> str:
+    """The validated ``name`` of a capture: results go to ``results/<name>/``."""
+    return load_capture(folder).name
+
+
+def missing_files(capture: Capture, camera_names: list[str]) -> list[Path]:
+    """Every file the manifest promises that is not there, in a stable order."""
+    wanted = [capture.template_path] + [capture.mesh_path(f) for f in capture.frames]
+    if capture.cage_path is not None:
+        wanted.append(capture.cage_path)
+    for kind in ("images", "silhouettes"):
+        if capture.has(kind):
+            wanted += [capture.image_path(kind, c, f) for f in capture.frames
+                       for c in camera_names]
+    if capture.has("backgrounds"):
+        wanted += [capture.image_path("backgrounds", c) for c in camera_names]
+    return [p for p in dict.fromkeys(wanted) if not p.is_file()]

@@ -1,0 +1,150 @@
+"""The fitted animation as a USD stage: the regenerated mesh and the cage, time-sampled.
+
+The layout (``schemas/usd_animation.yaml``): a root Xform named after the capture (the
+default prim) holding two ``Mesh`` prims, ``Mesh`` (the regenerated template) and
+``Cage``, whose ``points`` and ``extent`` are sampled at every frame. Time codes are the
+capture's frame numbers, played at its frame rate, so the file opens at the right speed
+in usdview, Blender, Houdini, Maya or any USD pipeline. Both meshes are plain polygons
+(subdivision scheme ``none``), counter-clockwise seen from outside.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+
+import numpy as np
+from pxr import Gf, Sdf, Usd, UsdGeom, Vt
+
+from cagetrack import __version__
+from cagetrack.io.atomic import atomic_path
+
+FORMAT = "cagetrack_usd_animation"
+FORMAT_VERSION = 1
+_METERS_PER_UNIT = {"m": 1.0, "cm": 0.01, "mm": 0.001, "km": 1000.0, "in": 0.0254,
+                    "ft": 0.3048}
+_MESH_COLOR = (0.85, 0.72, 0.62)
+_CAGE_COLOR = (1.0, 0.55, 0.0)
+_CAGE_OPACITY = 0.3  # the cage is drawn see-through, so the mesh inside stays visible
+
+
+def meters_per_unit(units: str) -> float:
+    """Metres per scene unit for a capture's ``units`` (m, cm, mm, km, in, ft).
+
+    Raises
+    ------
+    ValueError
+        For another unit: USD needs the scale of the scene.
+    """
+    if units not in _METERS_PER_UNIT:
+        raise ValueError(f"unit {units!r} has no known length in metres "
+                         f"(known: {', '.join(_METERS_PER_UNIT)})")
+    return _METERS_PER_UNIT[units]
+
+
+def write_usd(path: str | os.PathLike, *, name: str, frames: np.ndarray, fps: float,
+              mesh_points: np.ndarray, mesh_faces: np.ndarray, cage_points: np.ndarray,
+              cage_faces: np.ndarray, up: str = "y", units: str = "m") -> None:
+    """Write the animation as a USD file atomically (binary crate for ``.usd``/``.usdc``,
+    text for ``.usda``).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    name : str
+        Capture name; the root prim's name (made a valid USD identifier).
+    frames : (F,) int
+        Frame numbers, increasing: the time codes.
+    fps : float
+        Frames per second, > 0.
+    mesh_points : (F, m, 3) float, scene units
+        The regenerated mesh of every frame (stored as float32, as USD points are).
+    mesh_faces : (f, 3) int
+    cage_points : (F, n, 3) float, scene units
+        The fitted cage of every frame.
+    cage_faces : (k, 3) int
+    up : str
+        World up axis ``x``, ``y`` or ``z``. USD has only Y- and Z-up stages: an x-up
+        scene is written Y-up under a root rotation of +90 degrees about Z.
+    units : str
+        Length unit (see :func:`meters_per_unit`).
+
+    Raises
+    ------
+    ValueError
+        For inconsistent shapes, non-increasing frames, a bad ``fps``, ``up`` or ``units``.
+    """
+    frames = np.asarray(frames)
+    if frames.ndim != 1 or frames.size == 0 or (frames.size > 1 and np.diff(frames).min() <= 0):
+        raise ValueError(f"frames must be a non-empty increasing (F,) array, got {frames!r}")
+    if not fps > 0:
+        raise ValueError(f"fps must be > 0, got {fps!r}")
+    if up not in ("x", "y", "z"):
+        raise ValueError(f"up must be x, y or z, got {up!r}")
+    scale = meters_per_unit(units)
+    meshes = [_checked_mesh(label, points, faces, frames.size) for label, points, faces in
+              (("mesh", mesh_points, mesh_faces), ("cage", cage_points, cage_faces))]
+    with atomic_path(path) as tmp:
+        stage = Usd.Stage.CreateNew(str(tmp))
+        stage.SetStartTimeCode(float(frames[0]))
+        stage.SetEndTimeCode(float(frames[-1]))
+        stage.SetTimeCodesPerSecond(float(fps))
+        stage.SetFramesPerSecond(float(fps))
+        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if up == "z" else UsdGeom.Tokens.y)
+        UsdGeom.SetStageMetersPerUnit(stage, scale)
+        stage.GetRootLayer().customLayerData = {
+            "format": FORMAT, "format_version": FORMAT_VERSION,
+            "cagetrack_version": __version__, "capture": name, "units": units}
+        root = UsdGeom.Xform.Define(stage, Sdf.Path.absoluteRootPath.AppendChild(
+            _identifier(name)))
+        if up == "x":
+            root.AddRotateZOp().Set(90.0)
+        stage.SetDefaultPrim(root.GetPrim())
+        _define_mesh(stage, root.GetPath().AppendChild("Mesh"), frames, *meshes[0], _MESH_COLOR)
+        cage = _define_mesh(stage, root.GetPath().AppendChild("Cage"), frames, *meshes[1],
+                            _CAGE_COLOR)
+        cage.CreateDisplayOpacityAttr(Vt.FloatArray([_CAGE_OPACITY]))
+        cage.CreateDoubleSidedAttr(True)
+        stage.GetRootLayer().Save()
+        del stage  # release the layer before the file is renamed
+
+
+def _checked_mesh(label, points, faces, count) -> tuple[np.ndarray, np.ndarray]:
+    points = np.asarray(points, dtype=np.float64)
+    faces = np.asarray(faces)
+    if points.ndim != 3 or points.shape[0] != count or points.shape[2] != 3:
+        raise ValueError(f"{label} points must be ({count}, m, 3), got {points.shape}")
+    if faces.ndim != 2 or faces.shape[1] != 3 or faces.dtype.kind not in "iu":
+        raise ValueError(f"{label} faces must be (f, 3) integers, got {faces.shape} "
+                         f"{faces.dtype}")
+    if faces.size and (faces.min() < 0 or faces.max() >= points.shape[1]):
+        raise ValueError(f"{label} faces index vertices outside 0..{points.shape[1] - 1}")
+    if not np.isfinite(points).all():
+        raise ValueError(f"{label} points have non-finite coordinates")
+    return points, faces
+
+
+def _define_mesh(stage, path, frames, points, faces, color) -> UsdGeom.Mesh:
+    """A Mesh prim at ``path`` with the triangles and the points of every frame."""
+    mesh = UsdGeom.Mesh.Define(stage, path)
+    mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)  # USD's default is Catmull-Clark
+    mesh.CreateOrientationAttr(UsdGeom.Tokens.rightHanded)
+    mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(
+        np.full(faces.shape[0], 3, dtype=np.int32)))
+    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(
+        np.ascontiguousarray(faces.reshape(-1), dtype=np.int32)))
+    mesh.CreateDisplayColorAttr(Vt.Vec3fArray([Gf.Vec3f(*color)]))
+    points_attr, extent_attr = mesh.CreatePointsAttr(), mesh.CreateExtentAttr()
+    points32 = points.astype(np.float32)
+    lo, hi = points32.min(axis=1), points32.max(axis=1)
+    for k, frame in enumerate(frames):
+        time = Usd.TimeCode(float(frame))
+        points_attr.Set(Vt.Vec3fArray.FromNumpy(points32[k]), time)
+        extent_attr.Set(Vt.Vec3fArray.FromNumpy(np.stack([lo[k], hi[k]])), time)
+    return mesh
+
+
+def _identifier(name: str) -> str:
+    """``name`` as a USD prim name: letters, digits and ``_``, not starting with a digit."""
+    ident = re.sub(r"\W", "_", name, flags=re.ASCII) or "capture"
+    return "_" + ident if ident[0].isdigit() else ident

@@ -1,0 +1,253 @@
+"""Read and write triangle meshes: Wavefront OBJ and PLY (ASCII and binary little-endian).
+
+Only what a mesh sequence in correspondence needs: vertex positions and triangle faces.
+Polygons with more than three corners are fanned into triangles, so a quad mesh reads
+as the triangle mesh it renders as. Parsing is vectorized with numpy; a 10k-vertex OBJ
+reads in a few milliseconds.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import re
+from pathlib import Path
+
+import numpy as np
+
+from cagetrack.errors import InputError
+from cagetrack.io.atomic import atomic_path
+
+_PLY_TYPES = {
+    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
+    "short": "i2", "int16": "i2", "ushort": "u2", "uint16": "u2",
+    "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+}
+
+
+def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+    """Read a triangle mesh from an OBJ or PLY file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        ``.obj`` or ``.ply`` file.
+
+    Returns
+    -------
+    vertices : (n, 3) float64 array
+        Positions, in the file's units.
+    faces : (f, 3) int64 array
+        Zero-based vertex indices of each triangle.
+
+    Raises
+    ------
+    InputError
+        If the file is missing, unreadable, of an unknown type, has no vertices, has
+        non-finite coordinates or faces that index missing vertices.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".obj", ".ply"):
+        raise InputError(path, f"unknown mesh format {suffix!r} (expected .obj or .ply)")
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(path, f"cannot read mesh ({exc.strerror or exc})") from None
+    try:
+        vertices, faces = (_parse_obj if suffix == ".obj" else _parse_ply)(data)
+    except InputError:
+        raise
+    except (ValueError, IndexError, KeyError, UnicodeDecodeError) as exc:
+        raise InputError(path, f"malformed {suffix[1:].upper()} file ({exc})") from None
+    return _checked(path, vertices, faces)
+
+
+def _checked(path, vertices, faces):
+    if vertices.shape[0] == 0:
+        raise InputError(path, "mesh has no vertices")
+    bad = ~np.isfinite(vertices).all(axis=1)
+    if bad.any():
+        raise InputError(path, f"{int(bad.sum())} vertices have NaN or infinite "
+                               f"coordinates (first: vertex {int(np.argmax(bad))})")
+    if faces.size and (faces.min() < 0 or faces.max() >= vertices.shape[0]):
+        raise InputError(path, f"faces index vertices outside 0..{vertices.shape[0] - 1}")
+    return vertices, faces
+
+
+def _fan(polygons: list[np.ndarray]) -> np.ndarray:
+    """Triangulate (k, p) arrays of p-gons as fans around their first corner."""
+    tris = [poly[:, [0, j, j + 1]] for poly in polygons for j in range(1, poly.shape[1] - 1)]
+    return np.concatenate(tris) if tris else np.empty((0, 3), np.int64)
+
+
+def _parse_plain_obj(data: bytes) -> tuple[np.ndarray, np.ndarray] | None:
+    """Fast path for the common plain OBJ: ``v x y z`` lines, then ``f a b c`` lines.
+
+    Applies only when every line is exactly a letter and three fields separated by single
+    spaces, all ``v`` lines come before the first ``f`` line and every field parses as a
+    number (faces: a positive integer, no ``/``); then the result is the general parser's,
+    about ten times faster (the regular expressions and the per-face split dominate).
+    Returns ``None`` whenever any of this does not hold, and the general parser decides.
+    """
+    if not data.startswith(b"v ") or b"/" in data:
+        return None
+    body = data if data.endswith(b"\n") else data + b"\n"
+    raw = np.frombuffer(body, dtype=np.uint8)
+    ends = np.flatnonzero(raw == ord("\n"))
+    starts = np.concatenate(([0], ends[:-1] + 1))
+    spaces = np.searchsorted(np.flatnonzero(raw == ord(" ")), ends)  # spaces before each end
+    if not (np.diff(spaces, prepend=0) == 3).all() or (raw[starts + 1] != ord(" ")).any():
+        return None
+    letters = raw[starts]
+    n_v = int(np.argmax(letters != ord("v"))) if (letters != ord("v")).any() else letters.size
+    if not ((letters[:n_v] == ord("v")).all() and (letters[n_v:] == ord("f")).all()):
+        return None
+    split = int(starts[n_v]) if n_v < letters.size else len(body)
+    try:
+        v = np.fromstring(body[:split].replace(b"v", b" "), sep=" ")
+        f = np.fromstring(body[split:].replace(b"f", b" "), dtype=np.int64, sep=" ")
+    except ValueError:  # a field that is not a number: let the general parser report it
+        return None
+    if v.size != 3 * n_v or f.size != 3 * (letters.size - n_v) or (f.size and f.min() < 1):
+        return None
+    return v.reshape(-1, 3), f.reshape(-1, 3) - 1
+
+
+def _parse_obj(data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    plain = _parse_plain_obj(data)
+    if plain is not None:
+        return plain
+    text = data.decode("utf-8", errors="strict")
+    vlines = re.findall(r"^v[ \t]+(\S+)[ \t]+(\S+)[ \t]+(\S+)", text, flags=re.M)
+    vertices = np.array(vlines, dtype=np.float64).reshape(-1, 3)
+    # Keep only the vertex index of each corner ("7/3/2" -> 7); group faces by corner count.
+    flines = re.findall(r"^f[ \t]+(.+?)\s*$", text, flags=re.M)
+    by_size: dict[int, list[list[str]]] = {}
+    for line in flines:
+        corners = [c.split("/", 1)[0] for c in line.split()]
+        if len(corners) < 3:
+            raise ValueError(f"face with {len(corners)} corners")
+        by_size.setdefault(len(corners), []).append(corners)
+    n = vertices.shape[0]
+    polygons = []
+    for corners in by_size.values():
+        idx = np.array(corners, dtype=np.int64)
+        polygons.append(np.where(idx < 0, idx + n, idx - 1))  # OBJ: 1-based, negative = relative
+    return vertices, _fan(polygons)
+
+
+def _parse_ply(data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    end = data.find(b"end_header")
+    if not data.startswith(b"ply") or end < 0:
+        raise ValueError("missing 'ply' magic or 'end_header'")
+    body_start = data.index(b"\n", end) + 1
+    header = data[:end].decode("ascii").splitlines()
+    fmt = None
+    elements: list[dict] = []
+    for line in header:
+        words = line.split()
+        if not words:
+            continue
+        if words[0] == "format":
+            fmt = words[1]
+        elif words[0] == "element":
+            elements.append({"name": words[1], "count": int(words[2]), "props": []})
+        elif words[0] == "property":
+            if words[1] == "list":
+                elements[-1]["props"].append((words[4], "list", words[2], words[3]))
+            else:
+                elements[-1]["props"].append((words[2], "scalar", words[1], None))
+    if fmt not in ("ascii", "binary_little_endian"):
+        raise ValueError(f"unsupported PLY format {fmt!r}")
+    body = data[body_start:]
+    vertices = np.empty((0, 3))
+    faces = np.empty((0, 3), np.int64)
+    if fmt == "ascii":
+        tokens = np.array(body.split(), dtype=np.float64)
+        pos = 0
+        for el in elements:
+            if el["name"] == "vertex":
+                width = len(el["props"])
+                block = tokens[pos:pos + el["count"] * width].reshape(el["count"], width)
+                pos += el["count"] * width
+                names = [p[0] for p in el["props"]]
+                vertices = block[:, [names.index(a) for a in "xyz"]]
+            elif el["name"] == "face":
+                rows = []
+                for _ in range(el["count"]):
+                    k = int(tokens[pos])
+                    rows.append(tokens[pos + 1:pos + 1 + k].astype(np.int64))
+                    pos += 1 + k
+                by_size: dict[int, list] = {}
+                for r in rows:
+                    by_size.setdefault(r.size, []).append(r)
+                faces = _fan([np.array(v) for v in by_size.values()])
+            else:
+                raise ValueError(f"unsupported ASCII PLY element {el['name']!r}")
+        return vertices, faces
+    pos = 0
+    for el in elements:
+        scalars = [p for p in el["props"] if p[1] == "scalar"]
+        lists = [p for p in el["props"] if p[1] == "list"]
+        if not lists:
+            dtype = np.dtype([(p[0], "<" + _PLY_TYPES[p[2]]) for p in scalars])
+            block = np.frombuffer(body, dtype=dtype, count=el["count"], offset=pos)
+            pos += dtype.itemsize * el["count"]
+            if el["name"] == "vertex":
+                vertices = np.stack([block[a].astype(np.float64) for a in "xyz"], axis=1)
+        elif el["name"] == "face" and len(el["props"]) == 1:
+            # Fast path: every face a triangle (what we and most tools write).
+            _, _, count_t, index_t = lists[0]
+            dtype = np.dtype([("k", "<" + _PLY_TYPES[count_t]),
+                              ("i", "<" + _PLY_TYPES[index_t], (3,))])
+            block = np.frombuffer(body, dtype=dtype, count=el["count"], offset=pos)
+            if el["count"] and not (block["k"] == 3).all():
+                raise ValueError("binary PLY faces must be triangles")
+            pos += dtype.itemsize * el["count"]
+            faces = block["i"].astype(np.int64)
+        else:
+            raise ValueError(f"unsupported binary PLY element {el['name']!r}")
+    return vertices, faces
+
+
+def write_mesh(path: str | os.PathLike, vertices: np.ndarray, faces: np.ndarray) -> None:
+    """Write a triangle mesh atomically; the format follows the suffix.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        ``.obj`` (text, every float64 digit) or ``.ply`` (binary little-endian, float32 positions).
+    vertices : (n, 3) float array
+        Positions.
+    faces : (f, 3) int array
+        Zero-based triangle indices.
+    """
+    path = Path(path)
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    if vertices.ndim != 2 or vertices.shape[1] != 3:
+        raise ValueError(f"vertices must be (n, 3), got {vertices.shape}")
+    if faces.ndim != 2 or faces.shape[1] != 3:
+        raise ValueError(f"faces must be (f, 3), got {faces.shape}")
+    suffix = path.suffix.lower()
+    if suffix == ".obj":
+        buf = io.StringIO()
+        np.savetxt(buf, vertices, fmt="v %.17g %.17g %.17g")  # round-trips float64
+        np.savetxt(buf, faces + 1, fmt="f %d %d %d")
+        payload = buf.getvalue().encode("ascii")
+    elif suffix == ".ply":
+        header = ("ply\nformat binary_little_endian 1.0\n"
+                  f"element vertex {vertices.shape[0]}\n"
+                  "property float x\nproperty float y\nproperty float z\n"
+                  f"element face {faces.shape[0]}\n"
+                  "property list uchar int vertex_indices\nend_header\n").encode("ascii")
+        tri = np.empty(faces.shape[0], dtype=[("k", "u1"), ("i", "<i4", (3,))])
+        tri["k"] = 3
+        tri["i"] = faces
+        payload = header + vertices.astype("<f4").tobytes() + tri.tobytes()
+    else:
+        raise ValueError(f"unknown mesh format {suffix!r} (expected .obj or .ply)")
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(payload)

@@ -1,0 +1,178 @@
+"""Aggregate a run's scores, sizes and stage timings into summary.json
+(``schemas/summary.schema.yaml``)."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+
+import jsonschema
+import numpy as np
+import yaml
+
+from cagetrack.io.h5store import SCHEMA_DIR
+
+FORMAT_VERSION = 1
+STAGES = ("check_capture", "prepare_cage", "rig", "fit", "regenerate", "score", "export",
+          "report")
+
+
+def benchmark_stats(paths: list[str | os.PathLike]) -> dict:
+    """Wall time and memory of a stage's jobs, from their Snakemake benchmark files.
+
+    Parameters
+    ----------
+    paths : list of path
+        One ``.tsv`` per job (columns ``s`` and ``max_rss`` among others; a job run with
+        ``--benchmark-repeats`` has several rows, which all count).
+
+    Returns
+    -------
+    dict
+        ``jobs`` (int), ``seconds`` (sum of wall-clock seconds, float), ``longest_seconds``
+        (the slowest job) and ``max_rss_mb`` (the largest resident memory, MB; None when
+        Snakemake did not measure it, as for very short jobs).
+    """
+    seconds, rss = [], []
+    for path in paths:
+        with open(path, newline="", encoding="utf-8") as fh:
+            for row in csv.DictReader(fh, delimiter="\t"):
+                seconds.append(float(row["s"]))
+                rss.append(_number(row.get("max_rss")))
+    measured = [r for r in rss if r is not None]
+    return {"jobs": len(paths), "seconds": float(sum(seconds)),
+            "longest_seconds": float(max(seconds, default=0.0)),
+            "max_rss_mb": max(measured) if measured else None}
+
+
+def worst_views(camera_rows: list[dict], *, count: int) -> list[dict]:
+    """The views with the largest silhouette overlap error, at most one per frame.
+
+    Parameters
+    ----------
+    camera_rows : list of dict
+        ``camera_metrics`` rows.
+    count : int
+        How many views, >= 0.
+
+    Returns
+    -------
+    list of dict
+        ``frame``, ``camera``, ``silhouette_overlap_error``, worst first; ties keep the
+        rows' order.
+    """
+    if count < 0:
+        raise ValueError(f"count must be >= 0, got {count}")
+    order = sorted(range(len(camera_rows)),
+                   key=lambda i: -camera_rows[i]["silhouette_overlap_error"])
+    picked, frames = [], set()
+    for i in order:
+        row = camera_rows[i]
+        if len(picked) == count:
+            break
+        if row["frame"] not in frames:
+            frames.add(row["frame"])
+            picked.append({k: row[k] for k in ("frame", "camera", "silhouette_overlap_error")})
+    return picked
+
+
+def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: dict,
+              cage_vertices: int, fit: dict, frame_rows: list[dict], camera_rows: list[dict],
+              timings: dict, storage: dict, worst_count: int = 4) -> dict:
+    """The summary of a run.
+
+    Parameters
+    ----------
+    capture : dict
+        capture.json of the check stage.
+    cage : dict
+        The prepare-cage report (cage.json).
+    rig_parameters, rig_checks : dict
+        How the rig was built and the measured properties of H.
+    cage_vertices : int
+        n.
+    fit : dict
+        The fit solver's parameters.
+    frame_rows, camera_rows : list of dict
+        ``frame_metrics`` and ``camera_metrics`` rows (``schemas/metrics.schema.yaml``).
+    timings : dict
+        :func:`benchmark_stats` of each stage (``report`` with one job: its own time).
+    storage : dict of int
+        Bytes: ``animation`` (the cage animation file), ``cages`` (its per-frame part,
+        :func:`cagetrack.export.storage_bytes`) and ``usd`` (the USD export).
+    worst_count : int
+        Number of :func:`worst_views` to list.
+
+    Returns
+    -------
+    dict following ``schemas/summary.schema.yaml``.
+    """
+    if not frame_rows or not camera_rows:
+        raise ValueError(f"need scores of at least one frame and camera, got "
+                         f"{len(frame_rows)} frame and {len(camera_rows)} camera rows")
+    column = {key: np.array([r[key] for r in frame_rows]) for key in frame_rows[0]}
+    views = np.array([r["silhouette_overlap_error"] for r in camera_rows])
+    cameras = list(dict.fromkeys(r["camera"] for r in camera_rows))
+    rms_all = float(np.sqrt(np.mean(column["rms_error"] ** 2)))
+    frames = len(frame_rows)
+    return {
+        "format_version": FORMAT_VERSION,
+        "capture": capture["name"],
+        "units": capture["units"],
+        "fps": capture["fps"],
+        "frames": frames,
+        "first_frame": int(column["frame"].min()),
+        "last_frame": int(column["frame"].max()),
+        "cameras": len(cameras),
+        "camera_names": cameras,
+        "model_vertices": capture["model_vertices"],
+        "model_faces": capture["model_faces"],
+        "cage_vertices": int(cage_vertices),
+        "cage": {k: cage[k] for k in ("source", "genus", "reference_frame") if k in cage},
+        "coordinates": rig_parameters.get("coordinates", "harmonic"),
+        "constraint_fraction": fit["constraint_fraction"],
+        "laplacian_weight": fit["laplacian_weight"],
+        "laplacian_weight_effective": fit.get("weight_effective"),
+        "weight_choice": fit.get("weight_choice", "fixed"),
+        "constraint_strategy": fit.get("strategy", "random"),
+        "fit_options": fit.get("options", {}),
+        "seed": fit["seed"],
+        "rms_error": rms_all,
+        "max_error": float(column["max_error"].max()),
+        "rms_error_pct_diag": 100.0 * rms_all / capture["template_diagonal"],
+        "edge_length_variation": float(column["edge_length_variation"].mean()),
+        "edge_length_variation_max": float(column["edge_length_variation"].max()),
+        "volume_variation": float(np.sqrt(np.mean(column["volume_variation"] ** 2))),
+        "volume_variation_max": float(np.abs(column["volume_variation"]).max()),
+        "silhouette_overlap_error": float(views.mean()),
+        "silhouette_overlap_error_max": float(views.max()),
+        "silhouette_overlap_error_per_camera": {
+            name: float(np.mean([r["silhouette_overlap_error"] for r in camera_rows
+                                 if r["camera"] == name])) for name in cameras},
+        "worst_views": worst_views(camera_rows, count=worst_count),
+        "bytes_mesh_sequence": capture["bytes_mesh_sequence"],
+        "bytes_cage_sequence": int(storage["animation"]),
+        "bytes_cages": int(storage["cages"]),
+        "bytes_rig": int(storage["animation"] - storage["cages"]),
+        "bytes_mesh_positions_float32": 12 * frames * capture["model_vertices"],
+        "bytes_usd": int(storage["usd"]),
+        "rig_checks": rig_checks,
+        "seconds": {stage: t["seconds"] for stage, t in timings.items()},
+        "jobs": {stage: {k: t[k] for k in ("jobs", "longest_seconds", "max_rss_mb")}
+                 for stage, t in timings.items()},
+    }
+
+
+def validate_summary(summary: dict) -> None:
+    """Raise jsonschema.ValidationError unless ``summary`` follows its schema."""
+    with open(SCHEMA_DIR / "summary.schema.yaml", encoding="utf-8") as fh:
+        jsonschema.validate(summary, yaml.safe_load(fh))
+
+
+def _number(text) -> float | None:
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        return None
+    return value if math.isfinite(value) else None

@@ -1,0 +1,47 @@
+"""rig.h5: write and read a rig (schemas/rig.yaml)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import scipy.sparse as sp
+
+from cagetrack.io import h5store
+from cagetrack.rig.build import Rig
+
+FORMAT = "rig"
+FORMAT_VERSION = 1
+
+
+def write_rig(path: str | os.PathLike, rig: Rig) -> None:
+    """Write a rig file (layout: ``schemas/rig.yaml``), atomically."""
+    m, n = rig.weights.shape
+    with h5store.create(path, FORMAT, FORMAT_VERSION) as f:
+        # Row chunks: a regenerate job reads H whole, a partial reader by vertex ranges.
+        f.create_dataset("H", data=rig.weights, chunks=(min(m, 4096), n))
+        f["cage/vertices"] = rig.cage_vertices
+        f["cage/faces"] = rig.cage_faces
+        f["cage/delta"] = rig.delta
+        lap = rig.laplacian.tocsr()
+        f["cage/laplacian/data"] = lap.data
+        f["cage/laplacian/indices"] = lap.indices.astype(np.int64)
+        f["cage/laplacian/indptr"] = lap.indptr.astype(np.int64)
+        f["template/vertices"] = rig.template_vertices
+        f["template/faces"] = rig.template_faces
+        h5store.put_json(f, "parameters", rig.parameters)
+        h5store.put_json(f, "checks", rig.checks)
+
+
+def read_rig(path: str | os.PathLike) -> Rig:
+    """Read a rig file written by :func:`write_rig`."""
+    with h5store.open_checked(path, FORMAT) as f:
+        n = f["cage/vertices"].shape[0]
+        lap = sp.csr_matrix((f["cage/laplacian/data"][:], f["cage/laplacian/indices"][:],
+                             f["cage/laplacian/indptr"][:]), shape=(n, n))
+        return Rig(weights=f["H"][:], cage_vertices=f["cage/vertices"][:],
+                   cage_faces=f["cage/faces"][:], template_vertices=f["template/vertices"][:],
+                   template_faces=f["template/faces"][:], laplacian=lap,
+                   delta=f["cage/delta"][:], parameters=h5store.get_json(f, "parameters"),
+                   checks=h5store.get_json(f, "checks"))
+

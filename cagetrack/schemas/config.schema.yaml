@@ -1,0 +1,132 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+title: cagetrack workflow configuration (config/config.yaml)
+type: object
+additionalProperties: false
+properties:
+  capture:
+    description: The capture folder to process, or "synthetic" for the embedded default capture.
+    type: string
+    default: synthetic
+  cage_vertices:
+    description: Target number of vertices of a generated cage.
+    type: integer
+    minimum: 8
+    default: 141
+  cage_clearance:
+    description: Least distance between template and generated cage, as a fraction of the template's bounding-box diagonal.
+    type: number
+    exclusiveMinimum: 0
+    default: 0.005
+  cage_from_motion:
+    description: "Build the cage knowing the capture's motion: up to 35 evenly spaced frames are read, and the simplification keeps more cage vertices where the motion is least rigid (joints, limbs passing close by). false: from the template alone."
+    type: boolean
+    default: true
+  cage_reference:
+    description: "The pose a generated cage is built and rigged around: template, or auto: the template or the frame (of up to 35 evenly spaced ones) with the fewest limb contacts (places closer than 2% of the diagonal that are 8% apart in another frame), since a cage around touching limbs must join them. A capture's own cage is always rigged around the template."
+    enum: [auto, template]
+    default: auto
+  tet_edge_length:
+    description: Target tet edge length as a fraction of the cage's bounding-box diagonal (smaller is finer and slower).
+    type: number
+    exclusiveMinimum: 0
+    maximum: 0.5
+    default: 0.02
+  tet_refinements:
+    description: "fTetWild meshes at tet_edge_length x 2^tet_refinements, then every tet is split in eight at its edge midpoints that many times (red refinement): several times faster than fTetWild at the final edge length, with the same accuracy, since most of fTetWild's time goes into optimizing tets over the cage's whole bounding box; the weights may dip slightly below 0 (docs/benchmarks.md)."
+    type: integer
+    minimum: 0
+    maximum: 3
+    default: 1
+  tet_stop_energy:
+    description: "fTetWild optimizes the tets until their AMIPS energy is below this (at most 10 passes). Larger is faster with worse tets, whose harmonic weights go further below 0 (docs/benchmarks.md)."
+    type: number
+    exclusiveMinimum: 3
+    default: 10
+  coordinates:
+    description: "Generalized barycentric coordinates of the rig: harmonic (Joshi et al. 2007, the paper's choice; Laplace's equation on a tet mesh) or mean_value (Ju et al. 2005; closed form, may be negative)."
+    enum: [harmonic, mean_value]
+    default: harmonic
+  solver:
+    description: Sparse factorization used for the harmonic coordinates.
+    enum: [superlu, cholespy]
+    default: cholespy
+  constraint_fraction:
+    description: Share of template vertices used as positional constraints in every frame (1 = all).
+    type: number
+    exclusiveMinimum: 0
+    maximum: 1
+    default: 0.05
+  constraint_strategy:
+    description: "How the constrained vertices are chosen: random (uniformly, the paper's choice) or even (spread evenly over the template's surface)."
+    enum: [random, even]
+    default: even
+  fit_rotations:
+    description: Rotate each cage vertex's rest differential coordinate by its one-ring's rotation in the current fit (one refinement pass per frame).
+    type: boolean
+    default: true
+  fit_loss:
+    description: "Loss on the positional constraints: l2 (least squares, the paper) or huber (iteratively reweighted, bounded pull of outlier vertices)."
+    enum: [l2, huber]
+    default: l2
+  laplacian_weight:
+    description: "Scale-free weight of the cage Laplacian smoothness term (0 = none), or auto: the candidate (quarter decades from 0.001 to 10) with the smallest leave-one-out error of the constraints on weight_calibration_frames frames."
+    oneOf:
+      - type: number
+        minimum: 0
+      - const: auto
+    default: auto
+  weight_calibration_frames:
+    description: Number of frames, evenly spaced over the sequence, on which laplacian_weight auto is chosen.
+    type: integer
+    minimum: 1
+    default: 8
+  fit_huber_threshold:
+    description: "With fit_loss huber: constraint residuals longer than this many robust standard deviations (the frame's median residual length / 1.538, a Gaussian's sigma) get a bounded pull."
+    type: number
+    exclusiveMinimum: 0
+    default: 4.0
+  fit_iterations:
+    description: Refinement passes per frame of the rotation-aware coordinates and the huber reweighting (each pass is one more solve with the same factorization).
+    type: integer
+    minimum: 1
+    default: 1
+  fit_temporal_weight:
+    description: "Weight of the smoothing of every cage vertex's trajectory over time, (I + w T)^-1 on the per-frame fits with T the path Laplacian (a penalty on frame-to-frame velocity) (0 = off; frame jobs read enough neighbouring frames that chunked results match the whole sequence)."
+    type: number
+    minimum: 0
+    default: 0.0
+  constraints_file:
+    description: "A text file of zero-based template vertex indices to constrain (whitespace or comma separated); overrides constraint_fraction and constraint_strategy. null: chosen by the strategy."
+    type: [string, "null"]
+    default: null
+  seed:
+    description: Seed of the random constraint choice.
+    type: integer
+    default: 0
+  frames_per_job:
+    description: Frames per fit, regenerate and score job.
+    type: integer
+    minimum: 1
+    default: 25
+  overlay_frames:
+    description: Number of frames, evenly spaced, for which overlay pictures are drawn in the overlay cameras.
+    type: integer
+    minimum: 0
+    default: 3
+  overlay_cameras:
+    description: 'Cameras in which the overlay frames are drawn: "all", or a list of camera names (e.g. ["1", "5"]).'
+    oneOf:
+      - const: all
+      - type: array
+        items: {type: [string, integer]}
+        minItems: 1
+    default: all
+  report_worst_views:
+    description: Number of views (frame, camera) with the largest silhouette overlap error, at most one per frame, whose pictures (cage, wireframe, overlap) the report draws.
+    type: integer
+    minimum: 0
+    default: 4
+  sequence_format:
+    description: "File format of the exported per-frame mesh and cage sequence (export/sequence/mesh_NNNN, cage_NNNN): ply (binary, float32; ~1 ms a 10k-vertex frame) or obj (text, every float64 digit; ~0.25 s a frame)."
+    enum: [ply, obj]
+    default: ply

@@ -1,0 +1,46 @@
+"""Per-frame 3-D error measures of a regenerated mesh against the input frame (paper §7).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cagetrack.geom.mesh import mesh_volume, unique_edges
+
+
+def shape_errors(regenerated: np.ndarray, truth: np.ndarray, faces: np.ndarray) -> dict:
+    """RMS and max vertex error, edge-length and volume variation, frame by frame.
+
+    Parameters
+    ----------
+    regenerated : (F, m, 3) float array, scene units
+        Meshes regenerated from the fitted cages (H · cage).
+    truth : (F, m, 3) float array, scene units
+        The input frames, same connectivity.
+    faces : (f, 3) int array
+        Shared triangles.
+
+    Returns
+    -------
+    dict of (F,) float64 arrays:
+        ``rms_error``: sqrt(mean_i |v_i - v*_i|^2), scene units;
+        ``max_error``: max_i |v_i - v*_i|, scene units;
+        ``edge_length_variation``: mean over edges of |l - l*| / l*;
+        ``volume_variation``: (V - V*) / V*, signed.
+    """
+    r = np.asarray(regenerated, dtype=np.float64)
+    t = np.asarray(truth, dtype=np.float64)
+    if r.shape != t.shape or r.ndim != 3 or r.shape[2] != 3:
+        raise ValueError(f"regenerated {r.shape} and truth {t.shape} must both be (F, m, 3)")
+    dist = np.linalg.norm(r - t, axis=2)
+    e = unique_edges(faces)
+    length_r = np.linalg.norm(r[:, e[:, 0]] - r[:, e[:, 1]], axis=2)
+    length_t = np.linalg.norm(t[:, e[:, 0]] - t[:, e[:, 1]], axis=2)
+    vol_t = mesh_volume(t, faces)
+    return {
+        "rms_error": np.sqrt(np.mean(dist ** 2, axis=1)),
+        "max_error": dist.max(axis=1),
+        "edge_length_variation": np.mean(np.abs(length_r - length_t) / length_t, axis=1),
+        "volume_variation": (mesh_volume(r, faces) - vol_t) / vol_t,
+    }
+

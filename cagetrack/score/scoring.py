@@ -1,0 +1,234 @@
+"""Multi-view scoring of regenerated meshes against a capture (the paper's Fig. 4d, 6).
+
+Per frame: the 3-D errors against the input mesh (:func:`cagetrack.metrics.shape_errors`)
+and, in every camera, the silhouette overlap error between the capture's silhouette and
+the regenerated mesh's rasterized silhouette.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Collection
+
+import cv2
+import numpy as np
+
+from cagetrack.capture.folder import Capture
+from cagetrack.capture.silhouettes import extract_silhouette
+from cagetrack.errors import InputError
+from cagetrack.geom.raster import rasterize_silhouette
+from cagetrack.io.images import read_image, read_mask
+from cagetrack.score.metrics import shape_errors
+from cagetrack.score.overlap import overlap_error
+from cagetrack.score.overlays import view_overlays
+
+# read_mask keeps pixels with value / 255 > 0.5, i.e. 8-bit values of 128 and more.
+_MASK_LEVEL_8BIT = 127
+
+
+def read_observed(capture: Capture, camera, frame: int) -> np.ndarray:
+    """The capture's silhouette of ``frame`` in ``camera``.
+
+    The capture's mask when it has silhouettes; otherwise extracted from the image
+    against the camera's static background (the paper's assumption).
+
+    Parameters
+    ----------
+    capture : Capture
+    camera : cagetrack.cameras.Camera
+    frame : int
+
+    Returns
+    -------
+    (height, width) bool
+
+    Raises
+    ------
+    InputError
+        If a file is missing, unreadable or of another size than the camera's, if the
+        capture has neither silhouettes nor images with backgrounds, or if the
+        silhouette is empty (the overlap error is undefined for it).
+    """
+    size = (camera.width, camera.height)
+    if capture.has("silhouettes"):
+        path = capture.image_path("silhouettes", camera.name, frame)
+        observed = _read_mask_fast(path, size)
+    elif capture.has("images") and capture.has("backgrounds"):
+        path = capture.image_path("images", camera.name, frame)
+        image = read_image(path, expect_size=size)
+        background = read_image(capture.image_path("backgrounds", camera.name),
+                                expect_size=size)
+        observed = extract_silhouette(image[..., :3], background[..., :3])
+    else:
+        raise InputError(capture.root / "capture.yaml",
+                         "has neither silhouettes nor images with backgrounds to score against")
+    if not observed.any():
+        raise InputError(path, f"the silhouette in camera {camera.name!r} is empty: the "
+                               "overlap error needs the subject in view")
+    return observed
+
+
+def _read_mask_fast(path, size: tuple[int, int]) -> np.ndarray:
+    """:func:`cagetrack.images.read_mask`, 3x faster on single-channel 8-bit PNGs.
+
+    Masks are usually such PNGs, and decoding them is the largest cost of scoring after
+    rasterization: OpenCV decodes a 1600x1200 mask in ~3.5 ms of CPU against ~12 ms
+    through OpenImageIO (which converts to float; tests/benchmarks/bench_score.py). Every other case (another format, depth, channel count or
+    size, or an unreadable file) goes through ``read_mask``, which also gives its errors,
+    so the result is always identical to ``read_mask``'s.
+    """
+    if path.suffix.lower() == ".png":
+        pixels = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if (pixels is not None and pixels.dtype == np.uint8
+                and pixels.shape == (size[1], size[0])):
+            return pixels > _MASK_LEVEL_8BIT
+    return read_mask(path, expect_size=size)
+
+
+def render_silhouette(vertices: np.ndarray, faces: np.ndarray, camera) -> np.ndarray:
+    """The mesh's silhouette in ``camera``, exactly rasterized.
+
+    Triangles with a corner at or behind the camera's plane are left out (they would
+    project mirrored).
+
+    Parameters
+    ----------
+    vertices : (m, 3) float64, scene units
+    faces : (f, 3) int
+    camera : cagetrack.cameras.Camera
+
+    Returns
+    -------
+    (height, width) bool
+    """
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces)
+    if faces.ndim != 2 or faces.shape[1] != 3:
+        raise ValueError(f"faces must be (f, 3), got {faces.shape}")
+    in_front = (camera.depth(vertices) > 0.0)[faces].all(axis=1)
+    if not in_front.all():  # the usual case needs no copy of the faces
+        faces = faces[in_front]
+    return rasterize_silhouette(camera.project(vertices), faces, width=camera.width,
+                                height=camera.height)
+
+
+def compare_silhouettes(observed: np.ndarray, rendered: np.ndarray) -> dict:
+    """Overlap error and pixel counts of one view.
+
+    Parameters
+    ----------
+    observed, rendered : (h, w) bool
+        The capture's and the regenerated mesh's silhouettes.
+
+    Returns
+    -------
+    dict
+        ``silhouette_overlap_error`` (|observed XOR rendered| / |observed|, float),
+        ``observed_pixels``, ``rendered_pixels``, ``missing_pixels`` (observed only) and
+        ``extra_pixels`` (rendered only), ints; the keys are camera_metrics columns.
+
+    Raises
+    ------
+    ValueError
+        If the shapes differ or ``observed`` is empty.
+    """
+    error = overlap_error(observed, rendered)  # checks shapes and emptiness
+    both = np.count_nonzero(observed & rendered)
+    n_observed, n_rendered = np.count_nonzero(observed), np.count_nonzero(rendered)
+    return {"silhouette_overlap_error": float(error), "observed_pixels": int(n_observed),
+            "rendered_pixels": int(n_rendered), "missing_pixels": int(n_observed - both),
+            "extra_pixels": int(n_rendered - both)}
+
+
+def camera_image(capture: Capture, camera, frame: int) -> np.ndarray | None:
+    """The capture's image of ``frame`` in ``camera``, (h, w, c) float32 in [0, 1], or
+    None when the capture has no images."""
+    if not capture.has("images"):
+        return None
+    return read_image(capture.image_path("images", camera.name, frame),
+                      expect_size=(camera.width, camera.height))
+
+
+def score_frames(capture: Capture, cameras: list, frames: list[int], regenerated: np.ndarray,
+                 truth: np.ndarray, faces: np.ndarray, *,
+                 overlay_views: Collection[tuple[int, str]] = (),
+                 on_overlays: Callable[[int, str, dict], None] | None = None
+                 ) -> tuple[list[dict], list[dict]]:
+    """Score frames in every camera; draw overlays for chosen views.
+
+    Parameters
+    ----------
+    capture : Capture
+    cameras : list of cagetrack.cameras.Camera
+    frames : list of int
+        Frame numbers, F of them.
+    regenerated : (F, m, 3) float64, scene units
+        Meshes regenerated from the fitted cages.
+    truth : (F, m, 3) float64, scene units
+        The capture's input meshes of the same frames.
+    faces : (f, 3) int
+        Their shared triangles.
+    overlay_views : collection of (frame, camera name), keyword-only
+        Views whose overlays (:func:`cagetrack.view_overlays.view_overlays`) are drawn.
+    on_overlays : callable(frame, camera name, {kind: image}), keyword-only
+        Receives each view's overlays (e.g. to write them), so they are not all held
+        in memory; required when ``overlay_views`` is not empty.
+
+    Returns
+    -------
+    frame_rows : list of dict
+        One ``frame_metrics`` row per frame (``schemas/metrics.schema.yaml``).
+    camera_rows : list of dict
+        One ``camera_metrics`` row per frame and camera.
+
+    Raises
+    ------
+    ValueError
+        For arrays of the wrong shape.
+    InputError
+        For unreadable or empty silhouettes (:func:`read_observed`).
+    """
+    regenerated = np.asarray(regenerated, dtype=np.float64)
+    if regenerated.ndim != 3 or regenerated.shape[0] != len(frames):
+        raise ValueError(f"regenerated must be ({len(frames)}, m, 3), got {regenerated.shape}")
+    overlay_views = set(overlay_views)
+    if overlay_views and on_overlays is None:
+        raise ValueError("on_overlays is required to receive the overlays of overlay_views")
+    errors = shape_errors(regenerated, truth, faces)  # checks the shapes of both
+    frame_rows, camera_rows = [], []
+    for k, frame in enumerate(frames):
+        view_errors = []
+        for cam in cameras:
+            observed = read_observed(capture, cam, frame)
+            rendered = render_silhouette(regenerated[k], faces, cam)
+            scores = compare_silhouettes(observed, rendered)
+            view_errors.append(scores["silhouette_overlap_error"])
+            camera_rows.append({"frame": frame, "camera": cam.name, **scores})
+            if (frame, cam.name) in overlay_views:
+                on_overlays(frame, cam.name, view_overlays(
+                    cam, regenerated[k], faces, observed, rendered,
+                    image=camera_image(capture, cam, frame)))
+        frame_rows.append({"frame": frame,
+                           **{key: float(errors[key][k]) for key in
+                              ("rms_error", "max_error", "edge_length_variation",
+                               "volume_variation")},
+                           "silhouette_overlap_error": float(np.mean(view_errors)),
+                           "silhouette_overlap_error_max": float(np.max(view_errors))})
+    return frame_rows, camera_rows
+
+
+def draw_view(capture: Capture, camera, frame: int, vertices: np.ndarray, faces: np.ndarray,
+              *, cage: tuple[np.ndarray, np.ndarray] | None = None) -> dict:
+    """The overlays of one view from the capture and a regenerated mesh.
+
+    Reads the view's silhouette and image, rasterizes the mesh and draws
+    :func:`cagetrack.view_overlays.view_overlays` (with the cage panel when ``cage``,
+    ``((n, 3) float64 positions, (k, 3) int triangles)``, is given).
+
+    Returns
+    -------
+    dict of str to (h', w', 3) uint8 RGB
+    """
+    observed = read_observed(capture, camera, frame)
+    rendered = render_silhouette(vertices, faces, camera)
+    return view_overlays(camera, vertices, faces, observed, rendered,
+                         image=camera_image(capture, camera, frame), cage=cage)

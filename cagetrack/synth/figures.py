@@ -1,0 +1,80 @@
+"""Procedural figures: a capsule limb and its bending at the middle."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def capsule(*, length: float = 1.0, radius: float = 0.12, around: int = 24,
+            along: int = 24, cap_rings: int = 6) -> tuple[np.ndarray, np.ndarray]:
+    """A closed, outward-oriented capsule along the x axis, centred at the origin.
+
+    Parameters
+    ----------
+    length : float, keyword-only
+        Length of the cylindrical part, scene units.
+    radius : float, keyword-only
+    around, along, cap_rings : int, keyword-only
+        Vertices per ring, rings on the cylinder, rings on each hemispherical cap.
+
+    Returns
+    -------
+    vertices : (m, 3) float64
+    faces : (f, 3) int64
+    """
+    phi = np.linspace(0.0, np.pi / 2, cap_rings + 1)[1:]   # angle from the pole, to the equator
+    cap_x = radius * np.cos(phi)
+    cap_r = radius * np.sin(phi)
+    xs = np.concatenate([-length / 2 - cap_x, np.linspace(-length / 2, length / 2, along)[1:-1],
+                         length / 2 + cap_x[::-1]])
+    rs = np.concatenate([cap_r, np.full(along - 2, radius), cap_r[::-1]])
+    theta = np.linspace(0.0, 2 * np.pi, around, endpoint=False)
+    rings = np.stack([np.repeat(xs, around), np.outer(rs, np.cos(theta)).ravel(),
+                      np.outer(rs, np.sin(theta)).ravel()], axis=1)
+    poles = np.array([[-length / 2 - radius, 0, 0], [length / 2 + radius, 0, 0]])
+    vertices = np.vstack([rings, poles])
+    n_rings = xs.size
+    south, north = n_rings * around, n_rings * around + 1
+    j = np.arange(around)
+    jn = (j + 1) % around
+    r = np.arange(n_rings - 1)[:, None] * around
+    a, b, c, d = r + j, r + jn, r + around + j, r + around + jn
+    quads = np.concatenate([np.stack([a, b, c], -1), np.stack([b, d, c], -1)], axis=1)
+    last = (n_rings - 1) * around
+    faces = np.vstack([
+        np.stack([np.full(around, south), jn, j], -1),
+        quads.reshape(-1, 3),
+        np.stack([np.full(around, north), last + j, last + jn], -1),
+    ]).astype(np.int64)
+    return vertices, faces
+
+
+def bend(vertices: np.ndarray, angles: np.ndarray, *, blend: float = 0.15) -> np.ndarray:
+    """Bend the +x half of a shape about the z axis at the origin, like an elbow.
+
+    A two-bone linear blend skin: the rest position and the position turned by the
+    frame's angle are mixed with a weight ``w(x)``, a smoothstep from 0 at ``x = -blend``
+    to 1 at ``x = +blend``, so the joint deforms smoothly and thins a little, as skinned
+    limbs do.
+
+    Parameters
+    ----------
+    vertices : (m, 3) float array, scene units
+    angles : (F,) float array, radians
+    blend : float, keyword-only
+        Half-width of the blended joint region, scene units.
+
+    Returns
+    -------
+    (F, m, 3) float64
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    s = np.clip((v[:, 0] + blend) / (2 * blend), 0.0, 1.0)
+    w = (s * s * (3 - 2 * s))[None, :, None]
+    ang = np.asarray(angles, dtype=np.float64)
+    cos, sin, zero, one = np.cos(ang), np.sin(ang), np.zeros_like(ang), np.ones_like(ang)
+    rot = np.stack([np.stack([cos, -sin, zero], -1), np.stack([sin, cos, zero], -1),
+                    np.stack([zero, zero, one], -1)], -2)             # (F, 3, 3)
+    turned = np.einsum("fij,mj->fmi", rot, v)
+    return (1 - w) * v[None] + w * turned
+

@@ -1,0 +1,51 @@
+# The cage around the template, and its interior as tets (harmonic coordinates only).
+
+
+rule prepare_cage:
+    input:
+        rules.check_capture.output,
+    output:
+        cage=f"{OUT}/cage/cage.obj",
+        report=f"{OUT}/cage/cage.json",
+    log:
+        f"{LOGS}/prepare_cage.log",
+    benchmark:
+        f"{BENCH}/prepare_cage.tsv"
+    resources:
+        mem_mb=4000,
+    params:
+        run=stage("prepare_cage"),
+        vertices=config["cage_vertices"],
+        clearance=config["cage_clearance"],
+        motion="--motion" if config["cage_from_motion"] else "--no-motion",
+        reference=config["cage_reference"],
+    # BLAS on one thread: its matrices here are small, and spinning BLAS threads slowed a
+    # QR 100x on a busy machine.
+    shell:
+        "OMP_NUM_THREADS=1 {params.run} --capture-json {input}"
+        " --cage-vertices {params.vertices} --clearance {params.clearance}"
+        " {params.motion} --reference {params.reference}"
+        " --out-cage {output.cage} --out-report {output.report} 2> {log}"
+
+
+rule tetrahedralize:
+    input:
+        rules.prepare_cage.output.cage,
+    output:
+        f"{OUT}/cage/tetmesh.h5",
+    log:
+        f"{LOGS}/tetrahedralize.log",
+    benchmark:
+        f"{BENCH}/tetrahedralize.tsv"
+    threads: 2
+    resources:
+        mem_mb=4000,
+    params:
+        run=stage("tetrahedralize"),
+        edge=config["tet_edge_length"],
+        refinements=config["tet_refinements"],
+        stop=config["tet_stop_energy"],
+    shell:
+        "{params.run} --cage {input} --edge-length {params.edge}"
+        " --refinements {params.refinements} --stop-energy {params.stop}"
+        " --threads {threads} --out {output} 2> {log}"

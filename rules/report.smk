@@ -1,0 +1,69 @@
+# The exports of the cage animation, and the summary and report of the run.
+
+
+rule export:
+    input:
+        capture=rules.check_capture.output,
+        rig=rules.rig.output,
+        cages=per_chunk(f"{OUT}/fit/cages_{{chunk}}.h5"),
+    output:
+        animation=f"{OUT}/export/cage_animation.h5",
+        usd=f"{OUT}/export/cage_animation.usd",
+        sequence=directory(f"{OUT}/export/sequence"),
+    log:
+        f"{LOGS}/export.log",
+    benchmark:
+        f"{BENCH}/export.tsv"
+    params:
+        run=stage("export"),
+        sequence_format=config["sequence_format"],
+    shell:
+        "{params.run} --capture-json {input.capture} --rig {input.rig}"
+        " --cages {input.cages} --out {output.animation} --usd {output.usd}"
+        " --sequence {output.sequence} --sequence-format {params.sequence_format} 2> {log}"
+
+
+rule report:
+    input:
+        capture=rules.check_capture.output,
+        cage=rules.prepare_cage.output.report,
+        rig=rules.rig.output,
+        solver=rules.plan_fit.output,
+        animation=rules.export.output.animation,
+        usd=rules.export.output.usd,
+        scores=per_chunk(f"{OUT}/scores/{{chunk}}"),
+        b_check=f"{BENCH}/check_capture.tsv",
+        # The report's "prepare_cage" time includes the tets.
+        b_prepare=[f"{BENCH}/prepare_cage.tsv"]
+        + ([f"{BENCH}/tetrahedralize.tsv"] if HARMONIC else []),
+        b_rig=f"{BENCH}/rig.tsv",
+        b_plan=f"{BENCH}/plan_fit.tsv",
+        b_fit=per_chunk(f"{BENCH}/fit/{{chunk}}.tsv"),
+        b_regenerate=per_chunk(f"{BENCH}/regenerate/{{chunk}}.tsv"),
+        b_score=per_chunk(f"{BENCH}/score/{{chunk}}.tsv"),
+        b_export=f"{BENCH}/export.tsv",
+    output:
+        summary=f"{OUT}/summary.json",
+        metrics=f"{OUT}/metrics.csv",
+        metrics_sidecar=f"{OUT}/metrics.csv.json",
+        camera_metrics=f"{OUT}/camera_metrics.csv",
+        camera_metrics_sidecar=f"{OUT}/camera_metrics.csv.json",
+        html=f"{OUT}/report/index.html",
+    log:
+        f"{LOGS}/report.log",
+    benchmark:
+        f"{BENCH}/report.tsv"
+    params:
+        run=stage("report"),
+        worst=config["report_worst_views"],
+    shell:
+        "{params.run} --capture-json {input.capture} --cage-report {input.cage}"
+        " --rig {input.rig} --solver {input.solver} --animation {input.animation}"
+        " --usd {input.usd} --worst-views {params.worst}"
+        " --scores {input.scores} --bench-check {input.b_check}"
+        " --bench-prepare {input.b_prepare} --bench-rig {input.b_rig}"
+        " --bench-fit {input.b_plan} {input.b_fit} --bench-regenerate {input.b_regenerate}"
+        " --bench-score {input.b_score} --bench-export {input.b_export}"
+        " --summary {output.summary} --metrics {output.metrics}"
+        " --camera-metrics {output.camera_metrics} --html {output.html}"
+        " 2> {log}"

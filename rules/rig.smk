@@ -1,0 +1,29 @@
+# The rig: the coordinates H of the template in the cage.
+
+
+rule rig:
+    input:
+        capture=rules.check_capture.output,
+        cage=rules.prepare_cage.output.cage,
+        tets=rules.tetrahedralize.output if HARMONIC else [],
+        report=rules.prepare_cage.output.report,
+    output:
+        f"{OUT}/rig/rig.h5",
+    log:
+        f"{LOGS}/rig.log",
+    benchmark:
+        f"{BENCH}/rig.tsv"
+    threads: 2
+    resources:
+        mem_mb=8000,
+    params:
+        run=stage("rig"),
+        coordinates=config["coordinates"],
+        solver=config["solver"],
+        tets=lambda wildcards, input: f"--tets {input.tets}" if input.tets else "",
+    shell:
+        "OMP_NUM_THREADS={threads} {params.run} --capture-json {input.capture}"
+        " --cage {input.cage} {params.tets} --cage-report {input.report}"
+        " --coordinates {params.coordinates}"
+        " --solver {params.solver} --out {output}"
+        " 2> {log}"

@@ -1,0 +1,23 @@
+# Scores per chunk: 3-D errors and silhouette overlap in every camera.
+
+
+rule score:
+    input:
+        capture=rules.check_capture.output,
+        regenerated=rules.regenerate.output,
+    output:
+        directory(f"{OUT}/scores/{{chunk}}"),
+    log:
+        f"{LOGS}/score/{{chunk}}.log",
+    benchmark:
+        f"{BENCH}/score/{{chunk}}.tsv"
+    params:
+        run=stage("score"),
+        frames=chunk_frames,
+        overlays=overlay_frames,
+        cameras=overlay_cameras(),
+    shell:
+        "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture}"
+        " --regenerated {input.regenerated} --frames {params.frames}"
+        " --overlay-frames '{params.overlays}' --overlay-cameras '{params.cameras}'"
+        " --out {output} 2> {log}"
