@@ -9,8 +9,10 @@ from __future__ import annotations
 
 import functools
 
+import jsonschema
 import yaml
 
+from cagetrack.errors import InputError
 from cagetrack.io.h5store import SCHEMA_DIR
 
 SCHEMA_FILE = "config.schema.yaml"
@@ -31,6 +33,48 @@ def defaults() -> dict:
 def default(key: str):
     """The default of one setting; KeyError names an unknown key."""
     return schema()["properties"][key]["default"]
+
+
+def check_config(config: dict) -> None:
+    """Validate a workflow config against the schema, with a one-line error.
+
+    Raises
+    ------
+    InputError
+        ``setting <key>: <problem>; allowed: <what the schema allows>``, for the first
+        bad key in schema order (an unknown key names the known ones' file).
+    """
+    props = schema()["properties"]
+    unknown = [key for key in config if key not in props]
+    if unknown:
+        raise InputError(f"setting {unknown[0]}", "unknown setting (the settings are the keys "
+                                                  "of config/config.yaml)")
+    errors = jsonschema.Draft202012Validator(schema()).iter_errors(config)
+    order = list(props)
+    for err in sorted(errors, key=lambda e: order.index(e.absolute_path[0])
+                      if e.absolute_path else -1):
+        key = err.absolute_path[0]
+        raise InputError(f"setting {key}", f"got {config[key]!r}; allowed: "
+                                           f"{_allowed(props[key])}")
+
+
+def _allowed(spec: dict) -> str:
+    """What a setting's schema allows, in words: ``one of harmonic, mean_value``."""
+    if "enum" in spec:
+        return "one of " + ", ".join(str(v) for v in spec["enum"])
+    if "const" in spec:
+        return repr(spec["const"])
+    if "oneOf" in spec:
+        return " or ".join(_allowed(s) for s in spec["oneOf"])
+    kinds = spec.get("type")
+    kinds = kinds if isinstance(kinds, list) else [kinds]
+    words = {"integer": "an integer", "number": "a number", "string": "a string",
+             "boolean": "true or false", "array": "a list", "null": "null"}
+    text = " or ".join(words.get(k, str(k)) for k in kinds)
+    bounds = [f"{op} {spec[k]}" for k, op in (("minimum", ">="), ("exclusiveMinimum", ">"),
+                                              ("maximum", "<="), ("exclusiveMaximum", "<"))
+              if k in spec]
+    return text + (" " + " and ".join(bounds) if bounds else "")
 
 
 def _cell(value) -> str:

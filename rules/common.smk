@@ -9,7 +9,14 @@ from snakemake.utils import validate
 
 from cagetrack.capture.frames import chunked, evenly_spaced, format_frames
 from cagetrack.capture.folder import capture_name
+from cagetrack.errors import InputError
+from cagetrack.settings import check_config
 
+try:
+    check_config(config)
+except InputError as exc:
+    sys.exit(f"error: {exc}")
+# Fills in the defaults of keys the config leaves out.
 validate(config, Path(workflow.basedir) / "schemas" / "config.schema.yaml")
 
 SYNTHETIC = config["capture"] == "synthetic"
@@ -18,7 +25,10 @@ if SYNTHETIC:
     CAPTURE_DIR = f"results/{NAME}/capture"
 else:
     CAPTURE_DIR = str(Path(config["capture"]).resolve())
-    NAME = capture_name(CAPTURE_DIR)
+    try:
+        NAME = capture_name(CAPTURE_DIR)
+    except InputError as exc:
+        sys.exit(f"error: {exc}")
 
 OUT = f"results/{NAME}"
 LOGS = f"logs/{NAME}"
