@@ -22,7 +22,8 @@ checkpoint check_capture:
         f"{LOGS}/check_capture.log",
     benchmark:
         f"{BENCH}/check_capture.tsv"
+    threads: 2
     params:
         run=stage("check_capture"),
     shell:
-        "{params.run} --capture {input} --out {output} 2> {log}"
+        "{params.run} --capture {input} --threads {threads} --out {output} 2> {log}"

@@ -1,42 +1,52 @@
 """Validate a capture folder and write its summary (capture.json) for the workflow.
 
-Checks the manifest against its schema, that every promised file exists, that the
-template is a readable mesh, that the cameras parse and see the template in front of
-them, and that the first silhouette of each camera has the camera's image size.
+Everything cheap to check is checked here, before any expensive stage: the manifest
+against its schema, that its paths stay inside the folder, that every promised file
+exists, that every frame's mesh parses and matches the template (or every reconstruction
+parses), that every image has its camera's size and is complete, and that the cameras
+parse and see the template in front of them.
 """
 
 import argparse
+import time
 from pathlib import Path
 
-from cagetrack.capture.cameras import check_in_front
-from cagetrack.capture.folder import load_capture, missing_files
+from cagetrack.capture.folder import MANIFEST, load_capture
+from cagetrack.capture.validate import (check_camera_names, check_cameras_see,
+                                        check_corresponding, check_files_exist, check_images,
+                                        check_paths, check_reconstructions)
 from cagetrack.cli import log, run
-from cagetrack.errors import InputError
 from cagetrack.geom.mesh import bbox_diagonal
-from cagetrack.io.images import read_mask
 from cagetrack.io.jsonio import write_json
 from cagetrack.io.meshio import read_mesh
+from cagetrack.io.pointcloud import read_points
 
 
 def main(args):
+    start = time.perf_counter()
     capture = load_capture(args.capture)
+    check_paths(capture)
     cameras = capture.load_cameras()
     names = [c.name for c in cameras]
-    missing = missing_files(capture, names)
-    if missing:
-        shown = ", ".join(str(p.relative_to(capture.root)) for p in missing[:3])
-        more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
-        raise InputError(capture.root, f"{len(missing)} files are missing: {shown}{more}")
+    check_camera_names(names, capture.root / MANIFEST)
+    check_files_exist(capture, names)
     template, faces = read_mesh(capture.template_path)
-    for cam in cameras:
-        check_in_front(cam, template, path=capture.root / "capture.yaml")
-        if capture.has("silhouettes"):
-            read_mask(capture.image_path("silhouettes", cam.name, capture.frames[0]),
-                      expect_size=(cam.width, cam.height))
-    meshes = [capture.mesh_path(f) for f in capture.frames]
+    check_cameras_see(cameras, template, capture.root / MANIFEST)
+    if capture.truth_key is not None:
+        check_corresponding([capture.truth_path(f) for f in capture.frames],
+                            template.shape[0], faces, threads=args.threads, progress=log.info)
+    if capture.has("reconstructions"):
+        check_reconstructions([capture.reconstruction_path(f) for f in capture.frames],
+                              lambda p: read_points(p)[0], threads=args.threads, progress=log.info)
+    images = check_images(capture, cameras)
+    log.info("%d images checked", images)
+    observed = ([capture.mesh_path(f) for f in capture.frames] if capture.mode == "fit"
+                else [capture.reconstruction_path(f) for f in capture.frames]
+                if capture.has("reconstructions") else [])
     summary = {
         "name": capture.name,
         "root": str(capture.root),
+        "mode": capture.mode,
         "frames": capture.frames,
         "fps": capture.fps,
         "units": capture.manifest.get("units", "m"),
@@ -46,15 +56,19 @@ def main(args):
         "cameras": names,
         "silhouettes": capture.has("silhouettes"),
         "images": capture.has("images"),
-        "bytes_mesh_sequence": sum(p.stat().st_size for p in meshes),
+        "reconstructions": capture.has("reconstructions"),
+        "ground_truth": capture.truth_key is not None,
+        "bytes_mesh_sequence": sum(p.stat().st_size for p in observed),
     }
     write_json(args.out, summary)
-    log.info("capture %s: %d frames, %d vertices, %d cameras", capture.name,
-             len(capture.frames), template.shape[0], len(cameras))
+    log.info("capture %s (%s mode): %d frames, %d vertices, %d cameras, checked in %.2f s",
+             capture.name, capture.mode, len(capture.frames), template.shape[0], len(cameras),
+             time.perf_counter() - start)
 
 
 parser = argparse.ArgumentParser(prog="check_capture", description=__doc__)
 parser.add_argument("--capture", required=True, type=Path, help="capture folder")
+parser.add_argument("--threads", type=int, default=1, help="files checked in parallel")
 parser.add_argument("--out", required=True, type=Path, help="capture.json to write")
 
 if __name__ == "__main__":

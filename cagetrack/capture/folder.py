@@ -19,6 +19,9 @@ from cagetrack.io.h5store import SCHEMA_DIR
 from cagetrack.io.meshio import read_mesh
 
 MANIFEST = "capture.yaml"
+# Manifest keys holding one file pattern per frame and/or camera.
+FRAME_PATTERNS = ("meshes", "ground_truth", "reconstructions", "images", "silhouettes",
+                  "backgrounds")
 
 
 def validate_yaml(path: Path, schema_name: str) -> dict:
@@ -75,8 +78,25 @@ class Capture:
         fr = self.manifest["frames"]
         return list(range(fr["first"], fr["last"] + 1, fr.get("step", 1)))
 
+    @property
+    def mode(self) -> str:
+        """``fit`` (meshes in correspondence with the template) or ``track`` (none)."""
+        return "fit" if "meshes" in self.manifest else "track"
+
     def mesh_path(self, frame: int) -> Path:
         return self.root / self.manifest["meshes"].format(frame=frame)
+
+    @property
+    def truth_key(self) -> str | None:
+        """The manifest key of meshes in correspondence that scores compare against:
+        ``meshes`` in fit mode, ``ground_truth`` (scoring only) in track mode, or None."""
+        return next((k for k in ("meshes", "ground_truth") if k in self.manifest), None)
+
+    def truth_path(self, frame: int) -> Path:
+        return self.root / self.manifest[self.truth_key].format(frame=frame)
+
+    def reconstruction_path(self, frame: int) -> Path:
+        return self.root / self.manifest["reconstructions"].format(frame=frame)
 
     @property
     def template_path(self) -> Path:
@@ -89,7 +109,7 @@ class Capture:
         return self.root / cage if cage else None
 
     def has(self, kind: str) -> bool:
-        """Whether the capture has ``images``, ``silhouettes`` or ``backgrounds``."""
+        """Whether the manifest has the key, e.g. ``images`` or ``reconstructions``."""
         return kind in self.manifest
 
     def image_path(self, kind: str, camera: str, frame: int | None = None) -> Path:
@@ -113,7 +133,7 @@ class Capture:
         return cams
 
     def read_frame(self, frame: int, *, expect_vertices: int) -> np.ndarray:
-        """Vertex positions of one frame, (m, 3) float64, scene units.
+        """Vertex positions of one frame's mesh (``meshes``), (m, 3) float64, scene units.
 
         Raises
         ------
@@ -121,7 +141,14 @@ class Capture:
             If the file is missing or malformed, has NaN coordinates, or its vertex count
             differs from the template's.
         """
-        path = self.mesh_path(frame)
+        return self._read_corresponding(self.mesh_path(frame), expect_vertices)
+
+    def read_truth(self, frame: int, *, expect_vertices: int) -> np.ndarray:
+        """Like :meth:`read_frame`, from the scoring meshes (:attr:`truth_key`)."""
+        return self._read_corresponding(self.truth_path(frame), expect_vertices)
+
+    @staticmethod
+    def _read_corresponding(path: Path, expect_vertices: int) -> np.ndarray:
         vertices, _ = read_mesh(path)
         if vertices.shape[0] != expect_vertices:
             raise InputError(path, f"has {vertices.shape[0]} vertices, the template has "
@@ -140,10 +167,17 @@ def load_capture(folder: str | os.PathLike) -> Capture:
     if not path.is_file():
         raise InputError(path, "not found: a capture folder needs a capture.yaml manifest")
     doc = validate_yaml(path, "capture.schema.yaml")
+    if "meshes" not in doc and "template" not in doc:
+        raise InputError(path, "needs meshes (fit mode: frames in correspondence) or a "
+                               "template (track mode)")
+    if "meshes" not in doc and not ("reconstructions" in doc or "silhouettes" in doc
+                                    or {"images", "backgrounds"} <= doc.keys()):
+        raise InputError(path, "track mode (no meshes) needs reconstructions, silhouettes, "
+                               "or images and backgrounds to track from")
     fr = doc["frames"]
     if fr["last"] < fr["first"]:
         raise InputError(path, f"frames: last ({fr['last']}) is before first ({fr['first']})")
-    for key in ("meshes", "images", "silhouettes", "backgrounds"):
+    for key in FRAME_PATTERNS:
         if key in doc:
             try:
                 doc[key].format(frame=fr["first"], camera="1")
@@ -160,7 +194,11 @@ def capture_name(folder: str | os.PathLike) -> str:
 
 def missing_files(capture: Capture, camera_names: list[str]) -> list[Path]:
     """Every file the manifest promises that is not there, in a stable order."""
-    wanted = [capture.template_path] + [capture.mesh_path(f) for f in capture.frames]
+    wanted = [capture.template_path]
+    for key in ("meshes", "ground_truth", "reconstructions"):
+        if capture.has(key):
+            wanted += [capture.root / capture.manifest[key].format(frame=f)
+                       for f in capture.frames]
     if capture.cage_path is not None:
         wanted.append(capture.cage_path)
     for kind in ("images", "silhouettes"):

@@ -69,6 +69,49 @@ def read_image(path: str | os.PathLike, *, expect_size: tuple[int, int] | None =
     return np.clip(pixels, 0.0, 1.0)
 
 
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+_PNG_END = b"\x00\x00\x00\x00IEND\xaeB`\x82"
+
+
+def check_image(path: str | os.PathLike, *, expect_size: tuple[int, int]) -> None:
+    """Check an image file's header, and for PNG that it is complete, without decoding it.
+
+    PNG files are checked by hand (signature, IHDR size, the IEND chunk closing the file:
+    a truncated or overwritten file fails); other formats through OpenImageIO's header.
+    About 30 us a PNG: the whole capture is checked before any expensive stage.
+
+    Raises
+    ------
+    InputError
+        Missing, unreadable, not an image, truncated, or not ``expect_size`` (w, h) pixels.
+    """
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(24)
+            if head[:8] == _PNG_SIGNATURE:
+                fh.seek(-12, os.SEEK_END)
+                tail = fh.read(12)
+                if head[12:16] != b"IHDR" or tail != _PNG_END:
+                    raise InputError(path, "PNG file is truncated or damaged")
+                size = (int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big"))
+            else:
+                size = None
+    except FileNotFoundError:
+        raise InputError(path, "image file not found") from None
+    except OSError as exc:
+        raise InputError(path, f"cannot read image ({exc.strerror or exc})") from None
+    if size is None:
+        inp = oiio.ImageInput.open(str(path))
+        if inp is None:
+            raise InputError(path, f"cannot read image ({_first_line(oiio.geterror())})")
+        size = (inp.spec().width, inp.spec().height)
+        inp.close()
+    if size != tuple(expect_size):
+        raise InputError(path, f"image is {size[0]}x{size[1]}, expected "
+                               f"{expect_size[0]}x{expect_size[1]}")
+
+
 def read_mask(path: str | os.PathLike, *, expect_size: tuple[int, int] | None = None,
               threshold: float = 0.5) -> np.ndarray:
     """Read a mask image: its first channel above ``threshold`` (on the [0, 1] scale).

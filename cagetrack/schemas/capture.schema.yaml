@@ -1,13 +1,15 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
 title: cagetrack capture manifest (capture.yaml)
 description: >
-  Describes a multi-view capture folder: the reconstructed mesh sequence in full
-  correspondence, the calibrated cameras and optional images and silhouettes. Paths are
-  relative to the folder holding capture.yaml; patterns are Python format strings with
-  the fields {frame} (an integer) and {camera} (a camera name).
+  Describes a multi-view capture folder: the calibrated cameras, optional images and
+  silhouettes, and either the reconstructed mesh sequence in full correspondence
+  (meshes: the fit mode) or a template and the observations to track it from
+  (reconstructions and/or silhouettes: the track mode). Paths are relative to the folder
+  holding capture.yaml and stay inside it; patterns are Python format strings with the
+  fields {frame} (an integer) and {camera} (a camera name).
 type: object
 additionalProperties: false
-required: [format_version, name, frames, meshes, cameras]
+required: [format_version, name, frames, cameras]
 properties:
   format_version:
     description: Version of this manifest format; 1.
@@ -39,10 +41,16 @@ properties:
       last: {type: integer, minimum: 0, description: Last frame number (inclusive).}
       step: {type: integer, minimum: 1, default: 1, description: Step between frames.}
   meshes:
-    description: Pattern of the per-frame meshes (OBJ or PLY), all with the same connectivity.
+    description: "Fit mode: pattern of the per-frame meshes (OBJ or PLY), all with the template's vertex count and triangles. Without it the capture is tracked."
     type: string
   template:
-    description: Template (rest pose) mesh; default the first frame's mesh.
+    description: "Template (rest pose) mesh; default the first frame's mesh. Required without meshes: the body in roughly the first frame's pose."
+    type: string
+  reconstructions:
+    description: "Track mode: pattern of per-frame reconstructions corresponding to nothing: a point cloud (PLY, with or without normals) or a mesh (OBJ/PLY) of any vertex count and topology."
+    type: string
+  ground_truth:
+    description: "Track mode: pattern of per-frame meshes in correspondence with the template, used only to score the track, never to make it."
     type: string
   cage:
     description: Optional closed 2-manifold cage around the template (OBJ or PLY); generated when absent.
@@ -64,7 +72,7 @@ properties:
             description: Camera names substituted for {camera}, e.g. ["1", "2"].
             type: array
             minItems: 1
-            items: {type: [string, integer]}
+            items: {type: [string, integer], pattern: "^[A-Za-z0-9][A-Za-z0-9_.-]*$"}
           width: {type: integer, minimum: 1, description: Image width in pixels.}
           height: {type: integer, minimum: 1, description: Image height in pixels.}
   images:

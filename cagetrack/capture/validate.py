@@ -1,0 +1,139 @@
+"""Everything about a capture that is cheap to check, checked before any expensive stage.
+
+Paths stay inside the capture folder, camera names are safe in file names, every frame's
+file parses and matches the template (fit mode) or is a finite point set (track mode),
+every image has its camera's size and is complete, the cameras see the template. On
+crane (175 frames of 10k vertices, 8 cameras, 2 x 1400 images) it takes a few seconds.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path, PurePosixPath
+
+import numpy as np
+
+from cagetrack.capture.cameras import check_in_front
+from cagetrack.capture.folder import FRAME_PATTERNS, MANIFEST, Capture, missing_files
+from cagetrack.errors import InputError
+from cagetrack.io.images import check_image
+from cagetrack.io.meshio import read_mesh
+
+# Names that end up in file names: no separators, no leading dot or dash.
+SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+def check_paths(capture: Capture) -> None:
+    """Every path of the manifest is relative and stays inside the capture folder.
+
+    Judged on the text (``..`` components), so a capture cannot name a file outside by
+    accident; a symbolic link inside the folder is the owner's deliberate choice.
+    """
+    manifest = capture.manifest
+    keys = [k for k in (*FRAME_PATTERNS, "template", "cage") if k in manifest]
+    values = {k: manifest[k] for k in keys}
+    for k in ("file", "pmat"):
+        if k in manifest["cameras"]:
+            values[f"cameras.{k}"] = manifest["cameras"][k]
+    for key, value in values.items():
+        path = PurePosixPath(value.replace("\\", "/"))
+        depth = 0
+        for part in path.parts:
+            depth += -1 if part == ".." else (0 if part == "." else 1)
+            if depth < 0:
+                break
+        if path.is_absolute() or os.path.isabs(value) or depth < 0:
+            raise InputError(capture.root / MANIFEST, f"{key}: {value!r} leaves the capture "
+                                                      "folder (paths are relative to it and "
+                                                      "stay inside)")
+
+
+def check_camera_names(names: list[str], path: str | os.PathLike) -> None:
+    """Camera names become parts of file names: letters, digits, ``_ . -`` only."""
+    for name in names:
+        if not SAFE_NAME.match(name):
+            raise InputError(path, f"camera name {name!r} is not safe in file names "
+                                   "(letters, digits, _ . - only, not starting with . or -)")
+
+
+def check_files_exist(capture: Capture, names: list[str]) -> None:
+    missing = missing_files(capture, names)
+    if missing:
+        shown = ", ".join(str(p.relative_to(capture.root)) for p in missing[:3])
+        more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
+        raise InputError(capture.root, f"{len(missing)} files are missing: {shown}{more}")
+
+
+def check_corresponding(paths: list[Path], m: int, faces: np.ndarray, *, threads: int = 2,
+                        progress: Callable[[str], None] | None = None) -> None:
+    """Each file is a mesh with the template's vertex count and triangles, finite.
+
+    Parameters
+    ----------
+    paths : list of Path
+        One mesh per frame (``meshes`` or ``ground_truth``).
+    m : int
+        The template's vertex count.
+    faces : (f, 3) int array
+        The template's triangles.
+    """
+
+    def check(path):
+        vertices, frame_faces = read_mesh(path)   # parses; NaN / inf are refused there
+        if vertices.shape[0] != m:
+            raise InputError(path, f"has {vertices.shape[0]} vertices, the template has {m}: "
+                                   "frames must be in full correspondence")
+        if not np.array_equal(frame_faces, faces):
+            raise InputError(path, "its triangles differ from the template's: frames must "
+                                   "share the template's connectivity")
+
+    _each(check, paths, threads, progress, "meshes")
+
+
+def check_reconstructions(paths: list[Path], read: Callable[[Path], np.ndarray], *,
+                          threads: int = 2,
+                          progress: Callable[[str], None] | None = None) -> None:
+    """Each file reads (``read`` gives its (p, 3) points) and has at least 4 points."""
+    def check(path):
+        points = read(path)
+        if points.shape[0] < 4:
+            raise InputError(path, f"has {points.shape[0]} points: a reconstruction needs "
+                                   "at least 4")
+
+    _each(check, paths, threads, progress, "reconstructions")
+
+
+def check_images(capture: Capture, cameras: list) -> int:
+    """Every image, silhouette and background has its camera's size and is complete.
+
+    Returns the number of files checked.
+    """
+    jobs = []
+    for kind in ("images", "silhouettes"):
+        if capture.has(kind):
+            jobs += [(capture.image_path(kind, c.name, f), (c.width, c.height))
+                     for f in capture.frames for c in cameras]
+    if capture.has("backgrounds"):
+        jobs += [(capture.image_path("backgrounds", c.name), (c.width, c.height))
+                 for c in cameras]
+    for path, size in jobs:
+        check_image(path, expect_size=size)
+    return len(jobs)
+
+
+def check_cameras_see(cameras: list, template: np.ndarray, path: str | os.PathLike) -> None:
+    for cam in cameras:
+        check_in_front(cam, template, path=path)
+
+
+def _each(check, paths, threads, progress, what):
+    """Run ``check`` on every path (I/O and numpy release the GIL), first error wins in
+    frame order, progress every tenth of the way."""
+    step = max(1, len(paths) // 10)
+    with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
+        for i, _ in enumerate(pool.map(check, paths), start=1):
+            if progress is not None and (i % step == 0 or i == len(paths)):
+                progress(f"{what}: {i}/{len(paths)} checked")
