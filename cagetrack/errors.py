@@ -1,4 +1,5 @@
-"""The one exception type for bad input, so stage scripts can print it as one line."""
+"""The exception types stage scripts print as one line: bad input, and outputs that cannot
+be written (a full disk)."""
 
 from __future__ import annotations
 
@@ -20,3 +21,8 @@ class InputError(ValueError):
         self.path = None if path is None else os.fspath(path)
         self.problem = problem
         super().__init__(problem if path is None else f"{self.path}: {problem}")
+
+
+class OutputError(InputError):
+    """An output that cannot be written (no space left, no permission), reported like bad
+    input as ``<file>: <problem>``: the user's remedy is equally outside the program."""

@@ -1,8 +1,11 @@
+import errno
 import os
+from pathlib import Path
 
 import pytest
 
-from cagetrack.io.atomic import atomic_path, write_text
+from cagetrack.errors import OutputError
+from cagetrack.io.atomic import atomic_path, write_bytes, write_text
 
 
 def test_replaces_only_on_success_and_leaves_no_temporary(tmp_path):
@@ -25,3 +28,23 @@ def test_keeps_suffix_and_gets_default_permissions(tmp_path):
     finally:
         os.umask(mask)
     assert (tmp_path / "sub" / "img.png").stat().st_mode & 0o777 == 0o644
+
+
+def test_a_full_disk_is_one_clear_error(tmp_path, monkeypatch):
+    """ENOSPC from any writer becomes an OutputError naming the file; nothing is left."""
+
+    def full(self, data):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Path, "write_bytes", full)
+    with pytest.raises(OutputError, match=r"out\.bin: no space left on the device \("):
+        write_bytes(tmp_path / "out.bin", b"x")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_library_reporting_a_full_disk_in_its_message_is_recognized(tmp_path):
+    with pytest.raises(OutputError, match="no space left"):
+        with atomic_path(tmp_path / "x.h5"):
+            raise RuntimeError("Can't write data (file write failed: errno = 28, error "
+                               "message = 'No space left on device')")
+    assert list(tmp_path.iterdir()) == []

@@ -7,10 +7,19 @@ Snakemake (or a rerun) sees either the complete old output or none.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+
+from cagetrack.errors import OutputError
+
+# Errors that mean the device is full, whichever library saw them first (h5py and
+# OpenImageIO report them in the message, not always as errno).
+_FULL = (errno.ENOSPC, errno.EDQUOT)
+_FULL_TEXT = ("No space left on device", "Disk quota exceeded")
 
 
 @contextlib.contextmanager
@@ -22,19 +31,38 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     temporary file is removed and the target is left untouched.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}",
-                               dir=path.parent)
-    os.close(fd)
-    tmp = Path(tmp)
+    tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}",
+                                   dir=path.parent)
+        os.close(fd)
+        tmp = Path(tmp)
         yield tmp
         # mkstemp makes the file private (0600); give it the permissions of any new file.
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
+    except BaseException as exc:
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
+        if is_disk_full(exc):
+            raise OutputError(path, f"no space left on the device "
+                                    f"({_free_mb(path.parent)} MB free in {path.parent})"
+                              ) from None
         raise
+
+
+def is_disk_full(exc: BaseException) -> bool:
+    """Whether an exception (of any library) reports a full device or quota."""
+    return (getattr(exc, "errno", None) in _FULL
+            or any(text in str(exc) for text in _FULL_TEXT))
+
+
+def _free_mb(folder: Path) -> str:
+    try:
+        return f"{shutil.disk_usage(folder).free / 1e6:.1f}"
+    except OSError:
+        return "?"
 
 
 def _umask() -> int:
