@@ -18,6 +18,10 @@ except InputError as exc:
     sys.exit(f"error: {exc}")
 # Fills in the defaults of keys the config leaves out.
 validate(config, Path(workflow.basedir) / "schemas" / "config.schema.yaml")
+if config["constraints_file"] and not Path(config["constraints_file"]).is_file():
+    sys.exit(
+        f"error: setting constraints_file: {config['constraints_file']}: not found"
+    )
 
 SYNTHETIC = config["capture"] == "synthetic"
 if SYNTHETIC:

@@ -1,0 +1,60 @@
+"""Every row of the catalogue of bad inputs (docs/errors.md), run as the user runs it:
+``snakemake --cores 2 --config capture=DIR`` on a broken copy of the synthetic capture.
+The run must fail with the row's one line on the terminal and no Python traceback."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from catalogue_rows import ROWS
+from cagetrack.synth.capture import default_capture
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory):
+    return default_capture(tmp_path_factory.mktemp("base") / "capture").parent
+
+
+def run_row(row, base, tmp_path):
+    cap = tmp_path / "capture"
+    shutil.copytree(base, cap)
+    extra = row.breaks(cap)
+    extra = extra if isinstance(extra, list) else []   # breaks may return anything else
+    args = [sys.executable, "-m", "snakemake", "--cores", "2", "-s", str(REPO / "Snakefile"),
+            "--directory", str(tmp_path / "work"), "--config", f"capture={cap}", *extra]
+    if row.until:
+        args += ["--until", row.until]
+    proc = subprocess.run(args, capture_output=True, text=True, timeout=600)
+    return cap, proc, proc.stdout + proc.stderr
+
+
+@pytest.mark.parametrize("row", [r for r in ROWS if r.message], ids=lambda r: r.key)
+def test_bad_input_gives_its_line(row, base, tmp_path):
+    cap, proc, out = run_row(row, base, tmp_path)
+    expected = row.message.replace("<capture>", str(cap))
+    assert proc.returncode != 0, out[-2000:]
+    assert expected in out.splitlines(), f"expected line:\n{expected}\ngot:\n{out[-3000:]}"
+    assert "Traceback" not in out, out[-3000:]
+
+
+def test_frame_steps_run_end_to_end(base, tmp_path):
+    row = next(r for r in ROWS if r.key == "frame-step")
+    _, proc, out = run_row(row, base, tmp_path)
+    assert proc.returncode == 0, out[-3000:]
+    summary = json.loads((tmp_path / "work" / "results" / "synthetic" / "summary.json")
+                         .read_text())
+    assert summary["frames"] == 3 and summary["last_frame"] == 4
+
+
+def test_the_doc_lists_every_row():
+    doc = (REPO / "docs" / "errors.md").read_text()
+    for row in ROWS:
+        assert f"`{row.key}`" in doc, row.key
+        if row.message:
+            assert row.message.replace("|", "\\|") in doc, row.key
