@@ -26,8 +26,12 @@ def main(args):
     with open_checked(args.rig, "rig") as f:
         rig_parameters, rig_checks = get_json(f, "parameters"), get_json(f, "checks")
         cage_vertices = int(f["cage/vertices"].shape[0])
-    with open_checked(args.solver, "fit_solver") as f:
-        fit = get_json(f, "parameters")
+    if args.solver is not None:
+        with open_checked(args.solver, "fit_solver") as f:
+            fit = get_json(f, "parameters")
+    else:   # track mode: the tracker's parameters, as its first chunk recorded them
+        with open_checked(args.track, "cages") as f:
+            fit = {"mode": "track", **get_json(f, "parameters")}
     camera_order = {name: i for i, name in enumerate(info["cameras"])}
     frame_rows = sorted((r for d in args.scores for r in read_table(d / "frames.csv",
                                                                     "frame_metrics")),
@@ -55,7 +59,8 @@ def main(args):
                              camera_names=info["cameras"], worst=worst, grid=grid)
     timings = {stage: benchmark_stats(paths) for stage, paths in
                (("check_capture", args.bench_check), ("prepare_cage", args.bench_prepare),
-                ("rig", args.bench_rig), ("fit", args.bench_fit),
+                ("rig", args.bench_rig),
+                ("fit" if args.solver is not None else "track", args.bench_fit),
                 ("regenerate", args.bench_regenerate), ("score", args.bench_score),
                 ("export", args.bench_export))}
     held = storage_bytes(args.animation)
@@ -73,16 +78,19 @@ def main(args):
     write_table(args.camera_metrics, "camera_metrics", camera_rows)
     write_text(args.html, render_report(summary, info, frame_rows, figures))
     write_json(args.summary, summary)
-    log.info("%s: silhouette overlap error %.4f, edge-length variation %.4f, volume "
-             "variation %.4f", summary["capture"], summary["silhouette_overlap_error"],
-             summary["edge_length_variation"], summary["volume_variation"])
+    log.info("%s (%s): silhouette overlap error %.4f, edge-length variation %.4f, volume "
+             "variation %.4f, RMS %s%% of the diagonal", summary["capture"], summary["mode"],
+             summary["silhouette_overlap_error"], summary["edge_length_variation"],
+             summary["volume_variation"], summary["rms_error_pct_diag"])
 
 
 parser = argparse.ArgumentParser(prog="report", description=__doc__)
 parser.add_argument("--capture-json", required=True, type=Path)
 parser.add_argument("--cage-report", required=True, type=Path)
 parser.add_argument("--rig", required=True, type=Path)
-parser.add_argument("--solver", required=True, type=Path)
+made_by = parser.add_mutually_exclusive_group(required=True)
+made_by.add_argument("--solver", type=Path, help="fit/solver.h5 (fit mode)")
+made_by.add_argument("--track", type=Path, help="a track/cages_*.h5 (track mode)")
 parser.add_argument("--animation", required=True, type=Path, help="export/cage_animation.h5")
 parser.add_argument("--usd", required=True, type=Path, help="export/cage_animation.usd")
 parser.add_argument("--scores", required=True, type=Path, nargs="+", help="score folders")

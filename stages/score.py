@@ -32,21 +32,24 @@ def main(args):
                                f"capture {capture.name} ({', '.join(names)})")
     overlay_frames = parse_frames(args.overlay_frames) if args.overlay_frames else []
     regenerated, faces = zip(*(read_mesh(args.regenerated / f"mesh_{f:04d}.ply") for f in frames))
-    truth = np.stack([capture.read_frame(f, expect_vertices=info["model_vertices"])
-                      for f in frames])
+    # Vertex errors against meshes in correspondence: the frames (fit mode), the ground
+    # truth (track mode, used for nothing else), or none.
+    truth = (np.stack([capture.read_truth(f, expect_vertices=info["model_vertices"])
+                       for f in frames]) if capture.truth_key else None)
+    template = None if truth is not None else read_mesh(capture.template_path)[0]
 
     def write_overlays(frame, camera, pictures):
         for kind, picture in pictures.items():
             write_image(args.out / "overlays" / overlay_name(frame, camera, kind), picture)
 
     frame_rows, camera_rows = score_frames(
-        capture, cameras, frames, np.stack(regenerated), truth, faces[0],
+        capture, cameras, frames, np.stack(regenerated), truth, faces[0], template=template,
         overlay_views={(f, c) for f in overlay_frames for c in chosen},
         on_overlays=write_overlays)
     for row in frame_rows:
-        log.info("frame %d: rms %.4g, silhouette overlap error %.4f (worst camera %.4f)",
-                 row["frame"], row["rms_error"], row["silhouette_overlap_error"],
-                 row["silhouette_overlap_error_max"])
+        log.info("frame %d: rms %s, silhouette overlap error %.4f (worst camera %.4f)",
+                 row["frame"], "-" if row["rms_error"] is None else f"{row['rms_error']:.4g}",
+                 row["silhouette_overlap_error"], row["silhouette_overlap_error_max"])
     write_table(args.out / "cameras.csv", "camera_metrics", camera_rows)
     write_table(args.out / "frames.csv", "frame_metrics", frame_rows)
 

@@ -3,7 +3,6 @@ line the user sees on the terminal. Shared by tests/test_catalogue.py and the do
 
 from __future__ import annotations
 
-import re
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path

@@ -164,7 +164,8 @@ def test_fit_frames_chunks_agree_with_the_whole_sequence(small_rig):
     # and the whole sequence give the same cages (to the halo's 1e-6 tolerance).
     rng = np.random.default_rng(7)
     sequence = list(range(10, 70))
-    motion = np.cumsum(rng.normal(scale=0.01, size=(len(sequence),) + small_rig.cage_vertices.shape),
+    motion = np.cumsum(rng.normal(scale=0.01,
+                                  size=(len(sequence),) + small_rig.cage_vertices.shape),
                        axis=0)
     frames = dict(zip(sequence, small_rig.weights @ (small_rig.cage_vertices + motion)))
     s = constrained(small_rig, 0.3)

@@ -45,7 +45,7 @@ def test_every_module_is_in_a_layer():
 def test_imports_go_down(module, path):
     own = layer_of(module)
     for name in imports(path):
-        assert not name.split(".")[0] in ("stages", "tests"), f"{module} imports {name}"
+        assert name.split(".")[0] not in ("stages", "tests"), f"{module} imports {name}"
         if name.split(".")[0] == "cagetrack":
             assert layer_of(name) <= own, (f"{module} (layer {LAYERS[own]}) imports {name} "
                                            f"(layer {LAYERS[layer_of(name)]})")

@@ -60,7 +60,7 @@ def test_table_round_trip_with_sidecar(tmp_path):
     assert path.read_text().splitlines()[0] == ",".join(columns("frame_metrics"))
     meta = json.loads(sidecar_path(path).read_text())
     assert sidecar_path(path).name == "metrics.csv.json"
-    assert (meta["format"], meta["format_version"], meta["rows"]) == ("frame_metrics", 1, 6)
+    assert (meta["format"], meta["format_version"], meta["rows"]) == ("frame_metrics", 2, 6)
     assert read_table(path, "frame_metrics") == rows
     cams = tmp_path / "cameras.csv"
     write_table(cams, "camera_metrics", camera_rows())
@@ -83,8 +83,8 @@ def test_table_checks_on_writing(tmp_path):
 
 @pytest.mark.parametrize("damage, message", [
     (lambda p: sidecar_path(p).unlink(), "cannot read the table's sidecar"),
-    (lambda p: sidecar_path(p).write_text('{"format": "frame_metrics", "format_version": 2}'),
-     "version 2, expected 'frame_metrics' version 1"),
+    (lambda p: sidecar_path(p).write_text('{"format": "frame_metrics", "format_version": 1}'),
+     "version 1, expected 'frame_metrics' version 2"),
     (lambda p: p.write_text("\n".join(p.read_text().splitlines()[:-1]) + "\n"),
      "has 5 rows, its sidecar says 6"),
     (lambda p: p.write_text(p.read_text().replace("frame,rms_error", "frame,rms")),
@@ -154,7 +154,7 @@ def test_summary_known_values_and_schema():
 
 @pytest.mark.parametrize("change, path", [
     (lambda s: s.pop("silhouette_overlap_error"), "$"),
-    (lambda s: s["seconds"].pop("fit"), "$.seconds"),
+    (lambda s: s["seconds"].pop("score"), "$.seconds"),
     (lambda s: s.update(unknown_key=1), "$"),
     (lambda s: s.update(volume_variation=-0.1), "$.volume_variation"),
 ])
@@ -236,3 +236,16 @@ def test_report_states_the_fit_settings_used():
     assert "0.0316 chosen by leave-one-out (scale-free; 0.001 effective)" in page
     assert ("rotation-aware, huber loss at 4 sigma, 2 refinement passes, temporal weight 0.5"
             in page)
+
+
+def test_vertex_errors_may_be_empty_and_read_back_as_none(tmp_path):
+    """A tracked capture without ground truth has no vertex errors: empty cells, None."""
+    row = {"frame": 3, "rms_error": None, "max_error": None, "edge_length_variation": 0.01,
+           "volume_variation": -0.002, "silhouette_overlap_error": 0.03,
+           "silhouette_overlap_error_max": 0.05}
+    path = tmp_path / "frames.csv"
+    write_table(path, "frame_metrics", [row])
+    assert path.read_text().splitlines()[1].startswith("3,,,0.01,")
+    assert read_table(path, "frame_metrics") == [row]
+    with pytest.raises(ValueError, match="edge_length_variation"):
+        write_table(path, "frame_metrics", [{**row, "edge_length_variation": None}])

@@ -46,7 +46,8 @@ def test_one_ring_rotations_of_a_rigid_motion(small_rig):
 def test_rotate_equals_applying_the_rotations(small_rig):
     rings = OneRings(small_rig.cage_vertices, small_rig.cage_faces)
     rng = np.random.default_rng(3)
-    cages = small_rig.cage_vertices + rng.normal(scale=0.05, size=(4,) + small_rig.cage_vertices.shape)
+    cages = small_rig.cage_vertices + rng.normal(scale=0.05,
+                                                 size=(4,) + small_rig.cage_vertices.shape)
     vectors = rng.normal(size=small_rig.cage_vertices.shape)
     expected = np.einsum("fnij,nj->fni", rings.rotations(cages), vectors)
     np.testing.assert_allclose(rings.rotate(vectors, cages), expected, atol=1e-12)

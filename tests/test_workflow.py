@@ -104,3 +104,13 @@ def test_lint_is_clean():
         assert block.startswith("Lints for rule "), block
         messages = re.findall(r"^    \* (.+)$", block, flags=re.M)
         assert messages == ["Specify a conda environment or container for each rule.:"], block
+
+
+def test_code_is_lint_clean():
+    """ruff on the library, the stages and the tests; snakefmt on the workflow."""
+    ruff = subprocess.run([sys.executable, "-m", "ruff", "check", "cagetrack", "stages",
+                           "tests"], capture_output=True, text=True, cwd=REPO)
+    assert ruff.returncode == 0, ruff.stdout[-3000:]
+    fmt = subprocess.run([sys.executable, "-m", "snakefmt", "--check", "Snakefile", "rules"],
+                         capture_output=True, text=True, cwd=REPO)
+    assert fmt.returncode == 0, fmt.stderr[-3000:]

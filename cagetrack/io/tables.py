@@ -27,6 +27,13 @@ SCHEMA_FILE = "metrics.schema.yaml"
 _PARSE = {"int": int, "float": float, "str": str}
 
 
+def _parse(text: str, column: dict):
+    """A CSV cell as the column's type; an empty cell of a nullable column is None."""
+    if text == "" and column.get("nullable"):
+        return None
+    return _PARSE[column["dtype"]](text)
+
+
 @functools.cache
 def _schema() -> dict:
     with open(SCHEMA_DIR / SCHEMA_FILE, encoding="utf-8") as fh:
@@ -71,8 +78,8 @@ def write_table(path: str | os.PathLike, fmt: str, rows: list[dict]) -> None:
     for i, row in enumerate(rows):
         if list(row) != names:
             raise ValueError(f"{fmt} row {i}: columns must be {names}, got {list(row)}")
-        writer.writerow([_checked_value(row[c["name"]], c, f"{fmt} row {i}")
-                         for c in spec["columns"]])
+        values = [_checked_value(row[c["name"]], c, f"{fmt} row {i}") for c in spec["columns"]]
+        writer.writerow(["" if v is None else v for v in values])
     write_text(path, buf.getvalue())
     sidecar = {"format": fmt, "format_version": _schema()["format_version"],
                "rows": len(rows), "schema": SCHEMA_FILE, "cagetrack_version": __version__}
@@ -123,7 +130,7 @@ def read_table(path: str | os.PathLike, fmt: str) -> list[dict]:
         if len(record) != len(names):
             raise InputError(path, f"line {line}: {len(record)} fields, expected {len(names)}")
         try:
-            rows.append({c["name"]: _checked_value(_PARSE[c["dtype"]](text), c, f"line {line}")
+            rows.append({c["name"]: _checked_value(_parse(text, c), c, f"line {line}")
                          for c, text in zip(spec["columns"], record)})
         except ValueError as exc:
             raise InputError(path, f"line {line}: {exc}") from None
@@ -140,6 +147,10 @@ def _table_spec(fmt: str) -> dict:
 def _checked_value(value, column: dict, where: str):
     """``value`` as the column's type, or ValueError naming the column."""
     name, dtype = column["name"], column["dtype"]
+    if value is None:
+        if column.get("nullable"):
+            return None
+        raise ValueError(f"{where}: {name} must have a value")
     if dtype == "str":
         return str(value)
     if dtype == "int":

@@ -191,11 +191,19 @@ def _settings_rows(s: dict, capture: dict) -> list[tuple]:
                  + (f", built around frame {cage['reference_frame']}"
                     if cage.get("reference_frame") is not None else "")),
         ("coordinates", s["coordinates"]),
-        ("constraints", f"{100 * s['constraint_fraction']:.3g}% of the vertices, "
-                        f"{s.get('constraint_strategy', 'random')}, seed {s['seed']}"),
-        ("Laplacian weight", _weight_text(s)),
-        ("fit", _fit_text(s.get("fit_options", {}))),
+        ("mode", "track: every frame's cage estimated from the observations" if
+         s["mode"] == "track" else "fit: every frame's cage fitted to its mesh"),
+        *(_fit_rows(s) if s["mode"] == "fit" else [
+            ("tracker", ", ".join(f"{k} {v}" for k, v in s.get("track_options", {}).items()
+                                  if not isinstance(v, (dict, list))))]),
     ]
+
+
+def _fit_rows(s: dict) -> list[tuple]:
+    return [("constraints", f"{100 * s['constraint_fraction']:.3g}% of the vertices, "
+                            f"{s.get('constraint_strategy', 'random')}, seed {s['seed']}"),
+            ("Laplacian weight", _weight_text(s)),
+            ("fit", _fit_text(s.get("fit_options", {})))]
 
 
 def _weight_text(s: dict) -> str:
@@ -221,7 +229,6 @@ def _fit_text(options: dict) -> str:
 
 
 def _summary_rows(s: dict) -> list[tuple]:
-    u = s["units"]
     return [
         ("silhouette overlap error", f"{100 * s['silhouette_overlap_error']:.2f}% mean over "
                                      f"views, {100 * s['silhouette_overlap_error_max']:.2f}% "
@@ -230,13 +237,25 @@ def _summary_rows(s: dict) -> list[tuple]:
                                   f"{100 * s['edge_length_variation_max']:.2f}% in the worst"),
         ("volume variation", f"{100 * s['volume_variation']:.2f}% RMS over frames, "
                              f"{100 * s['volume_variation_max']:.2f}% in the worst"),
-        ("RMS vertex error", f"{s['rms_error']:.4g} {u} ({s['rms_error_pct_diag']:.3f}% of "
-                             "the template's diagonal)"),
-        ("max vertex error", f"{s['max_error']:.4g} {u}"),
+        *(_vertex_error_rows(s) if s["rms_error"] is not None else [
+            ("vertex errors", "not measured: the capture has no meshes in correspondence "
+                              "(ground_truth) to compare with")]),
         ("cage animation", f"{_mb(s['bytes_cage_sequence'])} for {s['frames']} frames, "
                            f"{s['bytes_mesh_sequence'] / max(s['bytes_cage_sequence'], 1):.1f}"
                            "× smaller than the input meshes"),
     ]
+
+
+def _vertex_error_rows(s: dict) -> list[tuple]:
+    u, drift = s["units"], s.get("drift_pct_diag")
+    rows = [("RMS vertex error", f"{s['rms_error']:.4g} {u} ({s['rms_error_pct_diag']:.3f}% "
+                                 "of the template's diagonal)"),
+            ("max vertex error", f"{s['max_error']:.4g} {u}")]
+    if drift:
+        rows.append(("drift", f"{drift['first_tenth']:.3f}% of the diagonal in the first "
+                              f"tenth of the frames, {drift['last_tenth']:.3f}% in the last "
+                              f"({drift['slope_per_100_frames']:+.3f}% per 100 frames)"))
+    return rows
 
 
 def _curves_section(s: dict, figures: dict[str, str]) -> str:
@@ -258,6 +277,8 @@ def _worst_frames_rows(frame_rows: list[dict]) -> list[tuple]:
                ("RMS vertex error", "rms_error", 1, ""))
     rows = []
     for label, key, scale, unit in metrics:
+        if any(r[key] is None for r in frame_rows):
+            continue
         ranked = sorted(frame_rows, key=lambda r: -abs(r[key]))[:_WORST_FRAMES]
         rows.append((label, ", ".join(f"{int(r['frame'])} ({scale * r[key]:.3g}{unit})"
                                       for r in ranked)))

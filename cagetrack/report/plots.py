@@ -28,10 +28,14 @@ def metric_plots(frame_rows: list[dict], camera_rows: list[dict], units: str) ->
     axes[2].plot(frames, [100 * r["volume_variation"] for r in frame_rows], color="C3")
     axes[2].axhline(0.0, color="grey", lw=0.8)
     axes[2].set_ylabel("volume\nvariation (%)")
-    axes[3].plot(frames, [r["rms_error"] for r in frame_rows], label="RMS", color="C2")
-    axes[3].plot(frames, [r["max_error"] for r in frame_rows], label="max", color="C1")
+    if all(r["rms_error"] is not None for r in frame_rows):
+        axes[3].plot(frames, [r["rms_error"] for r in frame_rows], label="RMS", color="C2")
+        axes[3].plot(frames, [r["max_error"] for r in frame_rows], label="max", color="C1")
+        axes[3].legend(fontsize=8)
+    else:
+        axes[3].text(0.5, 0.5, "no ground truth: vertex errors not measured",
+                     transform=axes[3].transAxes, ha="center", va="center")
     axes[3].set_ylabel(f"vertex error\n({units})")
-    axes[3].legend(fontsize=8)
     axes[3].set_xlabel("frame")
     for ax in axes:
         ax.grid(alpha=0.3)

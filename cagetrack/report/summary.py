@@ -13,7 +13,7 @@ import yaml
 
 from cagetrack.io.h5store import SCHEMA_DIR
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 STAGES = ("check_capture", "prepare_cage", "rig", "fit", "regenerate", "score", "export",
           "report")
 
@@ -93,7 +93,8 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
     cage_vertices : int
         n.
     fit : dict
-        The fit solver's parameters.
+        How the cages were made: the fit solver's parameters (fit mode), or the tracker's
+        (track mode, ``{"mode": "track", ...}``).
     frame_rows, camera_rows : list of dict
         ``frame_metrics`` and ``camera_metrics`` rows (``schemas/metrics.schema.yaml``).
     timings : dict
@@ -114,11 +115,15 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
     column = {key: np.array([r[key] for r in frame_rows]) for key in frame_rows[0]}
     views = np.array([r["silhouette_overlap_error"] for r in camera_rows])
     cameras = list(dict.fromkeys(r["camera"] for r in camera_rows))
-    rms_all = float(np.sqrt(np.mean(column["rms_error"] ** 2)))
+    measured = all(r["rms_error"] is not None for r in frame_rows)
+    rms_all = float(np.sqrt(np.mean(column["rms_error"].astype(float) ** 2))) if measured \
+        else None
     frames = len(frame_rows)
+    tracked = fit.get("mode") == "track"
     return {
         "format_version": FORMAT_VERSION,
         "capture": capture["name"],
+        "mode": "track" if tracked else "fit",
         "units": capture["units"],
         "fps": capture["fps"],
         "frames": frames,
@@ -131,16 +136,20 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         "cage_vertices": int(cage_vertices),
         "cage": {k: cage[k] for k in ("source", "genus", "reference_frame") if k in cage},
         "coordinates": rig_parameters.get("coordinates", "harmonic"),
-        "constraint_fraction": fit["constraint_fraction"],
-        "laplacian_weight": fit["laplacian_weight"],
-        "laplacian_weight_effective": fit.get("weight_effective"),
-        "weight_choice": fit.get("weight_choice", "fixed"),
-        "constraint_strategy": fit.get("strategy", "random"),
-        "fit_options": fit.get("options", {}),
-        "seed": fit["seed"],
+        **({"track_options": {k: v for k, v in fit.items() if k != "mode"}} if tracked else {
+            "constraint_fraction": fit["constraint_fraction"],
+            "laplacian_weight": fit["laplacian_weight"],
+            "laplacian_weight_effective": fit.get("weight_effective"),
+            "weight_choice": fit.get("weight_choice", "fixed"),
+            "constraint_strategy": fit.get("strategy", "random"),
+            "fit_options": fit.get("options", {}),
+            "seed": fit["seed"]}),
         "rms_error": rms_all,
-        "max_error": float(column["max_error"].max()),
-        "rms_error_pct_diag": 100.0 * rms_all / capture["template_diagonal"],
+        "max_error": float(column["max_error"].max()) if measured else None,
+        "rms_error_pct_diag": (100.0 * rms_all / capture["template_diagonal"] if measured
+                               else None),
+        "drift_pct_diag": (_drift(column["rms_error"].astype(float),
+                                  capture["template_diagonal"]) if measured else None),
         "edge_length_variation": float(column["edge_length_variation"].mean()),
         "edge_length_variation_max": float(column["edge_length_variation"].max()),
         "volume_variation": float(np.sqrt(np.mean(column["volume_variation"] ** 2))),
@@ -162,6 +171,17 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         "jobs": {stage: {k: t[k] for k in ("jobs", "longest_seconds", "max_rss_mb")}
                  for stage, t in timings.items()},
     }
+
+
+def _drift(rms: np.ndarray, diagonal: float) -> dict:
+    """How the error grows over the sequence: the RMS % of the diagonal of its first and
+    last tenth, and the least-squares slope per 100 frames (a tracker's drift)."""
+    pct = 100.0 * rms / diagonal
+    tenth = max(1, len(pct) // 10)
+    slope = float(np.polyfit(np.arange(len(pct)), pct, 1)[0] * 100) if len(pct) > 1 else 0.0
+    return {"first_tenth": float(np.sqrt(np.mean(pct[:tenth] ** 2))),
+            "last_tenth": float(np.sqrt(np.mean(pct[-tenth:] ** 2))),
+            "slope_per_100_frames": slope}
 
 
 def validate_summary(summary: dict) -> None:

@@ -11,20 +11,22 @@
 #    "schema": "metrics.schema.yaml", "cagetrack_version": "0.1.0"}
 #
 # cagetrack.tables.read_table checks the sidecar, the header, the row count and every
-# value against this file. Errors are against the capture's input frames; lengths are
-# in the capture's units. dtype: int, float (finite) or str.
-format_version: 1
+# value against this file. Errors are against the capture's input frames (fit mode) or
+# its ground truth (track mode); lengths are in the capture's units. dtype: int, float
+# (finite) or str; a nullable column may be empty (a tracked capture without ground truth
+# has no vertex errors). Version 2 made rms_error and max_error nullable.
+format_version: 2
 tables:
   frame_metrics:
     description: One row per frame, in frame order.
     columns:
       - {name: frame, dtype: int, description: Frame number.}
-      - {name: rms_error, dtype: float, minimum: 0, unit: scene units,
-         description: "Root mean square vertex distance, regenerated against input mesh."}
-      - {name: max_error, dtype: float, minimum: 0, unit: scene units,
-         description: Largest vertex distance.}
+      - {name: rms_error, dtype: float, minimum: 0, unit: scene units, nullable: true,
+         description: "Root mean square vertex distance, regenerated against the frame's mesh (fit) or ground truth (track); empty without either."}
+      - {name: max_error, dtype: float, minimum: 0, unit: scene units, nullable: true,
+         description: Largest vertex distance; empty like rms_error.}
       - {name: edge_length_variation, dtype: float, minimum: 0,
-         description: "Mean over edges of |l - l*| / l* (the paper's Fig. 6)."}
+         description: "Mean over edges of |l - l*| / l* (the paper's Fig. 6); l* from the frame's mesh, or the template without one."}
       - {name: volume_variation, dtype: float,
          description: "(V - V*) / V*, signed: negative when the regenerated mesh shrinks."}
       - {name: silhouette_overlap_error, dtype: float, minimum: 0,

@@ -1,11 +1,13 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
 title: cagetrack run summary (results/<capture>/summary.json)
 description: >
-  One run of the workflow on one capture. Errors are against the capture's input frames;
-  lengths are in the capture's units. Per-frame and per-view values are in metrics.csv
+  One run of the workflow on one capture. Vertex errors are against the capture's input
+  frames (fit mode) or its ground truth (track mode; null without one); lengths are in the
+  capture's units. Version 2 added mode, track_options and drift_pct_diag, and made the
+  fit's parameters and the vertex errors optional. Per-frame and per-view values are in metrics.csv
   and camera_metrics.csv (schemas/metrics.schema.yaml).
 type: object
-required: [format_version, capture, frames, model_vertices, cage_vertices, constraint_fraction,
+required: [format_version, capture, mode, frames, model_vertices, cage_vertices,
            rms_error, max_error, rms_error_pct_diag, edge_length_variation, volume_variation,
            silhouette_overlap_error, bytes_mesh_sequence, bytes_cage_sequence, seconds]
 additionalProperties: false
@@ -19,8 +21,13 @@ $defs:
       camera: {type: string}
       silhouette_overlap_error: {type: number, minimum: 0}
 properties:
-  format_version: {const: 1, description: Version of this format.}
+  format_version: {const: 2, description: Version of this format.}
   capture: {type: string, description: Capture name.}
+  mode: {enum: [fit, track], description: "fit: cages fitted to meshes in correspondence; track: cages tracked from the observations."}
+  track_options: {type: object, description: "Track mode: the tracker's parameters."}
+  drift_pct_diag:
+    type: [object, "null"]
+    description: "RMS vertex error (% of the diagonal) of the first and last tenth of the frames, and its least-squares slope per 100 frames; null without vertex errors."
   units: {type: string, description: Length unit of the capture.}
   fps: {type: number, exclusiveMinimum: 0, description: Frame rate of the capture.}
   frames: {type: integer, minimum: 1, description: Frames fitted and scored.}
@@ -40,9 +47,9 @@ properties:
   constraint_strategy: {enum: [random, even, explicit], description: How the constrained vertices were chosen.}
   fit_options: {type: object, description: "The fit's options: rotations, loss, huber_threshold, iterations, temporal_weight."}
   seed: {type: integer, description: Seed of the constraint choice.}
-  rms_error: {type: number, minimum: 0, description: "RMS vertex error over all vertices and frames, scene units."}
-  max_error: {type: number, minimum: 0, description: "Largest vertex error over all frames, scene units."}
-  rms_error_pct_diag: {type: number, minimum: 0, description: "rms_error as % of the template's bounding-box diagonal."}
+  rms_error: {type: [number, "null"], minimum: 0, description: "RMS vertex error over all vertices and frames, scene units."}
+  max_error: {type: [number, "null"], minimum: 0, description: "Largest vertex error over all frames, scene units."}
+  rms_error_pct_diag: {type: [number, "null"], minimum: 0, description: "rms_error as % of the template's bounding-box diagonal."}
   edge_length_variation: {type: number, minimum: 0, description: "Mean over frames of the mean relative edge-length difference |l - l*| / l*."}
   edge_length_variation_max: {type: number, minimum: 0, description: The same in the worst frame.}
   volume_variation: {type: number, minimum: 0, description: "RMS over frames of the relative volume difference (V - V*) / V*."}
@@ -67,7 +74,7 @@ properties:
   seconds:
     type: object
     description: Wall-clock seconds per stage (sum over the stage's jobs).
-    required: [prepare_cage, rig, fit, regenerate, score, report]
+    required: [prepare_cage, rig, regenerate, score, report]
     additionalProperties: {type: number, minimum: 0}
   jobs:
     type: object

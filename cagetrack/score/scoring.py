@@ -68,13 +68,14 @@ def read_observed(capture: Capture, camera, frame: int) -> np.ndarray:
 
 
 def _read_mask_fast(path, size: tuple[int, int]) -> np.ndarray:
-    """:func:`cagetrack.images.read_mask`, 3x faster on single-channel 8-bit PNGs.
+    """:func:`cagetrack.io.images.read_mask`, 3x faster on single-channel 8-bit PNGs.
 
     Masks are usually such PNGs, and decoding them is the largest cost of scoring after
     rasterization: OpenCV decodes a 1600x1200 mask in ~3.5 ms of CPU against ~12 ms
-    through OpenImageIO (which converts to float; tests/benchmarks/bench_score.py). Every other case (another format, depth, channel count or
-    size, or an unreadable file) goes through ``read_mask``, which also gives its errors,
-    so the result is always identical to ``read_mask``'s.
+    through OpenImageIO (which converts to float; tests/benchmarks/bench_score.py). Every
+    other case (another format, depth, channel count or size, or an unreadable file) goes
+    through ``read_mask``, which also gives its errors, so the result is always identical
+    to ``read_mask``'s.
     """
     if path.suffix.lower() == ".png":
         pixels = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
@@ -149,7 +150,8 @@ def camera_image(capture: Capture, camera, frame: int) -> np.ndarray | None:
 
 
 def score_frames(capture: Capture, cameras: list, frames: list[int], regenerated: np.ndarray,
-                 truth: np.ndarray, faces: np.ndarray, *,
+                 truth: np.ndarray | None, faces: np.ndarray, *,
+                 template: np.ndarray | None = None,
                  overlay_views: Collection[tuple[int, str]] = (),
                  on_overlays: Callable[[int, str, dict], None] | None = None
                  ) -> tuple[list[dict], list[dict]]:
@@ -163,10 +165,14 @@ def score_frames(capture: Capture, cameras: list, frames: list[int], regenerated
         Frame numbers, F of them.
     regenerated : (F, m, 3) float64, scene units
         Meshes regenerated from the fitted cages.
-    truth : (F, m, 3) float64, scene units
-        The capture's input meshes of the same frames.
+    truth : (F, m, 3) float64, scene units, or None
+        The meshes in correspondence of the same frames (fit: the input frames; track:
+        the ground truth); None for a tracked capture without ground truth: no vertex
+        errors, and edge and volume variations against ``template``.
     faces : (f, 3) int
         Their shared triangles.
+    template : (m, 3) float64, scene units, keyword-only
+        The template; required when ``truth`` is None.
     overlay_views : collection of (frame, camera name), keyword-only
         Views whose overlays (:func:`cagetrack.view_overlays.view_overlays`) are drawn.
     on_overlays : callable(frame, camera name, {kind: image}), keyword-only
@@ -193,6 +199,13 @@ def score_frames(capture: Capture, cameras: list, frames: list[int], regenerated
     overlay_views = set(overlay_views)
     if overlay_views and on_overlays is None:
         raise ValueError("on_overlays is required to receive the overlays of overlay_views")
+    if truth is None:
+        if template is None:
+            raise ValueError("without truth, the template is needed for the variations")
+        truth = np.broadcast_to(np.asarray(template, dtype=np.float64), regenerated.shape)
+        vertex_errors = False
+    else:
+        vertex_errors = True
     errors = shape_errors(regenerated, truth, faces)  # checks the shapes of both
     frame_rows, camera_rows = [], []
     for k, frame in enumerate(frames):
@@ -208,9 +221,10 @@ def score_frames(capture: Capture, cameras: list, frames: list[int], regenerated
                     cam, regenerated[k], faces, observed, rendered,
                     image=camera_image(capture, cam, frame)))
         frame_rows.append({"frame": frame,
+                           **{key: float(errors[key][k]) if vertex_errors else None
+                              for key in ("rms_error", "max_error")},
                            **{key: float(errors[key][k]) for key in
-                              ("rms_error", "max_error", "edge_length_variation",
-                               "volume_variation")},
+                              ("edge_length_variation", "volume_variation")},
                            "silhouette_overlap_error": float(np.mean(view_errors)),
                            "silhouette_overlap_error_max": float(np.max(view_errors))})
     return frame_rows, camera_rows

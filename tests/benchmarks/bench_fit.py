@@ -238,7 +238,8 @@ def speed(crane: Crane, repeat: int) -> None:
     f = v.shape[0]
     rows = []
     base = None
-    for label, options in (("paper (linear, offset + P v)", PAPER), ("rotation-aware, 1 pass", OURS),
+    for label, options in (("paper (linear, offset + P v)", PAPER),
+                           ("rotation-aware, 1 pass", OURS),
                            ("rotation-aware, 2 passes", FitOptions(iterations=2)),
                            ("rotation-aware + Huber, 5 passes",
                             FitOptions(loss="huber", iterations=5))):
@@ -260,8 +261,10 @@ def speed(crane: Crane, repeat: int) -> None:
     loop = None
     for label, fn in (("regenerate: float64, one product per frame (old stage)",
                        lambda: [h64 @ c for c in cages]),
-                      ("regenerate: float64, one product for all frames", lambda: deform(h64, cages)),
-                      ("regenerate: float32, one product for all frames", lambda: deform(h32, cages)),
+                      ("regenerate: float64, one product for all frames",
+                       lambda: deform(h64, cages)),
+                      ("regenerate: float32, one product for all frames",
+                       lambda: deform(h32, cages)),
                       ("regenerate: float32, one frame", lambda: deform(h32, cages[7]))):
         t = 1e3 * median_seconds(fn, repeat) / (1 if "one frame" in label else f)
         loop = loop or t
