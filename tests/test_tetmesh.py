@@ -1,6 +1,7 @@
 """Tests for cagetrack.tetmesh.refine_tets: red refinement of a tet mesh."""
 
 import numpy as np
+import pytest
 from scipy.spatial import Delaunay
 
 from cagetrack.coords.tetmesh import boundary_faces, refine_tets
@@ -46,3 +47,31 @@ def test_refinement_uses_the_shortest_octahedron_diagonal():
     inner = [tet for tet in rt if not set(tet) & {0, 1, 2, 3}]
     assert len(inner) == 4
     assert all(m02 in tet and m13 in tet for tet in inner)
+
+
+def test_a_mesh_that_cannot_be_snapped_is_redone_then_named(monkeypatch):
+    """fTetWild varies run to run: a failed snap is retried (last 30 % finer), and when
+    every attempt fails the error names the setting to change."""
+    import cagetrack.coords.tetmesh as tetmesh
+    from cagetrack.errors import InputError
+
+    calls = []
+
+    def flaky(cv, cf, edge_length, *rest):
+        calls.append(edge_length)
+        if len(calls) < 3:
+            raise tetmesh._SnapError("inverted 3 tets")
+        return "mesh"
+
+    monkeypatch.setattr(tetmesh, "_tetrahedralize_once", flaky)
+    cube = np.zeros((8, 3)), np.zeros((12, 3), dtype=int)
+    assert tetmesh.tetrahedralize_cage(*cube, edge_length=0.02) == "mesh"
+    assert calls == pytest.approx([0.02, 0.02, 0.014])
+
+    def broken(*args):
+        raise tetmesh._SnapError("inverted 1 tets")
+
+    monkeypatch.setattr(tetmesh, "_tetrahedralize_once", broken)
+    with pytest.raises(InputError, match=r"^setting tet_edge_length: no tet mesh .* smaller "
+                                         r"value than 0\.02$"):
+        tetmesh.tetrahedralize_cage(*cube, edge_length=0.02)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import logging
 import os
 import tempfile
 from dataclasses import dataclass
@@ -21,8 +22,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from cagetrack.errors import InputError
 from cagetrack.geom.distance import surface_distance
 from cagetrack.geom.mesh import tet_signed_volumes
+
+log = logging.getLogger(__name__)
+# fTetWild differs from run to run, and a rare mesh cannot be snapped onto the cage
+# without inverting a tet: tried again as it is, then 30 % finer.
+_ATTEMPTS = (1.0, 1.0, 0.7)
 
 # fTetWild's optimization passes (its default 80): on crane the energy target was met or
 # the weights were non-negative after 10, while the time of a pass varies widely.
@@ -174,13 +181,36 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
     Returns
     -------
     TetMesh
-    """
-    import pytetwild
 
+    Raises
+    ------
+    InputError
+        Naming the setting ``tet_edge_length`` when no attempt could be snapped onto the
+        cage without inverting tets.
+    """
     if int(refinements) != refinements or refinements < 0:
         raise ValueError(f"refinements must be an integer >= 0, got {refinements!r}")
     cv = np.asarray(cage_vertices, dtype=np.float64)
     cf = np.asarray(cage_faces, dtype=np.int64)
+    for scale in _ATTEMPTS:
+        try:
+            return _tetrahedralize_once(cv, cf, edge_length * scale, refinements, epsilon,
+                                        stop_energy, threads)
+        except _SnapError as exc:
+            log.warning("%s (edge length %.4g); trying again", exc, edge_length * scale)
+    raise InputError("setting tet_edge_length", f"no tet mesh of the cage could be snapped "
+                                                f"onto it without inverting tets in "
+                                                f"{len(_ATTEMPTS)} attempts; try a smaller "
+                                                f"value than {edge_length:g}")
+
+
+class _SnapError(RuntimeError):
+    """Snapping the tet boundary onto the cage inverted tets."""
+
+
+def _tetrahedralize_once(cv, cf, edge_length, refinements, epsilon, stop_energy, threads):
+    import pytetwild
+
     with _in_temporary_directory():
         verts, tets = pytetwild.tetrahedralize(cv, cf.astype(np.int32),
                                                edge_length_fac=edge_length * 2**refinements,
@@ -222,7 +252,8 @@ def _snapped(verts, tets, cv, cf):
     for _ in range(4):
         closest, faces_at, bary_at = projected.copy(), face.copy(), bary.copy()
         at = nearest[pinned]
-        closest[at], faces_at[at], bary_at[at] = cv[pinned], corner_face[pinned], corner_bary[pinned]
+        closest[at], faces_at[at] = cv[pinned], corner_face[pinned]
+        bary_at[at] = corner_bary[pinned]
         snapped = verts.copy()
         snapped[bnd] = closest
         inverted = tet_signed_volumes(snapped, tets) <= 0
@@ -230,8 +261,8 @@ def _snapped(verts, tets, cv, cf):
             break
         pinned &= ~np.isin(bnd[nearest], tets[inverted])
     else:
-        raise RuntimeError(f"snapping the tet boundary onto the cage inverted "
-                           f"{int(inverted.sum())} tets; use a smaller tet edge length")
+        raise _SnapError(f"snapping the tet boundary onto the cage inverted "
+                         f"{int(inverted.sum())} tets")
     max_snap = float(np.linalg.norm(closest - verts[bnd], axis=1).max())
     return TetMesh(vertices=snapped, tets=tets, boundary=bnd, boundary_face=faces_at,
                    boundary_bary=bary_at, max_snap=max_snap)
