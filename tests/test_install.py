@@ -2,6 +2,7 @@
 the package, and the workflow runs from another directory with the installed cagetrack."""
 
 import json
+import os
 import subprocess
 import sys
 import sysconfig
@@ -12,21 +13,23 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def test_installed_package_runs_the_workflow_elsewhere(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}   # nothing but the venv
     env_dir = tmp_path / "venv"
     venv.EnvBuilder(with_pip=False).create(env_dir)
     python = env_dir / "bin" / "python"
     site = Path(subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_paths()"
                                 "['purelib'])"], capture_output=True, text=True,
-                               check=True).stdout.strip())
+                               check=True, env=env).stdout.strip())
     # The dependencies come from this test's environment as a plain path entry (its .pth
     # files, the editable cagetrack among them, are not processed); cagetrack itself is
     # installed from a built wheel, not linked.
     (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
-                    "--prefix", str(env_dir), str(REPO)], check=True, capture_output=True)
+                    "--prefix", str(env_dir), str(REPO)], check=True, capture_output=True,
+                   env=env)
     where = subprocess.run([python, "-c", "import cagetrack, cagetrack.settings as s; "
                             "print(cagetrack.__file__); print(s.SCHEMA_DIR)"],
-                           capture_output=True, text=True, check=True, cwd=tmp_path)
+                           capture_output=True, text=True, check=True, cwd=tmp_path, env=env)
     package, schemas = where.stdout.split()
     assert Path(package).is_relative_to(env_dir), package
     assert (Path(schemas) / "config.schema.yaml").is_file()
@@ -37,7 +40,7 @@ def test_installed_package_runs_the_workflow_elsewhere(tmp_path):
     # The stages run with the interpreter that runs Snakemake: the installed cagetrack.
     proc = subprocess.run([python, "-m", "snakemake", "--cores", "2", "-s",
                            str(REPO / "Snakefile"), "--directory", str(work)],
-                          capture_output=True, text=True, cwd=work)
+                          capture_output=True, text=True, cwd=work, env=env)
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = json.loads((work / "results" / "synthetic" / "summary.json").read_text())
     assert summary["rms_error_pct_diag"] < 1.0
