@@ -3,6 +3,7 @@ the package, and the workflow runs from another directory with the installed cag
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -24,8 +25,14 @@ def test_installed_package_runs_the_workflow_elsewhere(tmp_path):
     # files, the editable cagetrack among them, are not processed); cagetrack itself is
     # installed from a built wheel, not linked.
     (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    # Built from a copy: setuptools leaves build/ and egg-info beside the sources.
+    source = tmp_path / "source"
+    shutil.copytree(REPO / "cagetrack", source / "cagetrack",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(REPO / name, source / name)
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
-                    "--prefix", str(env_dir), str(REPO)], check=True, capture_output=True,
+                    "--prefix", str(env_dir), str(source)], check=True, capture_output=True,
                    env=env)
     where = subprocess.run([python, "-c", "import cagetrack, cagetrack.settings as s; "
                             "print(cagetrack.__file__); print(s.SCHEMA_DIR)"],
