@@ -27,6 +27,7 @@ rule all:
     input:
         f"{OUT}/summary.json",
         f"{OUT}/report/index.html",
+        f"{OUT}/report/player.html",
 
 
 include: "rules/capture.smk"
@@ -35,3 +36,4 @@ include: "rules/rig.smk"
 include: "rules/fit.smk"
 include: "rules/score.smk"
 include: "rules/report.smk"
+include: "rules/player.smk"

@@ -76,7 +76,8 @@ def main(args):
     validate_summary(summary)
     write_table(args.metrics, "frame_metrics", frame_rows)
     write_table(args.camera_metrics, "camera_metrics", camera_rows)
-    write_text(args.html, render_report(summary, info, frame_rows, figures))
+    player = read_json(args.player_stats) if args.player_stats else None
+    write_text(args.html, render_report(summary, info, frame_rows, figures, player=player))
     write_json(args.summary, summary)
     log.info("%s (%s): silhouette overlap error %.4f, edge-length variation %.4f, volume "
              "variation %.4f, RMS %s%% of the diagonal", summary["capture"], summary["mode"],
@@ -103,6 +104,8 @@ parser.add_argument("--metrics", required=True, type=Path, help="per-frame table
 parser.add_argument("--camera-metrics", required=True, type=Path,
                     help="per-frame-and-camera table (CSV)")
 parser.add_argument("--html", required=True, type=Path)
+parser.add_argument("--player-stats", type=Path,
+                    help="the player stage's statistics, for the link to player.html")
 
 if __name__ == "__main__":
     run(main, parser)

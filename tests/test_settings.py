@@ -41,6 +41,8 @@ STAGE_ARGUMENTS = [
     ("plan_fit", "seed", "seed"),
     ("export", "sequence_format", "sequence_format"),
     ("report", "worst_views", "report_worst_views"),
+    ("player", "camera_images", "player_images"),
+    ("player", "weights", "player_weights"),
 ]
 
 

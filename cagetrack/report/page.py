@@ -80,7 +80,7 @@ def render_figures(frame_rows: list[dict], camera_rows: list[dict], *, units: st
 
 
 def render_report(summary: dict, capture: dict, frame_rows: list[dict],
-                  figures: dict[str, str]) -> str:
+                  figures: dict[str, str], *, player: dict | None = None) -> str:
     """The HTML page of a run.
 
     Parameters
@@ -93,6 +93,10 @@ def render_report(summary: dict, capture: dict, frame_rows: list[dict],
         ``frame_metrics`` rows.
     figures : dict of str
         :func:`render_figures` of the run.
+    player : dict, keyword-only, optional
+        The player page's statistics (``bytes``, ``k``, ``rms``, ``max``, ``diagonal``,
+        :func:`cagetrack.report.player.build_player`): the summary links to
+        ``player.html`` beside the report and states what its compression costs.
 
     Returns
     -------
@@ -101,7 +105,7 @@ def render_report(summary: dict, capture: dict, frame_rows: list[dict],
     name = html.escape(summary["capture"])
     body = {
         "settings": _table(_settings_rows(summary, capture)),
-        "summary": _table(_summary_rows(summary)),
+        "summary": _player_link(player) + _table(_summary_rows(summary)),
         "curves": _curves_section(summary, figures),
         "worst": "<h3>Worst frames per metric</h3>"
                  + _table(_worst_frames_rows(frame_rows), ("metric", "frames (value), worst first"))
@@ -244,6 +248,17 @@ def _summary_rows(s: dict) -> list[tuple]:
                            f"{s['bytes_mesh_sequence'] / max(s['bytes_cage_sequence'], 1):.1f}"
                            "× smaller than the input meshes"),
     ]
+
+
+def _player_link(player: dict | None) -> str:
+    if player is None:
+        return ""
+    d = player["diagonal"]
+    return (f'<p><a href="player.html"><b>Play the animation</b></a> (player.html, '
+            f"{_mb(player['bytes'])}, one self-contained page): every frame regenerated in "
+            f"the browser from the cages and H kept at {player['k']} weights per vertex, "
+            f"which costs {100 * player['rms'] / d:.3f}% of the diagonal RMS and "
+            f"{100 * player['max'] / d:.3f}% at most against export/cage_animation.h5.</p>")
 
 
 def _vertex_error_rows(s: dict) -> list[tuple]:

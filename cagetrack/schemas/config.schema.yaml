@@ -130,3 +130,12 @@ properties:
     description: "File format of the exported per-frame mesh and cage sequence (export/sequence/mesh_NNNN, cage_NNNN): ply (binary, float32; ~1 ms a 10k-vertex frame) or obj (text, every float64 digit; ~0.25 s a frame)."
     enum: [ply, obj]
     default: ply
+  player_images:
+    description: "Embed the capture's images (downscaled JPEG) in report/player.html, so its view through each capture camera shows that camera's picture of the frame behind the mesh; false: a smaller page without them."
+    type: boolean
+    default: true
+  player_weights:
+    description: "Largest weights of H kept per template vertex in report/player.html (refitted to the animation's cages, 16-bit): fewer is smaller and faster to regenerate, with a larger regeneration error, which the page states."
+    type: integer
+    minimum: 1
+    default: 16

@@ -1,0 +1,418 @@
+"""The animation player: one self-contained HTML page that replays a cage animation.
+
+The page carries the rest cage, the per-frame cages and a compressed H, and regenerates
+every frame's mesh in JavaScript (``H @ cages[k]``, eq. 2) as the paper's player did; it
+draws with WebGL2 (``player_template.html`` beside this module, format ``FORMAT`` version
+``FORMAT_VERSION`` in its data block). Compression keeps the ``k`` largest weights of
+each vertex, still a partition of unity and refitted to the animation's frames, as
+16-bit fixed point (:func:`compress_weights`); :func:`regeneration_error` measures what
+that costs against the full H. The arrays travel as one gzip block that the browser's
+own DecompressionStream unpacks. Camera images are embedded as JPEG: for each camera one
+full picture of the first frame and, per frame, only the rectangle the subject ever
+covers in that camera (outside it every frame shows the same static scene), so the file
+grows with the subject's size in the images, not theirs.
+"""
+
+from __future__ import annotations
+
+import base64
+import gzip
+import html
+import json
+import re
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+FORMAT = "cagetrack_player"
+FORMAT_VERSION = 1
+TEMPLATE = Path(__file__).with_name("player_template.html")
+_INT16_MAX = 32767
+ERROR_LEVELS = 31  # colours of the per-vertex error (0 .. 31)
+
+
+def compress_weights(weights: np.ndarray, k: int, cages: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray, int]:
+    """Keep the ``k`` largest-magnitude weights of each row of H, as 16-bit fixed point.
+
+    The dropped mass is given back to the kept weights in proportion to their magnitude
+    (for non-negative weights: division by their sum), so every row is still a partition
+    of unity. With ``cages``, the kept weights are then refitted by least squares to
+    reproduce ``H @ cages[f]`` over those cages (still summing to one): the page only
+    ever shows these frames, and on crane this cuts the error of 16 weights by 15 (RMS)
+    and 8 (max) against renormalization alone. Last, ``weight = q / scale`` with integers
+    ``q`` rounded by largest remainder so that every row of ``q`` sums to ``scale``.
+
+    Parameters
+    ----------
+    weights : (m, n) float
+        H, rows summing to one.
+    k : int
+        Weights kept per vertex; ``k >= n`` keeps them all (only rounding remains).
+    cages : (F, n, 3) float, scene units, optional
+        Cage positions to fit the kept weights to.
+
+    Returns
+    -------
+    indices : (m, k') uint8 or uint16
+        Cage vertex of each kept weight, sorted, ``k' = min(k, n)``; uint8 when
+        ``n <= 256``.
+    q : (m, k') int16
+        Fixed-point weights.
+    scale : int
+        ``q / scale`` are the weights; each row of ``q`` sums to ``scale``.
+    """
+    w = np.asarray(weights, dtype=np.float64)
+    if w.ndim != 2 or k < 1:
+        raise ValueError(f"weights must be (m, n) and k >= 1, got {w.shape} and k={k}")
+    m, n = w.shape
+    k = min(k, n)
+    idx = np.argpartition(-np.abs(w), k - 1, axis=1)[:, :k] if k < n \
+        else np.broadcast_to(np.arange(n), (m, n))
+    idx = np.sort(idx, axis=1)  # cage order: the page reads cages[k] nearly sequentially
+    kept = np.take_along_axis(w, idx, axis=1)
+    mag = np.abs(kept)
+    total = mag.sum(axis=1, keepdims=True)
+    if (total <= 0.0).any():
+        raise ValueError("a row of H has no non-zero weight")
+    kept = kept + (1.0 - kept.sum(axis=1, keepdims=True)) * mag / total
+    if cages is not None:
+        kept = _fit_kept(w, idx, kept, np.asarray(cages, dtype=np.float64))
+    scale = int(_INT16_MAX // max(1.0, np.abs(kept).max()))
+    x = kept * scale
+    q = np.floor(x)
+    short = scale - q.sum(axis=1).astype(np.int64)          # in [0, k): whole units to add
+    rank = np.argsort(np.argsort(q - x, axis=1), axis=1)    # 0 = largest remainder
+    q += rank < short[:, None]
+    dtype = np.uint8 if n <= 256 else np.uint16
+    return idx.astype(dtype), q.astype(np.int16), scale
+
+
+def _fit_kept(weights: np.ndarray, idx: np.ndarray, start: np.ndarray,
+              cages: np.ndarray) -> np.ndarray:
+    """Kept weights (m, k) that best reproduce ``weights @ cages[f]`` for every f.
+
+    Per vertex, with ``d_fj = cages[f, idx_j] - x_f`` (x_f its full position), minimize
+    ``sum_f |sum_j w_j d_fj|^2 + lam |w - start|^2`` subject to ``sum_j w_j = 1``; the
+    centring makes the problem independent of where the scene's origin is. The small
+    ridge ``lam`` (1e-6 of the mean diagonal of the normal matrix) decides directions
+    the cages never move along, and keeps ``start`` where it is already exact (k = n).
+    """
+    m, k = idx.shape
+    out = np.empty_like(start)
+    chunk = max(1, 2_000_000 // (cages.shape[0] * k * 3))  # ~50 MB of float64 at a time
+    for s in range(0, m, chunk):
+        rows = slice(s, s + chunk)
+        x = np.einsum("mn,fnc->fmc", weights[rows], cages)              # (F, c, 3)
+        d = cages[:, idx[rows]] - x[:, :, None, :]                       # (F, c, k, 3)
+        G = np.einsum("fmjc,fmlc->mjl", d, d)
+        trace = np.trace(G, axis1=1, axis2=2)
+        lam = np.where(trace > 0, 1e-6 * trace / k, 1.0)  # G = 0: any ridge keeps start
+        kkt = np.zeros((G.shape[0], k + 1, k + 1))
+        kkt[:, :k, :k] = G + lam[:, None, None] * np.eye(k)
+        kkt[:, :k, k] = kkt[:, k, :k] = 1.0
+        rhs = np.concatenate([lam[:, None] * start[rows], np.ones((G.shape[0], 1))], axis=1)
+        out[rows] = np.linalg.solve(kkt, rhs[..., None])[:, :k, 0]
+    return out
+
+
+def compressed_positions(indices: np.ndarray, q: np.ndarray, scale: int,
+                         cages: np.ndarray) -> np.ndarray:
+    """Vertices regenerated from compressed weights, as the page computes them.
+
+    Parameters
+    ----------
+    indices, q, scale
+        As returned by :func:`compress_weights`, (m, k) each.
+    cages : (F, n, 3) float, scene units
+
+    Returns
+    -------
+    (F, m, 3) float64, scene units
+    """
+    w = q.astype(np.float64) / scale
+    cages = np.asarray(cages, dtype=np.float64)
+    return np.einsum("mk,fmkc->fmc", w, cages[:, indices.astype(np.int64)])
+
+
+def regeneration_error(weights: np.ndarray, indices: np.ndarray, q: np.ndarray, scale: int,
+                       cages: np.ndarray) -> dict:
+    """What compression costs: distance between compressed and full regeneration.
+
+    Parameters
+    ----------
+    weights : (m, n) float
+        The full H.
+    indices, q, scale
+        Its compression (:func:`compress_weights`).
+    cages : (F, n, 3) float, scene units
+
+    Returns
+    -------
+    dict of float, scene units
+        ``rms`` and ``max`` of the per-vertex distance over all frames and vertices.
+    """
+    full = vertex_positions(weights, cages)
+    d = np.linalg.norm(compressed_positions(indices, q, scale, cages) - full, axis=2)
+    return {"rms": float(np.sqrt(np.mean(d ** 2))), "max": float(d.max())}
+
+
+def vertex_positions(weights: np.ndarray, cages: np.ndarray) -> np.ndarray:
+    """``H @ cages[k]`` for every frame: (F, m, 3) float64, scene units."""
+    return np.einsum("mn,fnc->fmc", np.asarray(weights, dtype=np.float64),
+                     np.asarray(cages, dtype=np.float64))
+
+
+def camera_clip_matrix(camera, near: float, far: float) -> np.ndarray:
+    """OpenGL clip matrix of a pinhole camera: world point -> clip coordinates.
+
+    Pixel ``(u, v)`` (OpenCV: centre of the top-left pixel at (0, 0), y down) maps to
+    normalized device coordinates ``x = 2 (u + 0.5) / W - 1``, ``y = 1 - 2 (v + 0.5) / H``;
+    camera depths ``near`` and ``far`` map to -1 and 1. Lens distortion is not applied.
+
+    Parameters
+    ----------
+    camera : cagetrack camera
+        With ``K`` (3, 3), ``R`` (3, 3), ``t`` (3,), ``width``, ``height``.
+    near, far : float, scene units
+        Depth range, ``0 < near < far``.
+
+    Returns
+    -------
+    (4, 4) float64
+        Row-major; the page transposes it for WebGL.
+    """
+    K, W, H = camera.K, camera.width, camera.height
+    proj = np.array([
+        [2 * K[0, 0] / W, 2 * K[0, 1] / W, 2 * (K[0, 2] + 0.5) / W - 1, 0],
+        [0, -2 * K[1, 1] / H, 1 - 2 * (K[1, 2] + 0.5) / H, 0],
+        [0, 0, (far + near) / (far - near), -2 * far * near / (far - near)],
+        [0, 0, 1, 0]])
+    view = np.eye(4)
+    view[:3, :3], view[:3, 3] = camera.R, camera.t
+    return proj @ view
+
+
+def subject_rect(camera, points: np.ndarray, *, margin: float = 0.1) -> tuple[int, ...]:
+    """Pixel rectangle that holds every projection of ``points``, widened by ``margin``.
+
+    Parameters
+    ----------
+    camera : cagetrack camera
+    points : (p, 3) float, scene units
+        Every position the subject takes (all frames' vertices).
+    margin : float
+        Added on each side, as a fraction of the rectangle's size.
+
+    Returns
+    -------
+    (x0, y0, x1, y1) int, pixels
+        Clamped to the image; ``x1``, ``y1`` exclusive.
+    """
+    uv = camera.project(points[camera.depth(points) > 0])
+    if uv.size == 0:
+        return 0, 0, 0, 0
+    lo, hi = uv.min(axis=0), uv.max(axis=0)
+    pad = (hi - lo) * margin + 1.0
+    lo = np.clip(np.floor(lo - pad), 0, [camera.width, camera.height]).astype(int)
+    hi = np.clip(np.ceil(hi + pad), 0, [camera.width, camera.height]).astype(int)
+    return int(lo[0]), int(lo[1]), int(hi[0]), int(hi[1])
+
+
+def jpeg_data_uri(image: np.ndarray, size: tuple[int, int], quality: int) -> str:
+    """An image downscaled to ``size`` (width, height) as a JPEG data URI.
+
+    Parameters
+    ----------
+    image : (h, w, 3) float in [0, 1] or uint8, RGB; or (h, w) / (h, w, 1) grey
+    size : (width, height), pixels
+    quality : int
+        JPEG quality, 1-100.
+    """
+    img = np.asarray(image)
+    if img.dtype != np.uint8:
+        img = np.clip(np.rint(img * 255.0), 0, 255).astype(np.uint8)
+    if img.ndim == 3 and img.shape[2] == 3:
+        img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
+    img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
+    ok, data = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    if not ok:
+        raise ValueError("JPEG encoding failed")
+    return "data:image/jpeg;base64," + base64.b64encode(data.tobytes()).decode("ascii")
+
+
+def camera_views(cameras: Sequence, frames: Sequence[int], positions: np.ndarray,
+                 image: Callable[[str, int], np.ndarray] | None, *, image_width: int,
+                 quality: int) -> list[dict]:
+    """What the page needs to look through each capture camera.
+
+    Parameters
+    ----------
+    cameras : list of cagetrack cameras
+    frames : (F,) int
+        Frame numbers.
+    positions : (F, m, 3) float, scene units
+        Every frame's vertices (they set the depth range and the subject's rectangle).
+    image : callable or None
+        ``image(camera_name, frame)`` -> (h, w, 3) RGB picture at the camera's size; None
+        for views without pictures.
+    image_width : int
+        Width, pixels, of the downscaled full picture; crops use the same scale.
+    quality : int
+        JPEG quality.
+
+    Returns
+    -------
+    list of dict
+        Per camera: ``name``, ``width``, ``height``, ``clip`` (4 x 4 row-major list),
+        ``center`` (optical centre, scene units),
+        and with pictures ``full`` (data URI of the first frame's downscaled picture),
+        ``crops`` (one data URI per frame of the subject's rectangle at the same scale)
+        and ``crop_at`` (x, y: where the crops go in ``full``, its pixels).
+    """
+    points = positions.reshape(-1, 3)
+    views = []
+    for cam in cameras:
+        depth = cam.depth(points)
+        ahead = depth[depth > 0]
+        near = 0.5 * float(ahead.min()) if ahead.size else 0.01
+        far = 2.0 * float(ahead.max()) if ahead.size else 100.0
+        view = {"name": cam.name, "width": cam.width, "height": cam.height,
+                "clip": camera_clip_matrix(cam, near, far).tolist(),
+                "center": cam.center.tolist()}
+        if image is not None:
+            s = min(1.0, image_width / cam.width)
+            full = np.maximum(1, np.rint(np.array([cam.width, cam.height]) * s)).astype(int)
+            x0, y0, x1, y1 = subject_rect(cam, points)
+            # Where the crop goes in the downscaled picture, and its size there: the page
+            # pastes each frame's crop into the first frame's picture.
+            at = np.minimum(np.rint(np.array([x0, y0]) * s).astype(int), full - 1)
+            size = np.clip(np.rint(np.array([x1 - x0, y1 - y0]) * s).astype(int), 1,
+                           full - at)
+            view["crop_at"] = at.tolist()
+            # One extra read of the first frame: holding every frame's full picture would
+            # take gigabytes on a real capture.
+            view["full"] = jpeg_data_uri(image(cam.name, frames[0]), tuple(full), quality)
+            view["crops"] = [jpeg_data_uri(image(cam.name, f)[y0:y1, x0:x1], tuple(size),
+                                           quality)
+                             for f in frames] if x1 > x0 and y1 > y0 else []
+        views.append(view)
+    return views
+
+
+def _pack(arrays: dict[str, np.ndarray]) -> tuple[str, dict]:
+    """Arrays as one gzip-compressed, base64 block and the table to find them in it."""
+    table, parts, offset = {}, [], 0
+    for name, a in arrays.items():
+        a = np.ascontiguousarray(a)
+        pad = -offset % 8                      # typed arrays need aligned offsets
+        parts.append(b"\0" * pad)
+        offset += pad
+        table[name] = {"dtype": a.dtype.name, "shape": list(a.shape), "offset": offset,
+                       "bytes": a.nbytes}
+        parts.append(a.astype(a.dtype.newbyteorder("<"), copy=False).tobytes())
+        offset += a.nbytes
+    data = gzip.compress(b"".join(parts), compresslevel=9, mtime=0)
+    return base64.b64encode(data).decode("ascii"), table
+
+
+def _script_json(value) -> str:
+    """JSON that cannot end the <script> element it sits in."""
+    return json.dumps(value, separators=(",", ":")).replace("</", "<\\/")
+
+
+def build_player(animation: dict, *, k: int = 16, cameras: Sequence = (),
+                 image: Callable[[str, int], np.ndarray] | None = None,
+                 truth: np.ndarray | None = None, image_width: int = 400,
+                 quality: int = 60) -> tuple[str, dict]:
+    """The player page of a cage animation.
+
+    Parameters
+    ----------
+    animation : dict
+        As :func:`cagetrack.export.animation.read_animation` returns it.
+    k : int, keyword-only
+        Weights kept per vertex (:func:`compress_weights`).
+    cameras : list of cagetrack cameras, keyword-only
+        Views to look through (may be empty).
+    image : callable or None, keyword-only
+        ``image(camera_name, frame)`` -> (h, w, 3) RGB picture; None for no pictures.
+    truth : (F, m, 3) float or None, keyword-only
+        Input mesh of every frame, scene units; colours the mesh by per-vertex error.
+    image_width : int, keyword-only
+        Width of the embedded pictures, pixels (crops at the same scale).
+    quality : int, keyword-only
+        JPEG quality of the pictures.
+
+    Returns
+    -------
+    page : str
+        The page's HTML.
+    stats : dict
+        ``k``, ``bytes``, ``image_bytes``, ``diagonal`` (scene units) and the compression's
+        regeneration error ``rms`` and ``max`` (scene units) against the full H.
+    """
+    from cagetrack.geom.mesh import unique_edges
+
+    H = np.asarray(animation["H"], dtype=np.float64)
+    cages = np.asarray(animation["cages"], dtype=np.float32)
+    frames = np.asarray(animation["frames"], dtype=np.int64)
+    faces = np.asarray(animation["template/faces"])
+    m, n = H.shape
+    if cages.shape != (frames.size, n, 3):
+        raise ValueError(f"cages must be ({frames.size}, {n}, 3), got {cages.shape}")
+    rest_cage = np.asarray(animation["cage/rest"], dtype=np.float64)
+    # The rest cage is fitted too: the page can show the rest pose.
+    indices, q, scale = compress_weights(H, k, np.concatenate([rest_cage[None], cages]))
+    full = vertex_positions(H, cages)
+    rest = H @ rest_cage
+    diagonal = float(np.linalg.norm(rest.max(axis=0) - rest.min(axis=0)))
+    error = regeneration_error(H, indices, q, scale, cages)
+    vertex_type = np.uint16 if m <= 65536 else np.uint32
+    arrays = {"indices": indices, "weights": q, "cages": cages,
+              "rest": rest_cage.astype(np.float32),
+              "faces": faces.astype(vertex_type),
+              "edges": unique_edges(faces).astype(vertex_type),
+              "cage_edges": unique_edges(animation["cage/faces"]).astype(np.uint16)}
+    vertex_error = None
+    if truth is not None:
+        truth = np.asarray(truth, dtype=np.float64)
+        if truth.shape != full.shape:
+            raise ValueError(f"truth must be {full.shape}, got {truth.shape}")
+        d = np.linalg.norm(full - truth, axis=2)
+        # The colour scale tops out at the 99.9th percentile: a few outliers would
+        # otherwise wash every other vertex out to the bottom colour. 32 levels, stored
+        # as differences from the previous frame (mod 256): on crane 0.56 MB compressed
+        # against 1.43 MB for 256 levels as they are.
+        top = float(np.quantile(d, 0.999)) or 1.0
+        level = np.rint(np.clip(d / top, 0, 1) * ERROR_LEVELS).astype(np.int16)
+        arrays["vertex_error"] = np.diff(level, axis=0, prepend=0).astype(np.uint8)
+        vertex_error = {"top": top, "levels": ERROR_LEVELS,
+                        "rms": float(np.sqrt(np.mean(d ** 2))),
+                        "max": float(d.max()),
+                        "frame_rms": np.sqrt(np.mean(d ** 2, axis=1)).tolist()}
+    data, table = _pack(arrays)
+    views = camera_views(cameras, frames.tolist(), full, image, image_width=image_width,
+                         quality=quality)
+    # low, high: the box of the whole motion; figure: the largest frame's diagonal.
+    figure = np.linalg.norm(full.max(axis=1) - full.min(axis=1), axis=1).max()
+    meta = {"format": FORMAT, "format_version": FORMAT_VERSION,
+            "capture": animation.get("capture", ""), "fps": float(animation["fps"]),
+            "units": animation.get("units", "m"), "up": animation.get("up", "y"),
+            "frames": frames.tolist(), "vertices": m, "cage_vertices": n, "k": q.shape[1],
+            "scale": scale, "diagonal": diagonal, "low": full.min(axis=(0, 1)).tolist(),
+            "high": full.max(axis=(0, 1)).tolist(), "figure": float(figure),
+            "compression_error": error, "vertex_error": vertex_error, "arrays": table,
+            "cameras": views}
+    fill = {"TITLE": html.escape(f"cagetrack player: {meta['capture']}"),
+            "META": _script_json(meta), "DATA": data}
+    # One pass, so that no filled-in text is itself searched for placeholders.
+    page = re.sub(r"\{\{(TITLE|META|DATA)\}\}", lambda mo: fill[mo.group(1)],
+                  TEMPLATE.read_text(encoding="utf-8"))
+    image_bytes = sum(len(v.get("full", "")) + sum(map(len, v.get("crops", ())))
+                      for v in views)
+    stats = {"k": q.shape[1], "bytes": len(page.encode("utf-8")), "image_bytes": image_bytes,
+             "diagonal": diagonal, **error}
+    return page, stats

@@ -1,0 +1,65 @@
+"""Write the animation player: one self-contained HTML page that regenerates every frame
+of the cage animation in the browser and plays it, with a view through each capture
+camera over its (downscaled) images and the mesh coloured by its error against the input
+frames."""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from cagetrack.capture.folder import load_capture
+from cagetrack.cli import log, run
+from cagetrack.export.animation import read_animation
+from cagetrack.io.atomic import write_text
+from cagetrack.io.images import read_image
+from cagetrack.io.jsonio import read_json, write_json
+from cagetrack.report.player import build_player
+from cagetrack.settings import default
+
+
+def main(args):
+    info = read_json(args.capture_json)
+    capture = load_capture(info["root"])
+    animation = read_animation(args.animation)
+    cameras = capture.load_cameras()
+    image = None
+    if args.camera_images and capture.has("images"):
+        sizes = {c.name: (c.width, c.height) for c in cameras}
+
+        def image(camera, frame):
+            return read_image(capture.image_path("images", camera, frame),
+                              expect_size=sizes[camera])
+    m = animation["H"].shape[0]
+    # The error colours need meshes in correspondence: the frames, or the ground truth.
+    truth = (np.stack([capture.read_truth(int(f), expect_vertices=m)
+                       for f in animation["frames"]]) if capture.truth_key else None)
+    html, stats = build_player(animation, k=args.weights, cameras=cameras, image=image,
+                               truth=truth, image_width=args.image_width,
+                               quality=args.jpeg_quality)
+    write_text(args.out, html)
+    write_json(args.stats, {key: stats[key] for key in ("bytes", "image_bytes", "k", "rms",
+                                                        "max", "diagonal")})
+    log.info("player %s: %d bytes (%d of pictures), %d weights per vertex, regeneration "
+             "error %.3g%% RMS, %.3g%% max of the diagonal", args.out, stats["bytes"],
+             stats["image_bytes"], stats["k"], 100 * stats["rms"] / stats["diagonal"],
+             100 * stats["max"] / stats["diagonal"])
+
+
+parser = argparse.ArgumentParser(prog="player", description=__doc__)
+parser.add_argument("--animation", required=True, type=Path, help="cage_animation.h5")
+parser.add_argument("--capture-json", required=True, type=Path)
+parser.add_argument("--out", required=True, type=Path, help="player.html to write")
+parser.add_argument("--stats", required=True, type=Path,
+                    help="JSON to write: the page's size and compression error")
+parser.add_argument("--camera-images", action=argparse.BooleanOptionalAction,
+                    default=default("player_images"),
+                    help="embed the capture's images behind the camera views")
+parser.add_argument("--image-width", type=int, default=400,
+                    help="width of the embedded full pictures, pixels")
+parser.add_argument("--jpeg-quality", type=int, default=60)
+parser.add_argument("--weights", type=int, default=default("player_weights"),
+                    help="largest weights of H kept per vertex")
+
+if __name__ == "__main__":
+    run(main, parser)

@@ -1,0 +1,343 @@
+"""The animation player: compression of H, the page's data, and the page itself played in
+headless Chromium over the DevTools protocol (keyboard, camera view, pixels, positions
+read back from the page, frame rate)."""
+
+import base64
+import gzip
+import json
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from cagetrack.capture.cameras import Camera
+from cagetrack.capture.folder import load_capture
+from cagetrack.export.animation import read_animation, write_animation
+from cagetrack.io.images import read_image
+from cagetrack.io.meshio import read_mesh
+from cagetrack.report.player import (FORMAT, FORMAT_VERSION, build_player,
+    camera_clip_matrix, compress_weights, compressed_positions, regeneration_error,
+    subject_rect, vertex_positions)
+from cagetrack.rig.build import build_mean_value_rig
+from cagetrack.synth.capture import default_capture
+from cdp import CHROMIUM, Chromium, player_frame_rate
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def random_weights(m, n, seed, signed=False):
+    """(m, n) rows summing to one: non-negative and peaked like harmonic coordinates, or
+    with some negative entries like mean value coordinates."""
+    rng = np.random.default_rng(seed)
+    w = rng.random((m, n)) ** 6
+    if signed:
+        w -= 0.1 * rng.random((m, n)) ** 6
+    return w / w.sum(axis=1, keepdims=True)
+
+
+def random_cages(n, frames, seed):
+    rng = np.random.default_rng(seed)
+    rest = rng.normal(size=(n, 3))
+    return rest, rest + 0.2 * rng.normal(size=(frames, n, 3))
+
+
+@pytest.mark.parametrize("signed", [False, True])
+def test_compression_keeps_a_partition_of_unity(signed):
+    H = random_weights(300, 40, seed=1, signed=signed)
+    idx, q, scale = compress_weights(H, 6)
+    assert idx.shape == q.shape == (300, 6) and idx.dtype == np.uint8
+    assert (q.astype(np.int64).sum(axis=1) == scale).all()       # exactly, as integers
+    assert (np.diff(idx.astype(int), axis=1) > 0).all()            # sorted, distinct
+    # The kept weights are the largest in magnitude of each row.
+    kept = np.take_along_axis(np.abs(H), idx.astype(int), axis=1).min(axis=1)
+    dropped = np.abs(H).copy()
+    np.put_along_axis(dropped, idx.astype(int), -1.0, axis=1)
+    assert (dropped.max(axis=1) <= kept).all()
+    # 16-bit: as fine as int16 allows for the largest weight.
+    assert np.abs(q).max() <= 32767 and scale >= 32767 // max(1, np.ceil(np.abs(H).max()))
+
+
+def test_compression_is_exact_but_for_rounding_when_k_covers_the_cage():
+    H = random_weights(200, 12, seed=2)
+    rest, cages = random_cages(12, 5, seed=3)
+    idx, q, scale = compress_weights(H, 50, np.concatenate([rest[None], cages]))
+    assert idx.shape == (200, 12) and (idx == np.arange(12)).all()
+    assert np.abs(q / scale - H).max() <= 1.0 / scale
+    err = regeneration_error(H, idx, q, scale, cages)
+    extent = np.abs(cages).max()
+    assert err["max"] <= 12 / scale * 2 * extent and err["rms"] <= err["max"]
+
+
+def test_compression_error_is_within_the_weight_bound_and_measured_right():
+    H = random_weights(400, 30, seed=4)
+    rest, cages = random_cages(30, 7, seed=5)
+    idx, q, scale = compress_weights(H, 5)
+    dense = np.zeros_like(H)
+    np.put_along_axis(dense, idx.astype(int), q / scale, axis=1)
+    full = vertex_positions(H, cages)
+    got = compressed_positions(idx, q, scale, cages)
+    assert np.allclose(got, np.einsum("mn,fnc->fmc", dense, cages))
+    # Both rows sum to one, so the error is sum_j dw_j (c_j - x): at most |dw|_1 times
+    # the farthest cage vertex.
+    dw = np.abs(dense - H).sum(axis=1)
+    reach = np.linalg.norm(cages[:, None, :, :] - full[:, :, None, :], axis=3).max(axis=2)
+    d = np.linalg.norm(got - full, axis=2)
+    assert (d <= dw * reach + 1e-12).all() and d.max() > 1e-3   # bound holds, not trivially
+    err = regeneration_error(H, idx, q, scale, cages)
+    assert err["max"] == pytest.approx(d.max()) and err["rms"] == pytest.approx(
+        np.sqrt(np.mean(d ** 2)))
+
+
+def test_fitting_the_kept_weights_to_the_frames_never_does_worse_per_vertex():
+    H = random_weights(400, 30, seed=6)
+    rest, cages = random_cages(30, 9, seed=7)
+    full = vertex_positions(H, cages)
+    plain = compress_weights(H, 5)
+    fitted = compress_weights(H, 5, cages)
+    assert (fitted[1].astype(np.int64).sum(axis=1) == fitted[2]).all()
+
+    def per_vertex(c):
+        return (np.linalg.norm(compressed_positions(*c, cages) - full, axis=2) ** 2).sum(0)
+
+    # Least squares over these frames, up to the rounding to 16 bits.
+    assert (per_vertex(fitted) <= per_vertex(plain) + 1e-6).all()
+    assert per_vertex(fitted).sum() < 0.5 * per_vertex(plain).sum()
+
+
+def test_compression_rejects_bad_input():
+    with pytest.raises(ValueError):
+        compress_weights(np.ones(5), 2)
+    with pytest.raises(ValueError):
+        compress_weights(np.ones((3, 4)) / 4, 0)
+    with pytest.raises(ValueError):
+        compress_weights(np.zeros((3, 4)), 2)
+
+
+def test_camera_clip_matrix_projects_like_the_camera():
+    cam = Camera(name="c", K=[[800, 2, 330], [0, 790, 250], [0, 0, 1]],
+                 R=cv2.Rodrigues(np.array([0.1, -0.3, 0.2]))[0], t=[0.1, -0.2, 4.0],
+                 width=640, height=480)
+    pts = np.random.default_rng(0).normal(scale=0.5, size=(50, 3))
+    clip = np.c_[pts, np.ones(50)] @ camera_clip_matrix(cam, near=2.0, far=8.0).T
+    ndc = clip[:, :3] / clip[:, 3:]
+    uv = cam.project(pts)
+    assert np.allclose((ndc[:, 0] + 1) * 640 / 2 - 0.5, uv[:, 0])
+    assert np.allclose((1 - ndc[:, 1]) * 480 / 2 - 0.5, uv[:, 1])
+    ends = np.array([[0, 0, 2.0, 1], [0, 0, 8.0, 1]])     # camera space -> world
+    world = (ends[:, :3] - cam.t) @ cam.R
+    z = np.c_[world, np.ones(2)] @ camera_clip_matrix(cam, 2.0, 8.0).T
+    assert np.allclose(z[:, 2] / z[:, 3], [-1, 1])
+    x0, y0, x1, y1 = subject_rect(cam, pts, margin=0.0)
+    assert x0 <= uv[:, 0].min() and uv[:, 0].max() < x1
+    assert y0 <= uv[:, 1].min() and uv[:, 1].max() < y1
+
+
+def page_parts(html):
+    """The meta JSON and the decoded arrays of a player page."""
+    meta = json.loads(re.search(r'<script id="player-meta" type="application/json">(.*?)'
+                                r"</script>", html, re.S).group(1))
+    data = re.search(r'<script id="player-data" type="application/octet-stream">(.*?)'
+                     r"</script>", html, re.S).group(1)
+    raw = gzip.decompress(base64.b64decode(data))
+    arrays = {name: np.frombuffer(raw, dtype=np.dtype(a["dtype"]).newbyteorder("<"),
+                                  count=int(np.prod(a["shape"])),
+                                  offset=a["offset"]).reshape(a["shape"])
+              for name, a in meta["arrays"].items()}
+    return meta, arrays
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory):
+    """The tiny capture, a mean value rig in a box cage, cages fitted to every frame, the
+    exported animation and its player page written by the stage."""
+    root = tmp_path_factory.mktemp("player")
+    capture = load_capture(default_capture(root / "capture").parent)
+    template, faces = read_mesh(capture.template_path)
+    truth = np.stack([capture.read_frame(f, expect_vertices=template.shape[0])
+                      for f in capture.frames])
+    lo, hi = truth.min(axis=(0, 1)) - 0.1, truth.max(axis=(0, 1)) + 0.1
+    cage = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                     for z in (lo[2], hi[2])])
+    cage_faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                           [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    rig = build_mean_value_rig(cage, cage_faces, template, faces)
+    cages = np.stack([np.linalg.lstsq(rig.weights, t, rcond=None)[0] for t in truth])
+    animation = root / "cage_animation.h5"
+    write_animation(animation, rig, np.array(capture.frames), cages, fps=capture.fps,
+                    name=capture.name, units="m", up="y")
+    info = root / "capture.json"
+    info.write_text(json.dumps({"name": capture.name, "root": str(capture.root),
+                                "fps": capture.fps}))
+    page = root / "report" / "player.html"
+    # 4 of the cage's 8 weights per vertex: a compression error the page must stay within.
+    proc = subprocess.run([sys.executable, str(REPO / "stages" / "player.py"),
+                           "--animation", str(animation), "--capture-json", str(info),
+                           "--out", str(page), "--weights", "4", "--image-width", "160"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return {"capture": capture, "animation": read_animation(animation), "truth": truth,
+            "page": page, "html": page.read_text(encoding="utf-8")}
+
+
+def test_page_carries_the_animation_and_its_stated_error(synthetic):
+    meta, arrays = page_parts(synthetic["html"])
+    anim = synthetic["animation"]
+    assert meta["format"] == FORMAT and meta["format_version"] == FORMAT_VERSION
+    assert meta["frames"] == anim["frames"].tolist() and meta["k"] == 4
+    assert np.array_equal(arrays["cages"], anim["cages"])
+    assert np.allclose(arrays["rest"], anim["cage/rest"], atol=1e-6)
+    assert np.array_equal(arrays["faces"], anim["template/faces"])
+    # The stated error is the error of what the page regenerates.
+    full = vertex_positions(anim["H"], anim["cages"])
+    got = compressed_positions(arrays["indices"], arrays["weights"], meta["scale"],
+                               anim["cages"])
+    d = np.linalg.norm(got - full, axis=2)
+    assert meta["compression_error"]["max"] == pytest.approx(d.max())
+    assert d.max() > 1e-4 * meta["diagonal"]                      # 4 of 8: not exact
+    # Per-vertex error against the input frames, 31 levels as frame differences.
+    levels = np.cumsum(arrays["vertex_error"].astype(np.int64), axis=0) % 256
+    e = meta["vertex_error"]
+    want = np.linalg.norm(full - synthetic["truth"], axis=2)
+    assert np.abs(levels * e["top"] / e["levels"] - np.minimum(want, e["top"])).max() \
+        <= 0.5 * e["top"] / e["levels"] + 1e-9
+    # Every camera, with its first picture and one crop per frame.
+    cams = meta["cameras"]
+    assert [c["name"] for c in cams] == [c.name for c in synthetic["capture"].load_cameras()]
+    assert all(len(c["crops"]) == len(meta["frames"]) for c in cams)
+    assert "https://" not in synthetic["html"] and "http://" not in synthetic["html"]
+
+
+def test_page_without_pictures_is_smaller_and_has_views(synthetic):
+    anim = synthetic["animation"]
+    cams = synthetic["capture"].load_cameras()
+    bare, stats = build_player(anim, k=4, cameras=cams)
+    meta, _ = page_parts(bare)
+    assert stats["image_bytes"] == 0 and stats["bytes"] < len(synthetic["html"])
+    assert len(meta["cameras"]) == len(cams) and "full" not in meta["cameras"][0]
+    assert meta["vertex_error"] is None
+
+
+def screenshot(page) -> np.ndarray:
+    return cv2.imdecode(np.frombuffer(page.screenshot(), np.uint8), cv2.IMREAD_COLOR)
+
+
+def changed(a, b) -> int:
+    """Pixels of two screenshots with a channel more than 40 levels apart."""
+    return int((np.abs(a.astype(int) - b).max(axis=2) > 40).sum())
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="no Chromium on this machine "
+                    "(Debian: apt-get install chromium)")
+def test_page_plays_in_chromium(synthetic):
+    meta, _ = page_parts(synthetic["html"])
+    anim = synthetic["animation"]
+    F = len(meta["frames"])
+    with Chromium(synthetic["page"].as_uri(), width=1280, height=720) as page:
+        page.wait_for("window.player && window.player.ready || window.playerError")
+        assert page.evaluate("window.playerError || null") is None
+        page.wait_for("player.stats().times.length > 0")          # drawn once
+        assert page.evaluate("player.canvasSize()") == [1280, 720]
+
+        # Positions read back from the page: H @ cages[k] within the stated error
+        # (plus float32 rounding).
+        full = vertex_positions(anim["H"], anim["cages"])
+        for k in range(F):
+            got = np.array(page.evaluate(f"player.positions({k})")).reshape(-1, 3)
+            d = np.linalg.norm(got - full[k], axis=1)
+            assert d.max() <= meta["compression_error"]["max"] + 1e-5 * meta["diagonal"]
+
+        # The keyboard steps frames and plays.
+        first = screenshot(page)
+        page.key("ArrowRight")
+        page.key("ArrowRight")
+        assert page.evaluate("player.state.frame") == 2
+        page.key("ArrowLeft")
+        assert page.evaluate("player.state.frame") == 1
+        page.key("End")
+        page.wait_for("player.stats().times.length > 1")
+        time.sleep(0.3)
+        last = screenshot(page)
+        assert page.evaluate("player.state.frame") == F - 1
+        assert changed(last, first) > 500
+        page.key(" ")
+        assert page.evaluate("player.state.playing") is True
+        time.sleep(1.0)
+        page.key(" ")
+        state = page.evaluate("player.state")
+        assert state["playing"] is False and state["frame"] != F - 1   # looped on
+
+        # Through capture camera 1, with the mesh and cage hidden: its own picture of
+        # each frame, letterboxed (4:3 in 16:9).
+        page.key("1")
+        page.evaluate("player.set({mesh: false, cage: false})")
+        assert page.evaluate("player.state.camera") == 0
+        page.wait_for("player.picturesReady(0)")
+        cam = synthetic["capture"].load_cameras()[0]
+        w = round(cam.width * 720 / cam.height)
+        x0 = (1280 - w) // 2
+
+        def picture(frame):
+            p = read_image(synthetic["capture"].image_path("images", cam.name, frame))
+            return cv2.resize((p * 255).astype(np.uint8), (w, 720),
+                              interpolation=cv2.INTER_AREA).astype(int)
+
+        seen = {}
+        for key, k in (("Home", 0), ("End", F - 1)):
+            page.key(key)
+            time.sleep(0.5)
+            shot = screenshot(page)
+            seen[k] = cv2.cvtColor(shot[:, x0:x0 + w], cv2.COLOR_BGR2RGB).astype(int)
+        # Mean over the picture but for the control bar and info box drawn over it:
+        # 2 measured; flipped 36, 20 pixels off 9.
+        diff = {(a, b): np.abs(seen[a] - picture(b))[100:640].mean()
+                for a in (0, F - 1) for b in (0, F - 1)}
+        assert diff[0, 0] < 6 and diff[F - 1, F - 1] < 6, diff
+        assert diff[F - 1, F - 1] < diff[F - 1, 0], diff      # this frame's crop pasted
+        page.evaluate("player.set({mesh: true, cage: true})")
+        time.sleep(0.3)
+        with_mesh = screenshot(page)
+        assert changed(with_mesh, shot) > 500
+
+        # Nothing but the page itself was loaded (pictures are data URIs).
+        assert page.evaluate("performance.getEntriesByType('resource')"
+                             ".filter(e => !e.name.startsWith('data:')).map(e => e.name)") == []
+
+        # The mouse turns, pans and zooms the orbit view (leaving the capture camera).
+        before = page.evaluate("player.orbit")
+        page.drag((640, 300), (740, 340))
+        turned = page.evaluate("player.orbit")
+        assert page.evaluate("player.state.camera") == -1
+        assert turned["yaw"] != before["yaw"] and turned["pitch"] != before["pitch"]
+        page.drag((640, 300), (700, 300), shift=True)
+        assert page.evaluate("player.orbit")["pan"] != turned["pan"]
+        page.wheel((640, 300), 300)
+        assert page.evaluate("player.orbit")["dist"] > turned["dist"]
+
+        # Frame rate over 5 s of playback, orbit view, mesh and cage drawn.
+        page.key("r")
+        page.key(" ")
+        time.sleep(0.5)
+        fps, span, regen = player_frame_rate(page, 5.0)
+        print(f"\nplayer on the synthetic capture at 1280x720: {fps:.1f} frames per "
+              f"second over {span:.1f} s, regeneration + normals "
+              f"{np.median(regen):.2f} ms a frame")
+        assert span >= 5.0
+        assert fps > 5
+
+
+def test_stage_reports_a_bad_animation_file_in_one_line(synthetic, tmp_path):
+    bad = tmp_path / "cage_animation.h5"
+    bad.write_text("not HDF5")
+    info = synthetic["page"].parent.parent / "capture.json"
+    proc = subprocess.run([sys.executable, str(REPO / "stages" / "player.py"),
+                           "--animation", str(bad), "--capture-json", str(info),
+                           "--out", str(tmp_path / "player.html")],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1].startswith(f"error: {bad}")
+    assert not (tmp_path / "player.html").exists()
