@@ -48,3 +48,14 @@ def test_a_library_reporting_a_full_disk_in_its_message_is_recognized(tmp_path):
             raise RuntimeError("Can't write data (file write failed: errno = 28, error "
                                "message = 'No space left on device')")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_killed_writers_leftover_is_removed_by_the_next_write(tmp_path):
+    """A SIGKILL skips the cleanup: the next write of the same output drops the orphan
+    (and only its own: another output's temporary file stays)."""
+    orphan = tmp_path / ".rig.ab12cd34.tmp.h5"
+    other = tmp_path / ".cages.ab12cd34.tmp.h5"
+    orphan.write_bytes(b"half")
+    other.write_bytes(b"half")
+    write_bytes(tmp_path / "rig.h5", b"whole")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".cages.ab12cd34.tmp.h5", "rig.h5"]

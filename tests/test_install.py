@@ -31,8 +31,9 @@ def test_installed_package_runs_the_workflow_elsewhere(tmp_path):
                     ignore=shutil.ignore_patterns("__pycache__"))
     for name in ("pyproject.toml", "README.md"):
         shutil.copy(REPO / name, source / name)
+    # --ignore-installed: else pip uninstalls this environment's cagetrack first.
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
-                    "--prefix", str(env_dir), str(source)], check=True, capture_output=True,
+                    "--ignore-installed", "--prefix", str(env_dir), str(source)], check=True, capture_output=True,
                    env=env)
     where = subprocess.run([python, "-c", "import cagetrack, cagetrack.settings as s; "
                             "print(cagetrack.__file__); print(s.SCHEMA_DIR)"],

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import glob
 import os
 import shutil
 import tempfile
@@ -34,6 +35,11 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
+        # A writer killed by a signal never reaches the cleanup below: drop what it left.
+        # One job writes a given output at a time (Snakemake's lock), so none is live.
+        for stale in path.parent.glob(f".{glob.escape(path.stem)}.{'?' * 8}"
+                                      f".tmp{glob.escape(path.suffix)}"):
+            stale.unlink(missing_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}",
                                    dir=path.parent)
         os.close(fd)
