@@ -5,6 +5,9 @@ Procedural (the tiny default capture):
 From a mesh sequence on disk (mesh_NNNN.obj files), e.g. the MIT crane meshes:
     python stages/synth_capture.py --meshes ../shared/data/crane/meshes --out DIR \
         --cameras 8 --width 1600 --height 1200
+A capture to track (no meshes in correspondence; they become its ground truth), from
+point clouds sampled on every frame's surface or from the silhouettes alone:
+    python stages/synth_capture.py --meshes DIR --out DIR --track-from points
 """
 
 import argparse
@@ -17,13 +20,21 @@ from cagetrack.cli import log, run
 from cagetrack.errors import InputError
 from cagetrack.io.meshio import read_mesh
 from cagetrack.synth import capture as synth
+from cagetrack.synth.points import PointCloudOptions
 
 
 def main(args):
+    try:
+        points = PointCloudOptions(points=args.points_per_frame, noise=args.point_noise,
+                                   outliers=args.outliers)
+    except ValueError as exc:
+        parser.error(str(exc))
+    tracking = {"track_from": args.track_from, "points": points, "seed": args.seed}
     if args.meshes is None:
         path = synth.default_capture(args.out, name=args.name or "synthetic",
                                      cameras=args.cameras or 4, width=args.width or 160,
-                                     height=args.height or 120, frames=args.frames or 6)
+                                     height=args.height or 120, frames=args.frames or 6,
+                                     **tracking)
         log.info("wrote %s", path)
         return
     found = sorted((int(m.group(1)), p) for p in Path(args.meshes).iterdir()
@@ -43,7 +54,7 @@ def main(args):
                                frames=frames, sequence=sequence, faces=faces, cameras=cams,
                                mesh_sources=[p for _, p in found], mit_layout=True,
                                images=not args.no_images, fps=args.fps,
-                               progress=log.info)
+                               progress=log.info, **tracking)
     log.info("wrote %s", path)
 
 
@@ -51,13 +62,28 @@ parser = argparse.ArgumentParser(prog="synth_capture", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
 parser.add_argument("--out", required=True, type=Path, help="capture folder to write")
 parser.add_argument("--meshes", type=Path, help="folder of mesh_NNNN.obj files (else procedural)")
-parser.add_argument("--name", help="capture name (default: synthetic, or the meshes' parent folder)")
+parser.add_argument("--name",
+                    help="capture name (default: synthetic, or the meshes' parent folder)")
 parser.add_argument("--cameras", type=int, help="number of cameras (4 procedural, 8 from meshes)")
 parser.add_argument("--width", type=int, help="image width in pixels (160 / 1600)")
 parser.add_argument("--height", type=int, help="image height in pixels (120 / 1200)")
-parser.add_argument("--frames", type=int, help="number of frames (procedural 6; from meshes: the first N)")
+parser.add_argument("--frames", type=int,
+                    help="number of frames (procedural 6; from meshes: the first N)")
 parser.add_argument("--fps", type=float, default=30.0, help="frame rate for a mesh sequence")
 parser.add_argument("--no-images", action="store_true", help="write silhouettes only")
+_cloud = PointCloudOptions()
+parser.add_argument("--track-from", choices=synth.TRACK_SOURCES,
+                    help="write a capture to track (template, ground truth, and per-frame "
+                         "point clouds for 'points'); default: a fit capture with meshes")
+parser.add_argument("--points-per-frame", type=int, default=_cloud.points,
+                    help="points per frame's cloud, outliers included (default %(default)s)")
+parser.add_argument("--point-noise", type=float, default=_cloud.noise,
+                    help="Gaussian noise per coordinate, fraction of the frame's bounding-box "
+                         "diagonal (default %(default)s)")
+parser.add_argument("--outliers", type=float, default=_cloud.outliers,
+                    help="fraction of the points spread in the bounding box (default "
+                         "%(default)s)")
+parser.add_argument("--seed", type=int, default=0, help="seed of the point clouds")
 
 if __name__ == "__main__":
     run(main, parser)

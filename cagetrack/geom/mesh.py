@@ -121,3 +121,26 @@ def _best_tet(points, corners, cand):
     best = bary.min(axis=-1).argmax(axis=1)
     rows = np.arange(points.shape[0])
     return cand[rows, best], bary[rows, best]
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Area-weighted unit vertex normals of a triangle mesh.
+
+    Parameters
+    ----------
+    vertices : (m, 3) float array, scene units
+    faces : (f, 3) int array, outward-oriented
+
+    Returns
+    -------
+    (m, 3) float64, unit length; zero for vertices on no face (or only on degenerate ones).
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    tri = v[f]
+    face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n = np.zeros_like(v)
+    for k in range(3):
+        np.add.at(n, f[:, k], face_n)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, length, out=np.zeros_like(n), where=length > 0)

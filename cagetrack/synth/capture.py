@@ -22,8 +22,13 @@ from cagetrack.geom.raster import rasterize_silhouette, render_shaded
 from cagetrack.io.atomic import write_text
 from cagetrack.io.images import write_image
 from cagetrack.io.meshio import write_mesh
+from cagetrack.io.pointcloud import write_points
 from cagetrack.synth.cameras import ring_cameras
 from cagetrack.synth.figures import bend, capsule
+from cagetrack.synth.points import PointCloudOptions, point_cloud
+
+# What a tracking capture is tracked from (``write_capture``'s ``track_from``).
+TRACK_SOURCES = ("points", "silhouettes")
 
 
 def ring_rig(frames: np.ndarray, *, cameras: int, width: int, height: int,
@@ -61,7 +66,8 @@ def background_image(width: int, height: int, *, seed: int) -> np.ndarray:
     img = np.zeros((height, width, 3))
     for _ in range(6):
         cx, cy, s = rng.uniform(0, 1), rng.uniform(0, 0.75), rng.uniform(0.1, 0.4)
-        img += rng.uniform(0.1, 0.5, 3) * np.exp(-((xx - cx) ** 2 + (yy - cy) ** 2) / s ** 2)[..., None]
+        blob = np.exp(-((xx - cx) ** 2 + (yy - cy) ** 2) / s ** 2)
+        img += rng.uniform(0.1, 0.5, 3) * blob[..., None]
     return (np.clip(img, 0, 1) * 255).astype(np.uint8)
 
 
@@ -69,8 +75,16 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
                   sequence: np.ndarray, faces: np.ndarray, cameras: list[Camera],
                   mesh_sources: list[Path] | None = None, mit_layout: bool = False,
                   images: bool = True, fps: float = 30.0, units: str = "m",
+                  track_from: str | None = None,
+                  points: PointCloudOptions = PointCloudOptions(), seed: int = 0,
                   progress=None) -> Path:
     """Write a complete capture folder: meshes, cameras, silhouettes, images, manifest.
+
+    By default the meshes are the capture's frames (fit mode). With ``track_from`` the
+    capture is one to track: the first frame's mesh is the ``template``, the meshes are
+    only its ``ground_truth``, and with ``"points"`` every frame has a reconstruction,
+    a point cloud sampled on its surface (:func:`cagetrack.synth.points.point_cloud`,
+    with normals) under ``recon/points_NNNN.ply``.
 
     Parameters
     ----------
@@ -95,6 +109,12 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
         with K, R, t and ``{camera}/…`` folders.
     images : bool, keyword-only
         Also render shaded images over a static background (and write the backgrounds).
+    track_from : {None, "points", "silhouettes"}, keyword-only
+        Write a tracking capture (see above); None: a fit capture.
+    points : PointCloudOptions, keyword-only
+        How the reconstructions are sampled (``track_from="points"``).
+    seed : int, keyword-only
+        Seed of the reconstructions; frame f's cloud depends only on (seed, f).
     progress : callable(str) or None, keyword-only
         Called with a line of progress after each frame.
 
@@ -105,15 +125,24 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
     out = Path(out)
     if (out / "capture.yaml").exists():
         raise FileExistsError(f"{out / 'capture.yaml'}: a capture is already there")
+    if track_from not in (None,) + TRACK_SOURCES:
+        raise ValueError(f"track_from must be None or one of {TRACK_SOURCES}, got "
+                         f"{track_from!r}")
     seq = np.asarray(sequence, dtype=np.float64)
     first = frames[0]
     names = [str(i + 1) for i in range(len(cameras))] if mit_layout else [c.name for c in cameras]
     manifest: dict = {"format_version": 1, "name": name, "units": units, "up": "y",
                       "fps": fps, "frames": {"first": first, "last": frames[-1]}}
-    if mesh_sources is None:
-        manifest["meshes"] = "meshes/mesh_{frame:04d}.obj"
+    meshes = "meshes/mesh_{frame:04d}" + (
+        ".obj" if mesh_sources is None else mesh_sources[0].suffix.lower())
+    if track_from is None:
+        manifest["meshes"] = meshes
     else:
-        manifest["meshes"] = "meshes/mesh_{frame:04d}" + mesh_sources[0].suffix.lower()
+        manifest["template"] = "template.obj"
+        write_mesh(out / manifest["template"], seq[0], faces)
+        if track_from == "points":
+            manifest["reconstructions"] = "recon/points_{frame:04d}.ply"
+        manifest["ground_truth"] = meshes
     if mit_layout:
         manifest["cameras"] = {"pmat": "calibration/Camera{camera}.Pmat.cal", "names": names,
                                "width": cameras[0].width, "height": cameras[0].height}
@@ -136,12 +165,17 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
         for n, bg in zip(names, backgrounds):
             write_image(out / manifest["backgrounds"].format(camera=n), bg)
     for k, frame in enumerate(frames):
-        mesh_path = out / manifest["meshes"].format(frame=frame)
+        mesh_path = out / meshes.format(frame=frame)
         if mesh_sources is None:
             write_mesh(mesh_path, seq[k], faces)
         else:
             mesh_path.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(mesh_sources[k], mesh_path)
+        if "reconstructions" in manifest:
+            cloud, cloud_normals, _ = point_cloud(seq[k], faces, points,
+                                                  np.random.default_rng([seed, frame]))
+            write_points(out / manifest["reconstructions"].format(frame=frame), cloud,
+                         cloud_normals)
         tri = seq[k][faces]
         normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])   # world frame
         for cam, n, bg in zip(cameras, names, backgrounds):
@@ -162,15 +196,19 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
 
 def default_capture(out: str | os.PathLike, *, name: str = "synthetic", frames: int = 6,
                     cameras: int = 4, width: int = 160, height: int = 120,
-                    max_angle_deg: float = 70.0) -> Path:
+                    max_angle_deg: float = 70.0, track_from: str | None = None,
+                    points: PointCloudOptions = PointCloudOptions(),
+                    seed: int = 0) -> Path:
     """The tiny procedural capture the workflow runs on by default (and CI tests).
 
     A capsule limb (818 vertices) bending at its middle from 0 to ``max_angle_deg``
     over ``frames`` frames, seen by ``cameras`` cameras of ``width`` × ``height`` pixels.
+    ``track_from``, ``points`` and ``seed`` as for :func:`write_capture`.
     """
     vertices, faces = capsule()
     seq = bend(vertices, np.radians(np.linspace(0.0, max_angle_deg, frames)))
     cams = ring_rig(seq, cameras=cameras, width=width, height=height)
     return write_capture(out, name=name, frames=list(range(frames)), sequence=seq,
-                         faces=faces, cameras=cams, fps=10.0)
+                         faces=faces, cameras=cams, fps=10.0, track_from=track_from,
+                         points=points, seed=seed)
 

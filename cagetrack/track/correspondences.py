@@ -1,0 +1,133 @@
+"""Robust two-way correspondences between the tracked surface and a frame's point cloud.
+
+Both directions matter: surface -> data (every tracked sample's nearest data point) keeps
+the surface on the data, data -> surface (every data point's nearest sample) pulls the
+surface over data it does not explain yet, such as a limb that moved further than the
+prediction. Pairs are gated by distance and, where the cloud has normals, by normal
+agreement (a sample facing away from a data point is on the other side of a thin part),
+and weighted by the Geman-McClure loss, whose influence falls to zero far out, so the
+outliers of a reconstruction get no pull.
+
+The pairs of one sample all share its normal, so their point-to-plane terms sum to one
+term towards their weighted mean offset along it: each sample ends with one plane term
+and one point term, whatever the number of data points, and the least-squares system
+keeps the samples' size. Only the surface -> data pair, whose data point is the
+sample's nearest, gets a point-to-point term: the data points owned by a sample spread
+over its Voronoi cell, whose centroid is off the sample wherever the samples' density
+changes, and pulling samples to it would slide the surface within itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+@dataclass(frozen=True)
+class Matches:
+    """Each tracked sample's pull, at position ``x`` with normal ``n``:
+    ``plane_weight (n·(x - plane_target))² + a point_weight |x - point_target|²``.
+
+    Attributes
+    ----------
+    plane_weight : (s,) float64, >= 0
+        Summed robust weights of both directions' pairs (0: no data near the sample).
+    plane_target : (s, 3) float64, scene units
+        The sample moved along its normal by the pairs' weighted mean offset.
+    point_weight : (s,) float64, >= 0
+        Robust weight of the sample's surface -> data pair.
+    point_target : (s, 3) float64, scene units
+        Its data point.
+    explained : float
+        Fraction of the (sub-sampled) data points with a gated match: how much of the
+        cloud the surface accounts for.
+    residual : float
+        RMS of the distances along the normal of both directions, each truncated at the
+        gate (the two directions' mean squares averaged), scene units.
+    """
+
+    plane_weight: np.ndarray
+    plane_target: np.ndarray
+    point_weight: np.ndarray
+    point_target: np.ndarray
+    explained: float
+    residual: float
+
+
+def geman_mcclure(distance: np.ndarray, scale: float) -> np.ndarray:
+    """IRLS weights of the Geman-McClure loss, ``(1 + (r / scale)²)^-2``, in (0, 1]."""
+    return 1.0 / np.square(1.0 + np.square(distance / scale))
+
+
+def match(points: np.ndarray, normals: np.ndarray, data_tree: cKDTree,
+          data_points: np.ndarray, data_normals: np.ndarray | None, *, gate: float,
+          scale: float, spacing: float, min_cosine: float, balance: float = 1.0) -> Matches:
+    """Two-way nearest-point matches between the samples and the data.
+
+    Distances are measured along the sample's normal (point-to-plane): the samples are
+    sparser than the data, so a data point on the surface is up to half a sample spacing
+    away from its nearest sample even when the surface fits, and a point-to-point gate
+    or weight would reject or bias exactly those matches.
+
+    Parameters
+    ----------
+    points, normals : (s, 3) float arrays
+        The tracked samples' positions (scene units) and unit normals.
+    data_tree : scipy.spatial.cKDTree
+        Of the frame's whole cloud (surface -> data matches).
+    data_points : (d, 3) float array, scene units
+        The data points matched the other way (the cloud or a subsample of it).
+    data_normals : (d, 3) float array or None
+        Their unit normals, if the reconstruction has them; also used, through the tree's
+        indices, for the surface -> data pairs when ``data_points`` is the tree's data.
+    gate : float, keyword-only
+        Pairs further apart than this along the normal are dropped, scene units.
+    scale : float, keyword-only
+        Geman-McClure scale of the distance along the normal, scene units.
+    spacing : float, keyword-only
+        The samples' spacing: pairs further apart than ``gate + spacing`` are dropped.
+    min_cosine : float, keyword-only
+        Pairs whose normals make a larger angle are dropped (ignored without normals).
+    balance : float, keyword-only
+        Weight of the data -> surface direction against the other; each direction's
+        weights are normalized by its number of points, so 1 makes them equal.
+
+    Returns
+    -------
+    Matches
+    """
+    s, d = points.shape[0], data_points.shape[0]
+    reach = gate + spacing
+    # Surface -> data.
+    dist, near = data_tree.query(points, distance_upper_bound=reach)
+    ok = np.isfinite(dist)
+    near = np.where(ok, near, 0)
+    t_sd = data_tree.data[near]
+    offset = np.einsum("ij,ij->i", normals, t_sd - points)
+    plane = np.abs(offset)
+    ok &= plane <= gate
+    if data_normals is not None and data_tree.n == d:
+        ok &= np.einsum("ij,ij->i", normals, data_normals[near]) >= min_cosine
+    w_sd = np.where(ok, geman_mcclure(plane, scale), 0.0)
+    # Data -> surface, summed per sample.
+    dist2, owner = cKDTree(points, balanced_tree=False, compact_nodes=False).query(
+        data_points, distance_upper_bound=reach)
+    ok2 = np.isfinite(dist2)
+    owner = np.where(ok2, owner, 0)
+    offset2 = np.einsum("ij,ij->i", normals[owner], data_points - points[owner])
+    plane2 = np.abs(offset2)
+    ok2 &= plane2 <= gate
+    if data_normals is not None:
+        ok2 &= np.einsum("ij,ij->i", normals[owner], data_normals) >= min_cosine
+    w_ds = np.where(ok2, geman_mcclure(plane2, scale), 0.0) * (balance * s / d)
+    weight = w_sd + np.bincount(owner, weights=w_ds, minlength=s)
+    shift = np.divide(w_sd * offset + np.bincount(owner, weights=w_ds * offset2, minlength=s),
+                      weight, out=np.zeros(s), where=weight > 0)
+    # Truncated at the gate, so unexplained data and unmatched samples count fully.
+    cut = np.where(ok, plane, gate), np.where(ok2, plane2, gate)
+    residual = np.sqrt(0.5 * (np.mean(cut[0] ** 2) + np.mean(cut[1] ** 2)))
+    return Matches(plane_weight=weight, plane_target=points + shift[:, None] * normals,
+                   point_weight=w_sd, point_target=t_sd, explained=float(ok2.mean()),
+                   residual=float(residual))

@@ -1,0 +1,311 @@
+"""Frame-by-frame tracking of the cage from per-frame point clouds, in the cage subspace.
+
+Each frame: a constant-velocity prediction from the two previous cages, then
+Gauss-Newton iterations (:class:`cagetrack.track.system.CageSystem`) on robust two-way
+correspondences (:func:`cagetrack.track.correspondences.match`), coarse to fine: a wide
+gate and a stiff rotation-aware Laplacian prior first, so the first steps move whole
+parts, then narrower gates and a softer prior for the detail. The prior keeps mostly
+the previous frame's intrinsic shape (``TrackOptions.temporal_shape``), not the rest
+shape: a cloud fixes the surface along its normals only, and on crane the rest shape
+pulled the vertices along the surface by 1 % of the diagonal within 25 frames.
+
+A frame whose data residual jumps against the recent frames' is tracked again from the
+previous cage without velocity (the prediction may have thrown it off) and with more
+iterations at the coarse level; the better of the two is kept, and if even that one is
+out of line (a garbage reconstruction) the frame is not used to predict the next ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from cagetrack.geom.mesh import bbox_diagonal
+from cagetrack.track.correspondences import match
+from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
+from cagetrack.track.system import CageSystem
+
+
+@dataclass(frozen=True)
+class Level:
+    """One stage of the coarse-to-fine schedule.
+
+    Attributes
+    ----------
+    gate : float
+        Correspondence gate, fraction of the template's bounding-box diagonal.
+    prior_weight : float
+        Scale-free weight of the rotation-aware Laplacian prior.
+    iterations : int
+        Gauss-Newton steps at this stage (at most, see ``TrackOptions.converged``).
+    """
+
+    gate: float
+    prior_weight: float
+    iterations: int
+
+
+def _default_levels() -> tuple[Level, ...]:
+    return (Level(0.08, 3.0, 3), Level(0.04, 1.0, 3), Level(0.02, 0.3, 3),
+            Level(0.01, 0.1, 3))
+
+
+@dataclass(frozen=True)
+class TrackOptions:
+    """How the tracker runs; every length is relative to the template's size.
+
+    Attributes
+    ----------
+    samples : int
+        Template vertices tracked (farthest-point subsample), >= 4.
+    data_samples : int
+        Data points matched data -> surface per iteration (a fixed random subsample of
+        each frame's cloud), >= 1.
+    factor_samples : int
+        Samples the normal matrix is built from (the first ones in farthest-point order,
+        weighted up), >= 4: it only preconditions the Gauss-Newton steps, whose
+        gradients use every sample.
+    levels : tuple of Level
+        The coarse-to-fine schedule.
+    point_weight : float
+        Weight of the point-to-point terms against the point-to-plane ones, >= 0.
+    min_normal_cosine : float
+        Normal agreement gate, cosine of the largest angle between matched normals.
+    balance : float
+        Weight of the data -> surface matches against the surface -> data ones, > 0.
+    scale_factor : float
+        Geman-McClure scale as a fraction of the level's gate, > 0.
+    velocity : bool
+        Start each frame from a constant-velocity prediction.
+    temporal_shape : float
+        In [0, 1]: how much the Laplacian prior keeps the previous frame's intrinsic
+        differential coordinates rather than the rest cage's. The data fix the surface
+        along its normals only; along it (a limb sliding in its own skin) the prior
+        decides, and the previous frame's shape is closer to this one's than the rest
+        shape is (crane, 60 frames: 0.71 % RMS at 0.9, 0.75 % at 1, 1.12 % at 0).
+    refactor : int
+        Refactor the normal matrix every this many iterations of a level, >= 1; in
+        between, steps reuse the level's last factorization (inexact Newton steps).
+    converged : float
+        A level ends early when a step moved no sample by more than this fraction of
+        its gate, >= 0 (0: always its full iterations).
+    loss_factor : float
+        A frame is treated as lost when its data residual exceeds this multiple of the
+        median of the recent frames' (``loss_window``; at least a tenth of the finest
+        gate), > 1.
+    loss_window : int
+        Recent frames for that median, >= 1.
+    seed : int
+        Seed of the data subsample.
+    """
+
+    samples: int = 1500
+    data_samples: int = 2500
+    factor_samples: int = 500
+    levels: tuple[Level, ...] = field(default_factory=_default_levels)
+    point_weight: float = 0.1
+    min_normal_cosine: float = 0.5
+    balance: float = 1.0
+    scale_factor: float = 0.5
+    velocity: bool = True
+    temporal_shape: float = 0.9
+    refactor: int = 3
+    converged: float = 0.05
+    loss_factor: float = 3.0
+    loss_window: int = 10
+    seed: int = 0
+
+    def __post_init__(self):
+        if int(self.samples) != self.samples or self.samples < 4:
+            raise ValueError(f"samples must be an integer >= 4, got {self.samples}")
+        if int(self.factor_samples) != self.factor_samples or self.factor_samples < 4:
+            raise ValueError(f"factor_samples must be an integer >= 4, got "
+                             f"{self.factor_samples}")
+        if int(self.data_samples) != self.data_samples or self.data_samples < 1:
+            raise ValueError(f"data_samples must be an integer >= 1, got {self.data_samples}")
+        levels = tuple(lv if isinstance(lv, Level) else Level(**lv) for lv in self.levels)
+        if not levels or any(not (lv.gate > 0 and lv.prior_weight > 0 and lv.iterations >= 1)
+                             for lv in levels):
+            raise ValueError("levels must be a non-empty list of (gate > 0, "
+                             "prior_weight > 0, iterations >= 1)")
+        object.__setattr__(self, "levels", levels)
+        if not self.point_weight >= 0:
+            raise ValueError(f"point_weight must be >= 0, got {self.point_weight}")
+        if not -1 <= self.min_normal_cosine <= 1:
+            raise ValueError(f"min_normal_cosine must be in [-1, 1], got "
+                             f"{self.min_normal_cosine}")
+        for name in ("balance", "scale_factor"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not 0 <= self.temporal_shape <= 1:
+            raise ValueError(f"temporal_shape must be in [0, 1], got {self.temporal_shape}")
+        if int(self.refactor) != self.refactor or self.refactor < 1:
+            raise ValueError(f"refactor must be an integer >= 1, got {self.refactor}")
+        if not self.converged >= 0:
+            raise ValueError(f"converged must be >= 0, got {self.converged}")
+        if not self.loss_factor > 1:
+            raise ValueError(f"loss_factor must be > 1, got {self.loss_factor}")
+        if int(self.loss_window) != self.loss_window or self.loss_window < 1:
+            raise ValueError(f"loss_window must be an integer >= 1, got {self.loss_window}")
+
+    def as_dict(self) -> dict:
+        """JSON-serializable form (for the cages file's parameters)."""
+        return asdict(self)
+
+
+@dataclass
+class FrameResult:
+    """What tracking one frame gave.
+
+    Attributes
+    ----------
+    cage : (n, 3) float64, scene units
+    residual : float
+        Truncated RMS distance of the final matches along the normals, scene units
+        (:attr:`cagetrack.track.correspondences.Matches.residual`, at the first level's
+        gate).
+    explained : float
+        Fraction of data points with a match within that gate.
+    lost : bool
+        Whether the first attempt's residual jumped (the frame was tracked again).
+    reliable : bool
+        Whether the final residual is back in line with the recent frames'; an
+        unreliable frame's cage is kept out of the next frames' prediction and prior.
+    """
+
+    cage: np.ndarray
+    residual: float
+    explained: float
+    lost: bool = False
+    reliable: bool = True
+
+
+class Tracker:
+    """Tracks a rig's cage through a sequence of point clouds.
+
+    Parameters
+    ----------
+    rig : cagetrack.rig.Rig
+        Uses ``weights``, ``template_vertices``, ``template_faces``, ``cage_vertices``,
+        ``cage_faces``, ``laplacian`` and ``delta``.
+    options : TrackOptions
+    """
+
+    def __init__(self, rig, options: TrackOptions = TrackOptions()):
+        self.options = options
+        self.diagonal = bbox_diagonal(rig.template_vertices)
+        samples = farthest_point_subsample(rig.template_vertices, options.samples)
+        self.surface = TrackedSurface(rig.weights, rig.template_vertices,
+                                      rig.template_faces, samples)
+        # Median distance between neighbouring samples.
+        self.spacing = float(np.median(cKDTree(self.surface.points(rig.cage_vertices)).query(
+            self.surface.points(rig.cage_vertices), k=2)[0][:, 1]))
+        self.system = CageSystem(self.surface.h, rig.laplacian, rig.cage_vertices,
+                                 rig.cage_faces, rig.delta)
+        self.rest = np.asarray(rig.cage_vertices, dtype=np.float64)
+        self.history: list[np.ndarray] = []
+        self.residuals: list[float] = []
+
+    def start(self, cages: list[np.ndarray]) -> None:
+        """Set the last known cages (oldest first): the rest cage, or a previous chunk's."""
+        self.history = [np.asarray(c, dtype=np.float64) for c in cages][-2:]
+        self.residuals = []
+
+    def predict(self, *, velocity: bool) -> np.ndarray:
+        """The start of the next frame, (n, 3): constant velocity from the last two cages."""
+        if not self.history:
+            return self.rest.copy()
+        last = self.history[-1]
+        if velocity and len(self.history) >= 2:
+            return 2.0 * last - self.history[-2]
+        return last.copy()
+
+    def _shape(self) -> np.ndarray:
+        """Intrinsic differential coordinates the prior keeps this frame, (n, 3)."""
+        beta = self.options.temporal_shape
+        if not self.history or beta == 0:
+            return self.system.delta
+        last = self.system.intrinsic(self.history[-1])
+        return (1.0 - beta) * self.system.delta + beta * last
+
+    def register(self, start: np.ndarray, points: np.ndarray, normals: np.ndarray | None,
+                 *, extra_coarse: int = 0) -> FrameResult:
+        """Coarse-to-fine registration of the cage to one cloud from ``start``.
+
+        Parameters
+        ----------
+        start : (n, 3) float array, scene units
+        points : (p, 3) float array, scene units
+        normals : (p, 3) float array or None
+        extra_coarse : int, keyword-only
+            Iterations added to the first level.
+        """
+        opts = self.options
+        # An unbalanced tree builds twice as fast and answers as fast for surface data.
+        tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
+        rng = np.random.default_rng(opts.seed)
+        pick = (rng.choice(points.shape[0], opts.data_samples, replace=False)
+                if points.shape[0] > opts.data_samples else np.arange(points.shape[0]))
+        sub_p = points[pick]
+        sub_n = None if normals is None else normals[pick]
+        cage = np.asarray(start, dtype=np.float64).copy()
+        shape = self._shape()
+        found = None
+        for k, level in enumerate(opts.levels):
+            gate = level.gate * self.diagonal
+            factor = moved = None
+            for i in range(level.iterations + (extra_coarse if k == 0 else 0)):
+                x, nrm = self.surface.evaluate(cage)
+                if moved is not None and np.abs(x - moved).max() < opts.converged * gate:
+                    break                     # the last step moved no sample noticeably
+                found = match(x, nrm, tree, sub_p, sub_n, gate=gate,
+                              scale=opts.scale_factor * gate, spacing=self.spacing,
+                              min_cosine=opts.min_normal_cosine, balance=opts.balance)
+                if factor is None or i % opts.refactor == 0:
+                    factor = self.system.factor(found, nrm,
+                                                point_weight=opts.point_weight,
+                                                prior_weight=level.prior_weight,
+                                                rows=opts.factor_samples)
+                cage = self.system.step(cage, factor, found, nrm,
+                                        point_weight=opts.point_weight, shape=shape)
+                moved = x
+        # The frame's residual for loss detection at the coarsest gate: a frame lost by
+        # more than the finest gate still counts by how far it is.
+        x, nrm = self.surface.evaluate(cage)
+        wide = opts.levels[0].gate * self.diagonal
+        found = match(x, nrm, tree, sub_p, sub_n, gate=wide, scale=opts.scale_factor * wide,
+                      spacing=self.spacing, min_cosine=opts.min_normal_cosine,
+                      balance=opts.balance)
+        return FrameResult(cage=cage, residual=found.residual, explained=found.explained)
+
+    def track(self, points: np.ndarray, normals: np.ndarray | None = None) -> FrameResult:
+        """Track the next frame and append it to the history.
+
+        Parameters
+        ----------
+        points : (p, 3) float array, scene units
+            The frame's cloud.
+        normals : (p, 3) float array or None
+            Its unit normals, if any.
+        """
+        opts = self.options
+        result = self.register(self.predict(velocity=opts.velocity), points, normals)
+        recent = self.residuals[-opts.loss_window:]
+        # Residuals below a tenth of the finest gate all fit: no jump among them counts.
+        floor = 0.1 * opts.levels[-1].gate * self.diagonal
+        limit = opts.loss_factor * max(float(np.median(recent)), floor) if recent else np.inf
+        if result.residual > limit:
+            # Lost: the prediction may have thrown it off; start again from the last
+            # reliable cage, with more coarse iterations.
+            retry = self.register(self.predict(velocity=False), points, normals,
+                                  extra_coarse=2 * opts.levels[0].iterations)
+            if retry.residual < result.residual:
+                result = retry
+            result.lost = True
+            result.reliable = result.residual <= limit
+        if result.reliable:
+            self.history = (self.history + [result.cage])[-2:]
+            self.residuals.append(result.residual)
+        return result

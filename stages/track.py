@@ -1,0 +1,95 @@
+"""Track the cage through a chunk of frames from the capture's reconstructions alone.
+
+The first chunk starts from the rig's rest cage (the template in the first frame's
+pose); a later chunk from the last two cages of the chunk before (--previous), so the
+velocity carries over. Ground truth, if the capture has any, is never read.
+"""
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from cagetrack.cage.store import read_cages, write_cages
+from cagetrack.capture.folder import load_capture
+from cagetrack.capture.frames import parse_frames
+from cagetrack.cli import log, run
+from cagetrack.errors import InputError
+from cagetrack.io.jsonio import read_json
+from cagetrack.rig.store import read_rig
+from cagetrack.track.observations import read_observation
+from cagetrack.track.tracker import Tracker, TrackOptions
+
+
+def main(args):
+    capture = load_capture(read_json(args.capture_json)["root"])
+    manifest = capture.root / "capture.yaml"
+    if not capture.has("reconstructions"):
+        raise InputError(manifest, "has no reconstructions to track from")
+    frames = parse_frames(args.frames)
+    outside = sorted(set(frames) - set(capture.frames))
+    if outside:
+        raise InputError(manifest, f"has no frame {outside[0]} (--frames)")
+    try:
+        options = TrackOptions(samples=args.samples, data_samples=args.data_samples,
+                               temporal_shape=args.temporal_shape,
+                               loss_factor=args.loss_factor, velocity=args.velocity)
+    except ValueError as exc:
+        parser.error(str(exc))
+    rig = read_rig(args.rig)
+    tracker = Tracker(rig, options)
+    if args.previous is None:
+        if frames[0] != capture.frames[0]:
+            raise InputError(manifest, f"frame {frames[0]} is not the first frame: "
+                                       "--previous must give the cages before it")
+        tracker.start([])
+    else:
+        before, cages = read_cages(args.previous)
+        if before.size == 0 or capture.frames.index(frames[0]) == 0 or \
+                before[-1] != capture.frames[capture.frames.index(frames[0]) - 1]:
+            raise InputError(args.previous, f"does not end just before frame {frames[0]}")
+        tracker.start(list(cages[-2:]))
+    tracked, residuals, lost, reliable = [], [], [], []
+    for frame in frames:
+        points, normals = read_observation(capture.reconstruction_path(frame))
+        result = tracker.track(points, normals)
+        tracked.append(result.cage)
+        residuals.append(result.residual)
+        lost.append(result.lost)
+        reliable.append(result.reliable)
+        log.info("frame %d: residual %.3g (%.3f%% of the diagonal)%s", frame, result.residual,
+                 100 * result.residual / tracker.diagonal,
+                 "" if not result.lost else ", lost and tracked again" if result.reliable
+                 else ", lost (not used for the next frames)")
+    params = {"source": "track", "options": tracker.options.as_dict(),
+              "residual": residuals, "lost": lost, "reliable": reliable}
+    write_cages(args.out, frames, np.stack(tracked), params)
+    log.info("tracked %d frames (%d..%d), %d lost, %d of them recovered", len(frames),
+             frames[0], frames[-1], sum(lost), sum(a and b for a, b in zip(lost, reliable)))
+
+
+parser = argparse.ArgumentParser(prog="track", description=__doc__)
+parser.add_argument("--capture-json", required=True, type=Path)
+parser.add_argument("--rig", required=True, type=Path)
+parser.add_argument("--frames", required=True, help="consecutive frames, e.g. 0-24")
+parser.add_argument("--previous", type=Path,
+                    help="cages file of the chunk just before (absent for the first chunk)")
+parser.add_argument("--out", required=True, type=Path)
+_defaults = TrackOptions()
+parser.add_argument("--samples", type=int, default=_defaults.samples,
+                    help="template vertices tracked (default %(default)s)")
+parser.add_argument("--data-samples", type=int, default=_defaults.data_samples,
+                    help="data points matched to the surface per iteration (default "
+                         "%(default)s)")
+parser.add_argument("--temporal-shape", type=float, default=_defaults.temporal_shape,
+                    help="share of the previous frame's shape in the Laplacian prior, 0-1 "
+                         "(default %(default)s)")
+parser.add_argument("--loss-factor", type=float, default=_defaults.loss_factor,
+                    help="a frame whose residual passes this multiple of the recent median "
+                         "is lost and tracked again (default %(default)s)")
+parser.add_argument("--velocity", action=argparse.BooleanOptionalAction,
+                    default=_defaults.velocity,
+                    help="start each frame from a constant-velocity prediction")
+
+if __name__ == "__main__":
+    run(main, parser)

@@ -1,0 +1,376 @@
+"""Tracking without correspondences: the tracker on procedural motions of the small rig,
+the synthetic point clouds, the track stage end to end, and a few crane frames."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+from scipy.spatial.transform import Rotation
+
+from cagetrack.cage.store import read_cages
+from cagetrack.geom.distance import surface_distance
+from cagetrack.geom.mesh import bbox_diagonal, vertex_normals
+from cagetrack.io.meshio import read_mesh, write_mesh
+from cagetrack.io.pointcloud import read_points, write_points
+from cagetrack.rig.build import build_mean_value_rig
+from cagetrack.rig.store import write_rig
+from cagetrack.synth.capture import default_capture
+from cagetrack.synth.figures import bend, capsule
+from cagetrack.synth.points import PointCloudOptions, point_cloud, sample_surface
+from cagetrack.track.correspondences import Matches, match
+from cagetrack.track.observations import read_observation
+from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
+from cagetrack.track.system import CageSystem
+from cagetrack.track.tracker import Tracker, TrackOptions
+from conftest import box_cage
+
+REPO = Path(__file__).resolve().parent.parent
+CRANE = REPO.parent / "shared" / "data" / "crane" / "meshes"
+
+
+def rms(rig, cage, truth):
+    """RMS vertex error of a cage's mesh against the truth, fraction of the diagonal."""
+    err = np.linalg.norm(rig.weights @ cage - truth, axis=1)
+    return np.sqrt(np.mean(err ** 2)) / bbox_diagonal(rig.template_vertices)
+
+
+def rigid_cages(rig, frames):
+    """The rest cage turning 3 degrees and moving 1 % of the diagonal a frame.
+
+    About an axis across the capsule's: its turns about its own axis are invisible.
+    """
+    diag = bbox_diagonal(rig.template_vertices)
+    centre = rig.cage_vertices.mean(axis=0)
+    cages = []
+    for f in range(frames):
+        r = Rotation.from_rotvec(np.radians(3.0 * f) * np.array([0.0, 0.96, 0.28]))
+        cages.append((rig.cage_vertices - centre) @ r.as_matrix().T + centre
+                     + f * 0.01 * diag * np.array([1.0, 0.5, 0.0]))
+    return np.stack(cages)
+
+
+def bent_frames(rig, frames, max_deg=40.0):
+    """The template bending at its middle (not in the cage subspace)."""
+    return bend(rig.template_vertices, np.radians(np.linspace(0, max_deg, frames)))
+
+
+def clouds(rig, frames, options, seed=0):
+    rng = np.random.default_rng(seed)
+    return [point_cloud(v, rig.template_faces, options, rng)[:2] for v in frames]
+
+
+def track(rig, data, options=TrackOptions()):
+    tracker = Tracker(rig, options)
+    tracker.start([])
+    return tracker, [tracker.track(p, n) for p, n in data]
+
+
+# --- the tracker ------------------------------------------------------------------------
+
+
+def test_exact_recovery_when_the_truth_is_in_the_subspace(small_rig):
+    # The cloud is the moved template's vertices, noise-free: the truth is a fixed point
+    # of every term (zero data residuals, the intrinsic shape of a rigid motion is the
+    # rest one) and the tracker, iterated to convergence, must land on it, frame after
+    # frame.
+    cages = rigid_cages(small_rig, 8)
+    rng = np.random.default_rng(1)
+    data = []
+    for c in cages:
+        v = small_rig.weights @ c
+        order = rng.permutation(len(v))
+        data.append((v[order], vertex_normals(v, small_rig.template_faces)[order]))
+    _, results = track(small_rig, data, TrackOptions(converged=0.0))
+    for c, r in zip(cages, results):
+        assert rms(small_rig, r.cage, small_rig.weights @ c) < 1e-6
+        assert not r.lost
+
+
+def surface_rms(rig, cage, truth):
+    """RMS distance of a cage's mesh vertices to the true surface, fraction of the diagonal."""
+    dist = surface_distance(rig.weights @ cage, truth, rig.template_faces)[0]
+    return np.sqrt(np.mean(dist ** 2)) / bbox_diagonal(rig.template_vertices)
+
+
+def test_follows_a_bending_limb_from_noisy_clouds_without_normals(small_rig):
+    # A bend is outside the cage subspace, and a tube's skin can slide along and around
+    # it unseen, so the vertices' error is bounded by the prior, not the data: the test
+    # is that the surface follows the data.
+    frames = bent_frames(small_rig, 8)
+    data = [(p, None) for p, _ in clouds(small_rig, frames, PointCloudOptions())]
+    _, results = track(small_rig, data)
+    start = surface_rms(small_rig, small_rig.cage_vertices, frames[-1])
+    for r, v in zip(results, frames):
+        assert surface_rms(small_rig, r.cage, v) < 0.005
+    assert surface_rms(small_rig, results[-1].cage, frames[-1]) < 0.1 * start
+
+
+def test_noisy_clouds_of_a_motion_in_the_subspace(small_rig):
+    # The capsule turning about its own axis is invisible in any cloud, so its vertices
+    # may drift around it: the surface must follow, the vertices stay near.
+    cages = rigid_cages(small_rig, 8)
+    frames = small_rig.weights @ cages
+    data = clouds(small_rig, frames, PointCloudOptions())
+    _, results = track(small_rig, data)
+    assert max(surface_rms(small_rig, r.cage, v) for r, v in zip(results, frames)) < 0.005
+    assert max(rms(small_rig, r.cage, v) for r, v in zip(results, frames)) < 0.015
+
+
+def test_outliers_get_no_pull(small_rig):
+    frames = small_rig.weights @ rigid_cages(small_rig, 6)
+    clean = clouds(small_rig, frames, PointCloudOptions(outliers=0.0))
+    noisy = clouds(small_rig, frames, PointCloudOptions(points=25000, outliers=0.2))
+    err_clean = [surface_rms(small_rig, r.cage, v)
+                 for r, v in zip(track(small_rig, clean)[1], frames)]
+    err_noisy = [surface_rms(small_rig, r.cage, v)
+                 for r, v in zip(track(small_rig, noisy)[1], frames)]
+    assert max(err_noisy) < 1.5 * max(err_clean) + 0.0005
+
+
+def test_a_garbage_frame_is_detected_and_the_next_frames_recover(small_rig):
+    frames = small_rig.weights @ rigid_cages(small_rig, 10)
+    data = clouds(small_rig, frames, PointCloudOptions())
+    rng = np.random.default_rng(5)
+    lo, hi = frames[4].min(axis=0), frames[4].max(axis=0)
+    data[4] = (rng.uniform(lo, hi, size=(20000, 3)) * 1.5 + 0.3 * (hi - lo), None)
+    _, results = track(small_rig, data)
+    assert results[4].lost and not results[4].reliable
+    assert not any(r.lost for k, r in enumerate(results) if k != 4)
+    for k in range(5, 10):
+        assert surface_rms(small_rig, results[k].cage, frames[k]) < 0.005
+
+
+def test_one_step_with_fresh_factor_solves_the_normal_equations(small_rig):
+    # With the factor built for the step's own weights and normals, one step lands on
+    # the minimizer of the energy with normals and rotations frozen: its gradient there
+    # vanishes (up to the float32 of the factor's product).
+    surface = TrackedSurface(small_rig.weights, small_rig.template_vertices,
+                             small_rig.template_faces,
+                             np.arange(small_rig.weights.shape[0]))
+    system = CageSystem(surface.h, small_rig.laplacian, small_rig.cage_vertices,
+                        small_rig.cage_faces, small_rig.delta)
+    rng = np.random.default_rng(2)
+    cage = small_rig.cage_vertices + rng.normal(scale=0.01, size=small_rig.cage_vertices.shape)
+    x, nrm = surface.evaluate(cage)
+    target = x + rng.normal(scale=0.02, size=x.shape)
+    weight = rng.uniform(0.2, 1.0, size=len(x))
+    point_w = rng.uniform(0.0, 1.0, size=len(x))
+    point_t = x + rng.normal(scale=0.02, size=x.shape)
+    matches = Matches(plane_weight=weight, plane_target=target, point_weight=point_w,
+                      point_target=point_t, explained=1.0, residual=0.0)
+    a = 0.3
+    factor = system.factor(matches, nrm, point_weight=a, prior_weight=0.5)
+    kept = system.rings.rotate(small_rig.delta, cage[None])[0]
+
+    def gradient(c):
+        r = target - surface.h @ c
+        pull = (weight * np.einsum("ij,ij->i", nrm, r))[:, None] * nrm
+        pull += (a * point_w)[:, None] * (point_t - surface.h @ c)
+        lap = small_rig.laplacian
+        return surface.h.T @ pull + factor.prior_weight * (lap.T @ (kept - lap @ c))
+
+    new = system.step(cage, factor, matches, nrm, point_weight=a)
+    assert np.abs(gradient(new)).max() < 1e-4 * np.abs(gradient(cage)).max()
+
+
+def test_farthest_point_order_spreads_every_prefix():
+    v, _ = capsule()
+    order = farthest_point_subsample(v, 10 * len(v))
+    assert sorted(order) == list(range(len(v)))                 # all, each once
+    tree = cKDTree(v[order[:50]])
+    assert tree.query(v)[0].max() < 0.5 * cKDTree(v[:50]).query(v)[0].max()
+
+
+def test_surface_normals_match_the_mesh_normals(small_rig):
+    surface = TrackedSurface(small_rig.weights, small_rig.template_vertices,
+                             small_rig.template_faces,
+                             farthest_point_subsample(small_rig.template_vertices, 100))
+    cage = rigid_cages(small_rig, 5)[-1]
+    x, nrm = surface.evaluate(cage)
+    mesh = small_rig.weights @ cage
+    np.testing.assert_allclose(x, mesh[surface.samples], atol=1e-12)
+    exact = vertex_normals(mesh, small_rig.template_faces)[surface.samples]
+    assert np.einsum("ij,ij->i", nrm, exact).min() > 0.9
+
+
+def test_matches_gate_by_distance_and_normal():
+    pts = np.array([[0.0, 0, 0], [1.0, 0, 0]])
+    nrm = np.array([[0.0, 0, 1], [0.0, 0, 1]])
+    data = np.array([[0.0, 0, 0.01], [1.0, 0, 0.5]])       # the second too far
+    data_n = np.array([[0.0, 0, 1], [0.0, 0, 1]])
+    m = match(pts, nrm, cKDTree(data), data, data_n, gate=0.1, scale=0.05, spacing=0.0,
+              min_cosine=0.5)
+    assert m.plane_weight[0] > 0 and m.plane_weight[1] == 0 and m.point_weight[1] == 0
+    np.testing.assert_allclose(m.point_target[0], data[0])
+    np.testing.assert_allclose(m.plane_target[0], data[0])      # on the normal here
+    flipped = match(pts, nrm, cKDTree(data), data, -data_n, gate=0.1, scale=0.05,
+                    spacing=0.0, min_cosine=0.5)
+    assert (flipped.plane_weight == 0).all()
+    assert m.explained == 0.5
+
+
+def test_options_are_checked():
+    with pytest.raises(ValueError):
+        TrackOptions(point_weight=-1.0)
+    with pytest.raises(ValueError):
+        TrackOptions(levels=())
+    with pytest.raises(ValueError):
+        TrackOptions(temporal_shape=1.5)
+    assert json.loads(json.dumps(TrackOptions().as_dict()))["samples"] == 1500
+
+
+# --- synthetic point clouds -------------------------------------------------------------
+
+
+def test_samples_lie_on_the_surface_uniformly():
+    v, f = capsule()
+    pts, nrm = sample_surface(v, f, 20000, np.random.default_rng(0))
+    assert surface_distance(pts, v, f)[0].max() < 1e-9
+    np.testing.assert_allclose(np.linalg.norm(nrm, axis=1), 1.0)
+    # Uniform in area: the share of points with x > 0 is the share of the area there.
+    tri = v[f]
+    area = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    right = area[tri[:, :, 0].mean(axis=1) > 0].sum() / area.sum()
+    assert abs((pts[:, 0] > 0).mean() - right) < 0.02
+
+
+def test_point_cloud_noise_outliers_and_seed():
+    v, f = capsule()
+    opts = PointCloudOptions(points=10000, noise=0.002, outliers=0.05)
+    pts, nrm, out = point_cloud(v, f, opts, np.random.default_rng(3))
+    assert pts.shape == nrm.shape == (10000, 3) and out.sum() == 500
+    sigma = 0.002 * bbox_diagonal(v)
+    dist = surface_distance(pts[~out], v, f)[0]
+    assert dist.max() < 5 * sigma and 0.5 * sigma < np.sqrt(np.mean(dist ** 2)) < 1.5 * sigma
+    assert not out[:100].all() and out.any()                    # shuffled
+    again = point_cloud(v, f, opts, np.random.default_rng(3))
+    np.testing.assert_array_equal(pts, again[0])
+    other = point_cloud(v, f, opts, np.random.default_rng(4))
+    assert not np.array_equal(pts, other[0])
+
+
+def test_point_cloud_files_round_trip(tmp_path):
+    rng = np.random.default_rng(0)
+    pts, nrm = rng.normal(size=(50, 3)), rng.normal(size=(50, 3))
+    write_points(tmp_path / "a.ply", pts, nrm)
+    back, back_n = read_points(tmp_path / "a.ply")
+    np.testing.assert_allclose(back, pts, atol=1e-6)
+    np.testing.assert_allclose(back_n, nrm, atol=1e-6)
+    write_points(tmp_path / "b.ply", pts)
+    assert read_observation(tmp_path / "b.ply")[1] is None
+    v, f = capsule()
+    write_mesh(tmp_path / "c.obj", v, f)
+    obs, obs_n = read_observation(tmp_path / "c.obj")
+    np.testing.assert_allclose(obs, v)
+    axis = np.stack([np.clip(v[:, 0], -0.5, 0.5), 0 * v[:, 1], 0 * v[:, 2]], axis=1)
+    assert np.einsum("ij,ij->i", obs_n, v - axis).min() > 0            # outward
+
+
+# --- the stage on a procedural capture --------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def track_capture(tmp_path_factory):
+    """A procedural capture to track from points, and a mean value rig of its template."""
+    root = tmp_path_factory.mktemp("trackcap")
+    path = default_capture(root / "cap", frames=6, cameras=2, width=40, height=30,
+                           max_angle_deg=40.0, track_from="points",
+                           points=PointCloudOptions(points=3000))
+    template, faces = read_mesh(path.parent / "template.obj")
+    lo, hi = template.min(axis=0), template.max(axis=0)
+    cage_v, cage_f = box_cage(lo - 0.05, hi + 0.05)
+    rig = build_mean_value_rig(*_subdivided(cage_v, cage_f), template, faces)
+    write_rig(root / "rig.h5", rig)
+    (root / "capture.json").write_text(json.dumps({"root": str(path.parent)}))
+    return root, path.parent, rig
+
+
+def _subdivided(v, f):
+    import pymeshlab
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(v, f))
+    ms.meshing_surface_subdivision_midpoint(iterations=1)
+    return ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
+
+
+def run_track(root, out, frames, previous=None, capture_json=None):
+    cmd = [sys.executable, str(REPO / "stages" / "track.py"), "--capture-json",
+           str(capture_json or root / "capture.json"), "--rig", str(root / "rig.h5"),
+           "--frames", frames, "--out", str(out)]
+    if previous is not None:
+        cmd += ["--previous", str(previous)]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    return read_cages(out)
+
+
+def test_capture_to_track_has_template_clouds_and_ground_truth(track_capture):
+    import yaml
+    _, cap, _ = track_capture
+    manifest = yaml.safe_load((cap / "capture.yaml").read_text())
+    assert "meshes" not in manifest and manifest["template"] == "template.obj"
+    assert manifest["reconstructions"] == "recon/points_{frame:04d}.ply"
+    assert manifest["ground_truth"] == "meshes/mesh_{frame:04d}.obj"
+    pts, nrm = read_points(cap / "recon" / "points_0003.ply")
+    assert pts.shape == (3000, 3) and nrm is not None
+    truth, faces = read_mesh(cap / "meshes" / "mesh_0003.obj")
+    # 1 % outliers; the rest within the noise (0.1 % of the diagonal, float32 files).
+    dist = surface_distance(pts, truth, faces)[0]
+    assert (dist > 5e-3 * bbox_diagonal(truth)).mean() <= 0.011
+
+
+def test_stage_tracks_chunks_and_never_reads_ground_truth(track_capture, tmp_path):
+    root, cap, rig = track_capture
+    frames, whole = run_track(root, tmp_path / "whole.h5", "0-5")
+    np.testing.assert_array_equal(frames, np.arange(6))
+    for k in range(6):
+        truth = read_mesh(cap / "meshes" / f"mesh_{k:04d}.obj")[0]
+        assert surface_rms(rig, whole[k], truth) < 0.005
+    # Chained chunks give the same cages as one run.
+    run_track(root, tmp_path / "a.h5", "0-2")
+    _, second = run_track(root, tmp_path / "b.h5", "3-5", previous=tmp_path / "a.h5")
+    np.testing.assert_allclose(second, whole[3:], atol=1e-9)
+    # Ground truth changed (moved far, and one frame removed), in a copy of the capture:
+    # the same cages.
+    copy = tmp_path / "copy"
+    shutil.copytree(cap, copy)
+    for k in range(6):
+        mesh = copy / "meshes" / f"mesh_{k:04d}.obj"
+        v, f = read_mesh(mesh)
+        write_mesh(mesh, v + 10.0, f)
+    (copy / "meshes" / "mesh_0002.obj").unlink()
+    (tmp_path / "copy.json").write_text(json.dumps({"root": str(copy)}))
+    _, again = run_track(root, tmp_path / "again.h5", "0-5",
+                         capture_json=tmp_path / "copy.json")
+    np.testing.assert_array_equal(again, whole)
+
+
+def test_stage_refuses_a_chunk_without_its_previous_cages(track_capture, tmp_path):
+    root, _, _ = track_capture
+    proc = subprocess.run([sys.executable, str(REPO / "stages" / "track.py"),
+                           "--capture-json", str(root / "capture.json"), "--rig",
+                           str(root / "rig.h5"), "--frames", "3-5", "--out",
+                           str(tmp_path / "x.h5")], capture_output=True, text=True)
+    assert proc.returncode == 2 and "--previous" in proc.stderr
+
+
+# --- crane ------------------------------------------------------------------------------
+
+
+@pytest.mark.skipif(not CRANE.is_dir(), reason="crane data not available")
+def test_crane_first_frames_from_points():
+    from cagetrack.cage.build import build_cage
+
+    template, faces = read_mesh(CRANE / "mesh_0000.obj")
+    frames = np.stack([read_mesh(CRANE / f"mesh_{f:04d}.obj")[0] for f in range(16)])
+    cage_v, cage_f = build_cage(template, faces, target_vertices=141)
+    rig = build_mean_value_rig(cage_v, cage_f, template, faces)
+    data = clouds(rig, frames, PointCloudOptions())
+    _, results = track(rig, data)
+    errors = [rms(rig, r.cage, v) for r, v in zip(results, frames)]
+    assert np.sqrt(np.mean(np.square(errors))) < 0.01 and max(errors) < 0.02
