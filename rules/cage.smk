@@ -3,7 +3,8 @@
 
 rule prepare_cage:
     input:
-        rules.check_capture.output,
+        capture=capture_json(),
+        sources=cage_sources,
     output:
         cage=f"{OUT}/cage/cage.obj",
         report=f"{OUT}/cage/cage.json",
@@ -11,8 +12,10 @@ rule prepare_cage:
         f"{LOGS}/prepare_cage.log",
     benchmark:
         f"{BENCH}/prepare_cage.tsv"
+    threads: 1
     resources:
-        mem_mb=4000,
+        mem_mb=mem_mb("prepare_cage"),
+        runtime=runtime("prepare_cage"),
     params:
         run=stage("prepare_cage"),
         vertices=config["cage_vertices"],
@@ -22,7 +25,7 @@ rule prepare_cage:
     # BLAS on one thread: its matrices here are small, and spinning BLAS threads slowed a
     # QR 100x on a busy machine.
     shell:
-        "OMP_NUM_THREADS=1 {params.run} --capture-json {input}"
+        "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture}"
         " --cage-vertices {params.vertices} --clearance {params.clearance}"
         " {params.motion} --reference {params.reference}"
         " --out-cage {output.cage} --out-report {output.report} 2> {log}"
@@ -39,7 +42,8 @@ rule tetrahedralize:
         f"{BENCH}/tetrahedralize.tsv"
     threads: 2
     resources:
-        mem_mb=4000,
+        mem_mb=mem_mb("tetrahedralize"),
+        runtime=runtime("tetrahedralize"),
     params:
         run=stage("tetrahedralize"),
         edge=config["tet_edge_length"],

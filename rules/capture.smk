@@ -1,5 +1,11 @@
 # The capture: the embedded synthetic one made on demand, and the check of any capture
-# folder, whose capture.json (a checkpoint) shapes the DAG.
+# folder, whose capture.json (a checkpoint) shapes the DAG. Both are bookkeeping, run by
+# Snakemake itself, not sent to a cluster.
+
+
+localrules:
+    synthetic_capture,
+    check_capture,
 
 
 rule synthetic_capture:
@@ -7,6 +13,10 @@ rule synthetic_capture:
         directory("results/synthetic/capture"),
     log:
         "logs/synthetic/synthetic_capture.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=MIN_RUNTIME,
     params:
         run=stage("synth_capture"),
     shell:
@@ -15,7 +25,7 @@ rule synthetic_capture:
 
 checkpoint check_capture:
     input:
-        CAPTURE_DIR,
+        all_capture_files,
     output:
         f"{OUT}/capture.json",
     log:
@@ -23,7 +33,13 @@ checkpoint check_capture:
     benchmark:
         f"{BENCH}/check_capture.tsv"
     threads: 2
+    resources:
+        mem_mb=1000,
+        runtime=MIN_RUNTIME,
     params:
         run=stage("check_capture"),
+        # The folder, not its files: a function, so that the lint does not take it for
+        # a path prefix hardcoded beside the inputs.
+        capture=lambda wildcards: CAPTURE_DIR,
     shell:
-        "{params.run} --capture {input} --threads {threads} --out {output} 2> {log}"
+        "{params.run} --capture {params.capture} --threads {threads} --out {output} 2> {log}"

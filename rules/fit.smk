@@ -5,7 +5,8 @@
 rule plan_fit:
     input:
         rig=rules.rig.output,
-        capture=rules.check_capture.output,
+        capture=capture_json(),
+        sources=calibration_sources,
         # An explicit constraint list is an input: editing it refits.
         constraints=[config["constraints_file"]] if config["constraints_file"] else [],
     output:
@@ -14,6 +15,10 @@ rule plan_fit:
         f"{LOGS}/plan_fit.log",
     benchmark:
         f"{BENCH}/plan_fit.tsv"
+    threads: 1
+    resources:
+        mem_mb=mem_mb("plan_fit"),
+        runtime=runtime("plan_fit"),
     params:
         run=stage("plan_fit"),
         fraction=config["constraint_fraction"],
@@ -40,7 +45,10 @@ rule plan_fit:
 
 rule fit:
     input:
-        capture=rules.check_capture.output,
+        capture=capture_json(),
+        sources=lambda wildcards: capture_files(
+            chunk_table()[wildcards.chunk], ("meshes",)
+        ),
         solver=rules.plan_fit.output,
     output:
         f"{OUT}/fit/cages_{{chunk}}.h5",
@@ -48,6 +56,10 @@ rule fit:
         f"{LOGS}/fit/{{chunk}}.log",
     benchmark:
         f"{BENCH}/fit/{{chunk}}.tsv"
+    threads: 1
+    resources:
+        mem_mb=mem_mb("fit"),
+        runtime=runtime("fit"),
     params:
         run=stage("fit"),
         frames=chunk_frames,
@@ -66,6 +78,10 @@ rule regenerate:
         f"{LOGS}/regenerate/{{chunk}}.log",
     benchmark:
         f"{BENCH}/regenerate/{{chunk}}.tsv"
+    threads: 1
+    resources:
+        mem_mb=mem_mb("regenerate"),
+        runtime=runtime("regenerate"),
     params:
         run=stage("regenerate"),
     shell:

@@ -3,7 +3,8 @@
 
 rule player:
     input:
-        capture=rules.check_capture.output,
+        capture=capture_json(),
+        sources=player_sources,
         animation=rules.export.output.animation,
     output:
         html=f"{OUT}/report/player.html",
@@ -12,6 +13,10 @@ rule player:
         f"{LOGS}/player.log",
     benchmark:
         f"{BENCH}/player.tsv"
+    threads: 1
+    resources:
+        mem_mb=mem_mb("player"),
+        runtime=runtime("player"),
     params:
         run=stage("player"),
         images="--camera-images" if config["player_images"] else "--no-camera-images",

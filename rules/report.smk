@@ -3,7 +3,8 @@
 
 rule export:
     input:
-        capture=rules.check_capture.output,
+        capture=capture_json(),
+        sources=lambda wildcards: capture_files(),
         rig=rules.rig.output,
         cages=per_chunk(f"{OUT}/fit/cages_{{chunk}}.h5"),
     output:
@@ -14,6 +15,10 @@ rule export:
         f"{LOGS}/export.log",
     benchmark:
         f"{BENCH}/export.tsv"
+    threads: 1
+    resources:
+        mem_mb=mem_mb("export"),
+        runtime=runtime("export"),
     params:
         run=stage("export"),
         sequence_format=config["sequence_format"],
@@ -25,7 +30,11 @@ rule export:
 
 rule report:
     input:
-        capture=rules.check_capture.output,
+        capture=capture_json(),
+        # The worst views are drawn on the capture's images: which ones, the scores say.
+        sources=lambda wildcards: capture_files(
+            capture_info()["frames"], ("images",), calibration=True
+        ),
         cage=rules.prepare_cage.output.report,
         rig=rules.rig.output,
         solver=rules.plan_fit.output,
@@ -53,6 +62,10 @@ rule report:
         f"{LOGS}/report.log",
     benchmark:
         f"{BENCH}/report.tsv"
+    threads: 1
+    resources:
+        mem_mb=mem_mb("report"),
+        runtime=runtime("report"),
     params:
         run=stage("report"),
         worst=config["report_worst_views"],

@@ -3,7 +3,9 @@
 
 rule rig:
     input:
-        capture=rules.check_capture.output,
+        capture=capture_json(),
+        # The template; the frame the cage was built around is one of prepare_cage's.
+        sources=lambda wildcards: capture_files(template=True),
         cage=rules.prepare_cage.output.cage,
         tets=rules.tetrahedralize.output if HARMONIC else [],
         report=rules.prepare_cage.output.report,
@@ -15,7 +17,8 @@ rule rig:
         f"{BENCH}/rig.tsv"
     threads: 2
     resources:
-        mem_mb=8000,
+        mem_mb=mem_mb("rig"),
+        runtime=runtime("rig"),
     params:
         run=stage("rig"),
         coordinates=config["coordinates"],

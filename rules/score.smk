@@ -3,7 +3,8 @@
 
 rule score:
     input:
-        capture=rules.check_capture.output,
+        capture=capture_json(),
+        sources=score_sources,
         regenerated=rules.regenerate.output,
     output:
         directory(f"{OUT}/scores/{{chunk}}"),
@@ -11,6 +12,10 @@ rule score:
         f"{LOGS}/score/{{chunk}}.log",
     benchmark:
         f"{BENCH}/score/{{chunk}}.tsv"
+    threads: 1
+    resources:
+        mem_mb=mem_mb("score"),
+        runtime=runtime("score"),
     params:
         run=stage("score"),
         frames=chunk_frames,

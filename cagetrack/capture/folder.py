@@ -116,6 +116,14 @@ class Capture:
         """Path of an ``images``, ``silhouettes`` or ``backgrounds`` file."""
         return self.root / self.manifest[kind].format(camera=camera, frame=frame)
 
+    def camera_paths(self) -> list[Path]:
+        """The calibration files :meth:`load_cameras` reads: the cameras file, or one
+        projection matrix per camera name."""
+        spec = self.manifest["cameras"]
+        if "file" in spec:
+            return [self.root / spec["file"]]
+        return [self.root / spec["pmat"].format(camera=name) for name in spec["names"]]
+
     def load_cameras(self):
         """The capture's cameras as :class:`cagetrack.cameras.Camera` objects."""
         from cagetrack.capture.camera_files import read_cameras_file, read_pmat
@@ -123,10 +131,9 @@ class Capture:
 
         spec = self.manifest["cameras"]
         if "file" in spec:
-            return read_cameras_file(self.root / spec["file"])
+            return read_cameras_file(self.camera_paths()[0])
         cams = []
-        for name in spec["names"]:
-            path = self.root / spec["pmat"].format(camera=name)
+        for name, path in zip(spec["names"], self.camera_paths()):
             cams.append(Camera.from_projection(read_pmat(path), width=spec["width"],
                                                height=spec["height"], name=str(name),
                                                path=path))
@@ -192,19 +199,34 @@ def capture_name(folder: str | os.PathLike) -> str:
     return load_capture(folder).name
 
 
+def frame_files(capture: Capture, camera_names: list[str], frames: list[int],
+                kinds: tuple[str, ...] = FRAME_PATTERNS) -> list[Path]:
+    """The files the manifest promises for ``frames``, kind by kind in the order given.
+
+    ``meshes``, ``ground_truth`` and ``reconstructions`` have one file a frame, ``images``
+    and ``silhouettes`` one a frame and camera, ``backgrounds`` one a camera (whatever
+    the frames); a kind the manifest does not have gives none.
+    """
+    paths = []
+    for kind in kinds:
+        if not capture.has(kind):
+            continue
+        if kind == "backgrounds":
+            paths += [capture.image_path(kind, c) for c in camera_names]
+        elif kind in ("images", "silhouettes"):
+            paths += [capture.image_path(kind, c, f) for f in frames for c in camera_names]
+        else:
+            paths += [capture.root / capture.manifest[kind].format(frame=f) for f in frames]
+    return paths
+
+
 def missing_files(capture: Capture, camera_names: list[str]) -> list[Path]:
     """Every file the manifest promises that is not there, in a stable order."""
     wanted = [capture.template_path]
-    for key in ("meshes", "ground_truth", "reconstructions"):
-        if capture.has(key):
-            wanted += [capture.root / capture.manifest[key].format(frame=f)
-                       for f in capture.frames]
+    wanted += frame_files(capture, camera_names, capture.frames,
+                          ("meshes", "ground_truth", "reconstructions"))
     if capture.cage_path is not None:
         wanted.append(capture.cage_path)
-    for kind in ("images", "silhouettes"):
-        if capture.has(kind):
-            wanted += [capture.image_path(kind, c, f) for f in capture.frames
-                       for c in camera_names]
-    if capture.has("backgrounds"):
-        wanted += [capture.image_path("backgrounds", c) for c in camera_names]
+    wanted += frame_files(capture, camera_names, capture.frames,
+                          ("images", "silhouettes", "backgrounds"))
     return [p for p in dict.fromkeys(wanted) if not p.is_file()]
