@@ -12,7 +12,7 @@ from snakemake.utils import validate
 
 from cagetrack.cage.motion import motion_frames
 from cagetrack.capture.frames import chunked, evenly_spaced, format_frames
-from cagetrack.capture.folder import MANIFEST, capture_name, frame_files, load_capture
+from cagetrack.capture.folder import MANIFEST, frame_files, load_capture
 from cagetrack.errors import InputError
 from cagetrack.settings import check_config
 
@@ -29,18 +29,22 @@ if config["constraints_file"] and not Path(config["constraints_file"]).is_file()
 
 SYNTHETIC = config["capture"] == "synthetic"
 if SYNTHETIC:
-    NAME = "synthetic"
+    NAME, MODE = "synthetic", "fit"
     CAPTURE_DIR = f"results/{NAME}/capture"
 else:
     CAPTURE_DIR = str(Path(config["capture"]).resolve())
     try:
-        NAME = capture_name(CAPTURE_DIR)
+        _capture = load_capture(CAPTURE_DIR)
     except InputError as exc:
         sys.exit(f"error: {exc}")
+    # fit: meshes in correspondence; track: the cage estimated from the observations.
+    NAME, MODE = _capture.name, _capture.mode
 
 OUT = f"results/{NAME}"
 LOGS = f"logs/{NAME}"
 BENCH = f"benchmarks/{NAME}"
+# Every chunk's cages, fitted (fit/) or tracked (track/): what regenerate and export read.
+CAGES = f"{OUT}/{MODE}/cages_{{chunk}}.h5"
 
 # Only harmonic coordinates need the tets.
 HARMONIC = config["coordinates"] == "harmonic"
@@ -140,6 +144,8 @@ def cage_sources(wildcards):
     capture, _ = opened_capture(capture_info()["root"])
     if capture.cage_path is not None:
         return capture_files(template=True) + [str(capture.cage_path)]
+    if capture.mode == "track":  # built around the template alone
+        return capture_files(template=True)
     picks = [capture.frames[i] for i in motion_frames(len(capture.frames))]
     return capture_files(picks, ("meshes",), template=True)
 
@@ -172,6 +178,18 @@ def score_sources(wildcards):
         chunk_overlay_frames(wildcards.chunk), ("images",), cameras=chosen
     )
     return list(dict.fromkeys(paths))
+
+
+def previous_track(wildcards):
+    """The cages of the chunk just before this one (none for the first chunk)."""
+    names = chunks()
+    at = names.index(wildcards.chunk)
+    return [f"{OUT}/track/cages_{names[at - 1]}.h5"] if at else []
+
+
+def track_sources(wildcards):
+    """What track reads for a chunk: the frames' reconstructions."""
+    return capture_files(chunk_table()[wildcards.chunk], ("reconstructions",))
 
 
 def player_sources(wildcards):
@@ -231,6 +249,9 @@ MEMORY = {
     "report": (213, 0, 6.6, False),
     # 1067 MB on crane: every frame's mesh and (downscaled) pictures.
     "player": (218, 10, 49, True),
+    # An estimate from tests/benchmarks/bench_track.py on crane (the rig's H, 20k-point
+    # clouds): not measured through a SLURM job yet.
+    "track": (150, 20, 0, False),
 }
 # Per rule: (seconds of one crane job, what its time grows with: the product of the ratios
 # of these sizes to crane's; "a|b": the larger of two).
@@ -246,6 +267,8 @@ TIME = {
     "report": (2.1, ["frames|megapixels"]),
     # Measured at load 6 (the others on the quiet machine).
     "player": (86, ["frames", "megapixels|vertices"]),
+    # 62-92 ms of CPU a frame on crane (bench_track.py), 25 frames.
+    "track": (2.3, ["job_frames"]),
 }
 # Snakemake itself runs in every cluster job (the executor's job step): its peak RSS.
 SNAKEMAKE_MB = 150

@@ -71,7 +71,7 @@ rule fit:
 rule regenerate:
     input:
         rig=rules.rig.output,
-        cages=rules.fit.output,
+        cages=CAGES,
     output:
         directory(f"{OUT}/regenerated/{{chunk}}"),
     log:

@@ -6,7 +6,7 @@ rule export:
         capture=capture_json(),
         sources=lambda wildcards: capture_files(),
         rig=rules.rig.output,
-        cages=per_chunk(f"{OUT}/fit/cages_{{chunk}}.h5"),
+        cages=per_chunk(CAGES),
     output:
         animation=f"{OUT}/export/cage_animation.h5",
         usd=f"{OUT}/export/cage_animation.usd",
@@ -37,7 +37,9 @@ rule report:
         ),
         cage=rules.prepare_cage.output.report,
         rig=rules.rig.output,
-        solver=rules.plan_fit.output,
+        # How the cages were made: the fit's solver, or the tracker's first chunk.
+        made_by=rules.plan_fit.output if MODE == "fit" else per_chunk(CAGES),
+        player=f"{OUT}/report/player.json",
         animation=rules.export.output.animation,
         usd=rules.export.output.usd,
         scores=per_chunk(f"{OUT}/scores/{{chunk}}"),
@@ -46,8 +48,8 @@ rule report:
         b_prepare=[f"{BENCH}/prepare_cage.tsv"]
         + ([f"{BENCH}/tetrahedralize.tsv"] if HARMONIC else []),
         b_rig=f"{BENCH}/rig.tsv",
-        b_plan=f"{BENCH}/plan_fit.tsv",
-        b_fit=per_chunk(f"{BENCH}/fit/{{chunk}}.tsv"),
+        b_plan=[f"{BENCH}/plan_fit.tsv"] if MODE == "fit" else [],
+        b_fit=per_chunk(f"{BENCH}/{MODE}/{{chunk}}.tsv"),
         b_regenerate=per_chunk(f"{BENCH}/regenerate/{{chunk}}.tsv"),
         b_score=per_chunk(f"{BENCH}/score/{{chunk}}.tsv"),
         b_export=f"{BENCH}/export.tsv",
@@ -69,9 +71,14 @@ rule report:
     params:
         run=stage("report"),
         worst=config["report_worst_views"],
+        made_by=lambda wildcards, input: (
+            f"--solver {input.made_by}"
+            if MODE == "fit"
+            else f"--track {' '.join(input.made_by)}"
+        ),
     shell:
         "{params.run} --capture-json {input.capture} --cage-report {input.cage}"
-        " --rig {input.rig} --solver {input.solver} --animation {input.animation}"
+        " --rig {input.rig} {params.made_by} --animation {input.animation}"
         " --usd {input.usd} --worst-views {params.worst}"
         " --scores {input.scores} --bench-check {input.b_check}"
         " --bench-prepare {input.b_prepare} --bench-rig {input.b_rig}"
@@ -79,4 +86,4 @@ rule report:
         " --bench-score {input.b_score} --bench-export {input.b_export}"
         " --summary {output.summary} --metrics {output.metrics}"
         " --camera-metrics {output.camera_metrics} --html {output.html}"
-        " 2> {log}"
+        " --player-stats {input.player} 2> {log}"

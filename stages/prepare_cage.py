@@ -1,6 +1,7 @@
 """Prepare the cage: take the capture's or build one, and validate it.
 
-A generated cage is built around the reference pose: the template, or with
+In track mode (no meshes in correspondence) a generated cage is built around the template
+alone. Otherwise a generated cage is built around the reference pose: the template, or with
 ``--reference auto`` the frame whose limbs touch least (``reference_frame`` in the
 report; the rig stage computes the coordinates in that pose).
 """
@@ -10,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.cage.build import REFERENCES, build_sequence_cage
+from cagetrack.cage.build import REFERENCES, build_cage, build_sequence_cage
 from cagetrack.cage.check import check_cage
 from cagetrack.cage.motion import motion_frames
 from cagetrack.capture.folder import load_capture
@@ -31,6 +32,13 @@ def main(args):
         cage, cage_faces = read_mesh(capture.cage_path)
         source = str(capture.cage_path)
         log.info("using the capture's cage %s", source)
+    elif capture.mode == "track":
+        # No frames in correspondence to learn the motion from: the template alone.
+        log.info("building a cage of about %d vertices around the template",
+                 args.cage_vertices)
+        cage, cage_faces = build_cage(template, template_faces,
+                                      target_vertices=args.cage_vertices, clearance=clearance)
+        source = "generated from the template"
     else:
         picks = [capture.frames[i] for i in motion_frames(len(capture.frames))]
         log.info("reading %d frames for the cage", len(picks))

@@ -29,9 +29,16 @@ def main(args):
     if args.solver is not None:
         with open_checked(args.solver, "fit_solver") as f:
             fit = get_json(f, "parameters")
-    else:   # track mode: the tracker's parameters, as its first chunk recorded them
-        with open_checked(args.track, "cages") as f:
-            fit = {"mode": "track", **get_json(f, "parameters")}
+    else:   # track mode: the tracker's options, and the frames it lost, over the chunks
+        chunks = []
+        for path in args.track:
+            with open_checked(path, "cages") as f:
+                chunks.append((f["frames"][:].tolist(), get_json(f, "parameters")))
+        lost = [(frame, params["reliable"][i]) for frames, params in chunks
+                for i, frame in enumerate(frames) if params["lost"][i]]
+        fit = {"mode": "track", **chunks[0][1]["options"],
+               "lost_frames": [frame for frame, _ in lost],
+               "unrecovered_frames": [frame for frame, ok in lost if not ok]}
     camera_order = {name: i for i, name in enumerate(info["cameras"])}
     frame_rows = sorted((r for d in args.scores for r in read_table(d / "frames.csv",
                                                                     "frame_metrics")),
@@ -91,7 +98,8 @@ parser.add_argument("--cage-report", required=True, type=Path)
 parser.add_argument("--rig", required=True, type=Path)
 made_by = parser.add_mutually_exclusive_group(required=True)
 made_by.add_argument("--solver", type=Path, help="fit/solver.h5 (fit mode)")
-made_by.add_argument("--track", type=Path, help="a track/cages_*.h5 (track mode)")
+made_by.add_argument("--track", type=Path, nargs="+",
+                     help="the track/cages_*.h5 of every chunk (track mode)")
 parser.add_argument("--animation", required=True, type=Path, help="export/cage_animation.h5")
 parser.add_argument("--usd", required=True, type=Path, help="export/cage_animation.usd")
 parser.add_argument("--scores", required=True, type=Path, nargs="+", help="score folders")

@@ -33,11 +33,12 @@ def test_installed_package_runs_the_workflow_elsewhere(tmp_path):
         shutil.copy(REPO / name, source / name)
     # --ignore-installed: else pip uninstalls this environment's cagetrack first.
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
-                    "--ignore-installed", "--prefix", str(env_dir), str(source)], check=True, capture_output=True,
-                   env=env)
+                    "--ignore-installed", "--prefix", str(env_dir), str(source)],
+                   check=True, capture_output=True, env=env)
     where = subprocess.run([python, "-c", "import cagetrack, cagetrack.settings as s; "
                             "print(cagetrack.__file__); print(s.SCHEMA_DIR)"],
-                           capture_output=True, text=True, check=True, cwd=tmp_path, env=env)
+                           capture_output=True, text=True, check=True, cwd=tmp_path,
+                           env=env)
     package, schemas = where.stdout.split()
     assert Path(package).is_relative_to(env_dir), package
     assert (Path(schemas) / "config.schema.yaml").is_file()

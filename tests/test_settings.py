@@ -43,6 +43,10 @@ STAGE_ARGUMENTS = [
     ("report", "worst_views", "report_worst_views"),
     ("player", "camera_images", "player_images"),
     ("player", "weights", "player_weights"),
+    ("track", "samples", "track_samples"),
+    ("track", "temporal_shape", "track_temporal_shape"),
+    ("track", "loss_factor", "track_loss_factor"),
+    ("track", "velocity", "track_velocity"),
 ]
 
 

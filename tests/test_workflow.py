@@ -76,8 +76,8 @@ def test_rerun_is_a_no_op_and_forcerun_fit_reruns_only_downstream(synthetic_run)
     proc = snakemake(synthetic_run, "-n", "--forcerun", "fit")
     assert proc.returncode == 0, proc.stderr
     counts = job_counts(proc.stdout + proc.stderr)
-    assert counts == {"fit": 1, "regenerate": 1, "score": 1, "export": 1, "report": 1,
-                      "all": 1}
+    assert counts == {"fit": 1, "regenerate": 1, "score": 1, "export": 1, "player": 1,
+                      "report": 1, "all": 1}
 
 
 def test_mean_value_coordinates_need_no_tets(tmp_path):

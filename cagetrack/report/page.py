@@ -197,10 +197,17 @@ def _settings_rows(s: dict, capture: dict) -> list[tuple]:
         ("coordinates", s["coordinates"]),
         ("mode", "track: every frame's cage estimated from the observations" if
          s["mode"] == "track" else "fit: every frame's cage fitted to its mesh"),
-        *(_fit_rows(s) if s["mode"] == "fit" else [
-            ("tracker", ", ".join(f"{k} {v}" for k, v in s.get("track_options", {}).items()
-                                  if not isinstance(v, (dict, list))))]),
+        *(_fit_rows(s) if s["mode"] == "fit" else _track_rows(s.get("track_options", {}))),
     ]
+
+
+def _track_rows(options: dict) -> list[tuple]:
+    lost, bad = options.get("lost_frames", []), options.get("unrecovered_frames", [])
+    return [("tracker", ", ".join(f"{k} {v}" for k, v in options.items()
+                                  if not isinstance(v, (dict, list)))),
+            ("lost frames", f"{len(lost)} ({', '.join(map(str, lost[:20]))}"
+                            f"{', …' if len(lost) > 20 else ''}), {len(bad)} not recovered"
+             if lost else "none")]
 
 
 def _fit_rows(s: dict) -> list[tuple]:

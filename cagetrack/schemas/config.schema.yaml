@@ -139,3 +139,23 @@ properties:
     type: integer
     minimum: 1
     default: 16
+  track_samples:
+    description: "Track mode: template vertices tracked in every frame (an evenly spread subsample; the cage moves the rest). More is slower and steadier."
+    type: integer
+    minimum: 4
+    default: 1500
+  track_temporal_shape:
+    description: "Track mode: how much the cage's Laplacian prior keeps the previous frame's shape rather than the rest cage's, 0 to 1. A reconstruction fixes the surface only along its normals; along it (a limb sliding in its own skin) the prior decides."
+    type: number
+    minimum: 0
+    maximum: 1
+    default: 0.9
+  track_loss_factor:
+    description: "Track mode: a frame whose data residual exceeds this multiple of the recent frames' median is lost: it is tracked again from the previous cage without velocity, and not used to predict the next frames if it stays bad."
+    type: number
+    exclusiveMinimum: 1
+    default: 3.0
+  track_velocity:
+    description: "Track mode: start every frame from a constant-velocity prediction of the cage (false: from the previous frame's cage)."
+    type: boolean
+    default: true

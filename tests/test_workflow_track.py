@@ -1,0 +1,58 @@
+"""The workflow in track mode, end to end on the procedural capture tracked from points:
+the chunks chain, the run is scored against the ground truth, the summary says so."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cagetrack.synth.capture import default_capture
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def snakemake(workdir, capture, *args):
+    return subprocess.run([sys.executable, "-m", "snakemake", "--cores", "2", "-s",
+                           str(REPO / "Snakefile"), "--directory", str(workdir), "--config",
+                           f"capture={capture}", "frames_per_job=2", *args],
+                          capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def tracked(tmp_path_factory):
+    root = tmp_path_factory.mktemp("track")
+    capture = default_capture(root / "capture", track_from="points").parent
+    proc = snakemake(root / "work", capture)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return root / "work", capture
+
+
+def test_tracked_run_is_scored_against_the_ground_truth(tracked):
+    workdir, _ = tracked
+    out = workdir / "results" / "synthetic"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["mode"] == "track"
+    assert "constraint_fraction" not in summary and summary["track_options"]
+    # The capsule is a tube bending 14 degrees a frame: a turn about its own axis changes
+    # no cloud, so the vertex error (7.5% here) is far above the surface's; the surface
+    # is followed (silhouettes 6%). Crane's figures are in tests/test_track.py.
+    assert 0 < summary["rms_error_pct_diag"] < 12.0
+    assert summary["silhouette_overlap_error"] < 0.1
+    assert summary["track_options"]["samples"] == 1500
+    assert summary["drift_pct_diag"]["last_tenth"] >= 0
+    assert sorted(p.name for p in (out / "track").iterdir()) == [
+        "cages_0000-0001.h5", "cages_0002-0003.h5", "cages_0004-0005.h5"]
+    assert not (out / "fit").exists()
+    page = (out / "report" / "index.html").read_text()
+    assert "track: every frame" in page and 'href="player.html"' in page
+
+
+def test_forcerun_track_redoes_the_chain(tracked):
+    workdir, capture = tracked
+    proc = snakemake(workdir, capture, "-n", "--forcerun", "track", "--quiet", "rules")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    jobs = dict(line.split()[:2] for line in proc.stdout.splitlines()
+                if len(line.split()) == 2 and line.split()[1].isdigit())
+    assert jobs.get("track") == "3", proc.stdout
