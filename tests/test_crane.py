@@ -6,11 +6,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cagetrack.cage.build import build_cage
+from cagetrack.cage.build import build_cage, local_clearance
 from cagetrack.cage.check import check_cage
 from cagetrack.cage.motion import limb_contacts
 from cagetrack.coords.mean_value import mean_value_coordinates
 from cagetrack.coords.subspace import subspace_projection
+from cagetrack.geom.distance import signed_distance
 from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.io.meshio import read_mesh
 
@@ -39,7 +40,12 @@ def test_motion_cage_is_valid_and_spans_the_frames(crane):
     diag = bbox_diagonal(seq[0])
     report = check_cage(cage_v, cage_f, model_vertices=seq[0])
     assert abs(report["vertices"] - 141) <= 14 and report["genus"] == 0
-    assert report["min_clearance"] >= 0.005 * diag * (1 - 1e-9)
+    # Every vertex clears the cage by its clearance: 0.5 % of the diagonal, less where the
+    # legs part below the crotch (never under a quarter of it).
+    local = local_clearance(seq[0], seq, 0.005 * diag)
+    assert (local < 0.005 * diag).any()
+    assert (signed_distance(seq[0], cage_v, cage_f)[0] >= local * (1 - 1e-9)).all()
+    assert report["min_clearance"] >= 0.25 * 0.005 * diag * (1 - 1e-9)
     # Subspace optimum over these frames (least squares onto span(H), every 5th vertex),
     # mean value coordinates: 0.28 % of the diagonal on the whole sequence (benchmark).
     points = np.arange(0, seq.shape[1], 5)

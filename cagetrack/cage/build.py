@@ -16,14 +16,33 @@ too, or the two sides share cage vertices and move together. Recipe:
    A few weighting strengths are tried and the cage whose coordinates best span the
    frames is kept.
 3. Fit: move the cage vertices, by a sequence of small linear programmes, the least (in
-   L1) that puts every model vertex inside with the requested clearance, with linearized
+   L1) that puts every model vertex inside with its clearance, with linearized
    constraints that keep nearby, non-adjacent parts of the cage (vertex-face and
    edge-edge pairs) apart; a step that still makes the cage cross itself is halved for
    the vertices involved.
 
+Given the frames, the cage is made to pass between two parts of the body that are close
+in the reference pose and move apart in the sequence (the legs below the crotch, an arm
+at the torso: :func:`~cagetrack.cage.motion.parting_pairs`):
+
+- there a model vertex keeps only a third of the gap as clearance (at least a quarter of
+  the default), so two cage sheets and the space between them fit;
+- the wrap's offset is half the least clearance (with the default offset the wrap fills
+  the gap again and nothing changes on crane);
+- the wrap is made around the model with every such gap narrower than the smallest
+  ball's diameter plus the offsets opened to that width (each side moved back by half
+  the shortfall), so the ball passes between the two sides; the fit then clears the real
+  model.
+
+With one clearance everywhere the fit had to push the cage's crotch down until both legs
+cleared by the full distance, and the thighs just below the body's crotch shared cage
+vertices: on crane the cage joined the legs 5 cm below the body (0.405 of the height
+against 0.435), the largest error of the fit (6.3 cm, raised leg, frame 96); at 240
+vertices that fit failed and the larger ball bridged the legs to mid-thigh (13 cm).
+
 If the simplified wrap crosses itself or the fit cannot clear the model, the wrap is
 redone with a larger ball, which bridges the narrowest gaps. The result is validated with
-:func:`cagetrack.cage_check.check_cage` before it is returned.
+:func:`cagetrack.cage.check.check_cage` before it is returned.
 """
 
 from __future__ import annotations
@@ -36,7 +55,8 @@ from scipy.spatial import cKDTree
 
 from cagetrack.cage.check import check_cage
 from cagetrack.cage.clearance import _VERTEX_TOLERANCE, _fit_clearance
-from cagetrack.cage.motion import checked_sequence, limb_contacts, motion_frames, motion_nonrigidity
+from cagetrack.cage.motion import (checked_sequence, limb_contacts, motion_frames,
+                                   motion_nonrigidity, parting_gaps, parting_pairs)
 from cagetrack.coords.mean_value import mean_value_coordinates
 from cagetrack.coords.subspace import subspace_projection
 from cagetrack.errors import InputError
@@ -54,6 +74,12 @@ _ALPHAS = (0.01, 0.02, 0.03)
 _OFFSET = 0.5
 # Default clearance, fraction of the bounding-box diagonal.
 _CLEARANCE = 0.005
+# Where the body parts (parting_gaps), the cage must pass between the two sides: a model
+# vertex there keeps _PARTING_SHARE of its gap as clearance (two cage sheets and the space
+# between them fit), the full clearance at most and _PARTING_FLOOR of it at least. Gaps
+# narrower than 3 floors stay bridged: the body itself almost touches there.
+_PARTING_SHARE = 1.0 / 3.0
+_PARTING_FLOOR = 0.25
 # Quadric weights (residual / median) ** exponent, one candidate cage per exponent: the
 # simplification reacts to small weight changes unpredictably, and which strength is best
 # differs from capture to capture, so the candidate whose span(H) (mean value
@@ -111,10 +137,16 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
     # A rigid sequence has zero non-rigidity everywhere: the tiny floor makes its weights
     # uniform instead of 0 / 0.
     residual = None if frames is None else motion_nonrigidity(vertices, frames) + 1e-9 * diag
+    local = clearance if frames is None else local_clearance(vertices, frames, clearance)
 
+    # Offset half the least clearance, or the wrap fills the parting gaps; they are opened
+    # for the smallest ball only: the larger ones are there to bridge narrow gaps.
+    offset = _OFFSET * float(np.min(local))
+    model = vertices if frames is None else _opened(vertices, frames,
+                                                    2 * (_ALPHAS[0] * diag + offset))
     failures = []
     for alpha in _ALPHAS:
-        wrap_v, wrap_f = _wrap(vertices, faces, alpha * diag, _OFFSET * clearance)
+        wrap_v, wrap_f = _wrap(model, faces, alpha * diag, offset)
         if frames is None:
             cage_v, cage_f = _decimate(wrap_v, wrap_f, target_vertices, None)
         else:
@@ -122,7 +154,7 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
                 wrap_v, wrap_f, target_vertices, residual[cKDTree(vertices).query(wrap_v)[1]],
                 vertices, frames)
         try:
-            cage_v = _fit_clearance(cage_v, cage_f, vertices, clearance)
+            cage_v = _fit_clearance(cage_v, cage_f, vertices, local, clearance)
             report = check_cage(cage_v, cage_f, model_vertices=vertices)
         except InputError as exc:
             failures.append(f"alpha {alpha:g}: {exc.problem}")
@@ -188,6 +220,48 @@ def build_sequence_cage(template: np.ndarray, faces: np.ndarray, frames: np.ndar
     cage_v, cage_f = build_cage(model, faces, target_vertices=target_vertices,
                                 clearance=clearance, frames=frames if motion else None)
     return cage_v, cage_f, index, contacts
+
+
+def local_clearance(vertices: np.ndarray, frames: np.ndarray, clearance: float) -> np.ndarray:
+    """The clearance each model vertex gets: less where the body parts nearby.
+
+    Parameters
+    ----------
+    vertices : (m, 3) float64 array
+        Reference pose, model units.
+    frames : (t, m, 3) float64 array
+        The sequence, in correspondence.
+    clearance : float
+        The clearance elsewhere, model units.
+
+    Returns
+    -------
+    (m,) float64 array, model units
+        A third of the gap to the nearest vertex the vertex parts from
+        (:func:`~cagetrack.cage.motion.parting_gaps`), between a quarter of
+        ``clearance`` and ``clearance``.
+    """
+    gaps = parting_gaps(vertices, frames, clearance / _PARTING_SHARE)
+    return np.clip(_PARTING_SHARE * gaps, _PARTING_FLOOR * clearance, clearance)
+
+
+def _opened(vertices, frames, width):
+    """The model with every parting gap narrower than ``width`` widened to it, (m, 3).
+
+    Each end of a parting pair (:func:`~cagetrack.cage.motion.parting_pairs`) moves away
+    from the other by half the shortfall (the mean over its pairs), so the wrap ball
+    passes between the two sides; the fit then clears the real model.
+    """
+    pairs, gaps = parting_pairs(vertices, frames, width)
+    pairs, gaps = pairs[gaps > 0], gaps[gaps > 0]      # coincident ends: no direction
+    unit = (vertices[pairs[:, 0]] - vertices[pairs[:, 1]]) / gaps[:, None]
+    push = 0.5 * (width - gaps)[:, None] * unit                                  # (p, 3)
+    total = np.zeros_like(vertices)
+    count = np.zeros(vertices.shape[0])
+    np.add.at(total, pairs[:, 0], push)
+    np.add.at(total, pairs[:, 1], -push)
+    np.add.at(count, pairs.ravel(), 1.0)
+    return vertices + total / np.maximum(count, 1.0)[:, None]
 
 
 def _subspace_rms(cage_v, cage_f, points, motion):

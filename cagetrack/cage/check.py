@@ -21,7 +21,11 @@ from cagetrack.geom.distance import (
     _as_points,
     self_intersecting_faces,
     signed_distance,
+    winding_number,
 )
+
+# Points tested along each segment by bridged_pairs (ends excluded).
+_SEGMENT_SAMPLES = 9
 
 
 def _edge_pairs(path, n_vertices: int, faces: np.ndarray) -> np.ndarray:
@@ -169,3 +173,34 @@ def check_cage(vertices: np.ndarray, faces: np.ndarray, *,
     report["min_clearance"] = float(dist.min())
     return report
 
+
+def bridged_pairs(cage_vertices: np.ndarray, cage_faces: np.ndarray, first: np.ndarray,
+                  second: np.ndarray) -> np.ndarray:
+    """Which straight segments between two model points stay inside the cage.
+
+    Two points on opposite sides of a gap (the legs below the crotch) are kept apart by
+    the cage only if the cage surface passes between them: a segment that stays inside
+    means the cage bridges the gap, and its two ends share cage vertices.
+
+    Parameters
+    ----------
+    cage_vertices : (n, 3) float array
+    cage_faces : (k, 3) int array
+        A closed, outward-oriented cage.
+    first, second : (p, 3) float arrays
+        Segment ends, model units (inside the cage).
+
+    Returns
+    -------
+    (p,) bool array
+        True where 9 evenly spaced points inside the segment are all inside the cage
+        (winding number above 1/2).
+    """
+    first, second = np.asarray(first, dtype=np.float64), np.asarray(second, dtype=np.float64)
+    if first.shape != second.shape or first.ndim != 2 or first.shape[1] != 3:
+        raise ValueError(f"first and second must both be (p, 3), got {first.shape} and "
+                         f"{second.shape}")
+    t = np.arange(1, _SEGMENT_SAMPLES + 1) / (_SEGMENT_SAMPLES + 1)
+    points = first[:, None] + t[None, :, None] * (second - first)[:, None]     # (p, q, 3)
+    inside = winding_number(points.reshape(-1, 3), cage_vertices, cage_faces) > 0.5
+    return inside.reshape(first.shape[0], t.size).all(axis=1)

@@ -162,6 +162,9 @@ def _separation_rows(cage_v, cage_f, radius, floor):
 def _lp_step(cage_v, cage_f, clear, face, weights, trust, target, clearance):
     """The least L1 step (n, 3), each coordinate within ``trust``, meeting the constraints.
 
+    ``target`` is the (r,) clearance aimed at for each row; ``clearance`` sets the gap
+    nearby cage parts keep.
+
     Unmeetable clearance rows are relaxed with slack at a high cost, so the programme is
     always feasible (the zero step meets every separation row) and still makes progress.
     """
@@ -210,8 +213,14 @@ def _guarded(cage_v, cage_f, step):
     return step, cut
 
 
-def _fit_clearance(cage_v, cage_f, model, clearance):
-    """Move cage vertices until every model vertex is inside with the clearance.
+def _fit_clearance(cage_v, cage_f, model, clearance, spacing=None):
+    """Move cage vertices until every model vertex is inside with its clearance.
+
+    ``clearance`` is a float or an (m,) array, one per model vertex (model units);
+    ``spacing`` the clearance that sets how close nearby cage parts may come (default:
+    the least clearance). :func:`~cagetrack.cage.build.build_cage` passes its default
+    clearance: with the least one, the two cage sheets between crane's legs came so close
+    (240 vertices) that snapping the tet mesh onto the cage inverted a tet.
 
     Returns
     -------
@@ -227,6 +236,9 @@ def _fit_clearance(cage_v, cage_f, model, clearance):
     if self_intersecting_faces(cage_v, cage_f).any():
         raise RuntimeError("the simplified wrap crosses itself")
     cage_v = cage_v.copy()
+    clearance = np.broadcast_to(np.asarray(clearance, dtype=np.float64), model.shape[:1])
+    least = float(clearance.min())
+    spacing = least if spacing is None else float(spacing)
     trust = _TRUST * _shortest_edges(cage_v, cage_f)
     target = _OVERSHOOT * clearance
     # Model vertices within this band get a constraint (and an exact measurement). One
@@ -240,24 +252,27 @@ def _fit_clearance(cage_v, cage_f, model, clearance):
     for _ in range(_MAX_PASSES):
         _remeasure(model, cage_v, cage_f, state, band)
         bound, face, weights = state
-        if bound.min() >= clearance:
+        short = bound - clearance                  # < 0: closer than its clearance
+        if short.min() >= 0:
             return cage_v
-        if bound.min() <= closest:
+        if short.min() <= closest:
             # No progress since the best pass: the linearization flips between nearby
             # faces (a 2-cycle in a swung pose). Smaller steps where it is still too close.
-            trust[np.unique(cage_f[face[bound < clearance]])] *= 0.5
-        closest = max(closest, float(bound.min()))
+            trust[np.unique(cage_f[face[short < 0]])] *= 0.5
+        closest = max(closest, float(short.min()))
         rows = np.flatnonzero(bound < band)
         step, cut = _guarded(cage_v, cage_f, _lp_step(cage_v, cage_f, bound[rows], face[rows],
-                                                      weights[rows], trust, target, clearance))
+                                                      weights[rows], trust, target[rows],
+                                                      spacing))
         # Where the plan had to be cut, plan smaller steps from now on, so the next
         # programme routes the clearance through other vertices instead of repeating it.
         trust[cut] *= 0.5
         moved = float(np.linalg.norm(step, axis=1).max())
-        if moved <= 1e-3 * clearance:
-            raise RuntimeError(f"cage fit is stuck with {int((bound < clearance).sum())} model "
-                               f"vertices closer than the clearance (closest {bound.min():.4g})")
+        if moved <= 1e-3 * least:
+            raise RuntimeError(f"cage fit is stuck with {int((short < 0).sum())} model "
+                               f"vertices closer than their clearance (closest "
+                               f"{bound[np.argmin(short)]:.4g}, wanted "
+                               f"{clearance[np.argmin(short)]:.4g})")
         cage_v += step
         bound -= moved
     raise RuntimeError(f"cage fit did not clear all model vertices in {_MAX_PASSES} passes")
-

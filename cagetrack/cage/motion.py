@@ -1,8 +1,9 @@
 """What the capture's motion says about where a cage needs vertices.
 
 Per-vertex non-rigidity (how far each neighbourhood is from moving rigidly over the
-sequence) and limb contacts (places that touch in one frame and are far apart in
-another), measured on at most 35 evenly spaced frames.
+sequence), limb contacts (places that touch in one frame and are far apart in another)
+and parting gaps (how close each vertex is, in the cage's pose, to a part of the body it
+moves away from), measured on at most 35 evenly spaced frames.
 """
 
 from __future__ import annotations
@@ -22,6 +23,11 @@ _FRAMES = 35
 _CONTACT_SAMPLES = 2500
 _CONTACT_NEAR = 0.02
 _CONTACT_APART = 4.0
+# Parting: two vertices part when some frame puts them this many times farther apart than
+# the reference pose does. Neighbours on one surface stretch less (crane: 99.9 % of the
+# pairs closer than 1.5 % of the diagonal by at most 2.6x; the legs below the crotch by
+# 3.8-7.5x).
+_PARTING_RATIO = 3.0
 
 
 def checked_sequence(vertices, faces, frames):
@@ -112,6 +118,62 @@ def limb_contacts(frames: np.ndarray) -> np.ndarray:
         apart = np.linalg.norm(points[:, pairs[:, 0]] - points[:, pairs[:, 1]], axis=2)
         counts[k] = int((apart.max(axis=0) > _CONTACT_APART * near).sum())
     return counts
+
+
+def parting_pairs(vertices: np.ndarray, frames: np.ndarray,
+                  radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs of vertices that are close in the cage's pose and move apart in the sequence.
+
+    Pairs closer than ``radius`` in ``vertices`` (the pose the cage is built around) part
+    if a frame puts them more than 3 times as far apart: the two legs below the crotch, an
+    arm and the torso. Such a pair is on two sides of a gap the cage must keep open, or
+    the two sides share cage vertices and move together.
+
+    Parameters
+    ----------
+    vertices : (m, 3) float64 array
+        Reference positions, model units.
+    frames : (t, m, 3) float64 array
+        The sequence, in correspondence (at most 35 evenly spaced frames are used).
+    radius : float
+        Largest reference distance considered, model units.
+
+    Returns
+    -------
+    pairs : (p, 2) int64 array
+        Vertex indices, ``pairs[:, 0] < pairs[:, 1]``.
+    gaps : (p,) float64 array
+        Their distance in ``vertices``, model units.
+    """
+    pairs = cKDTree(vertices).query_pairs(radius, output_type="ndarray")       # (p, 2)
+    rest = np.linalg.norm(vertices[pairs[:, 0]] - vertices[pairs[:, 1]], axis=1)
+    farthest = np.zeros_like(rest)
+    for frame in frames[motion_frames(frames.shape[0])]:  # (p,) per frame, not (t, p, 3)
+        farthest = np.maximum(farthest, np.linalg.norm(frame[pairs[:, 0]] - frame[pairs[:, 1]],
+                                                       axis=1))
+    parted = farthest > _PARTING_RATIO * rest           # strict: coincident vertices stay
+    return pairs[parted].astype(np.int64), rest[parted]
+
+
+def parting_gaps(vertices: np.ndarray, frames: np.ndarray, radius: float) -> np.ndarray:
+    """How close each vertex is to a part of the body it moves away from.
+
+    Parameters
+    ----------
+    vertices, frames, radius
+        As :func:`parting_pairs`.
+
+    Returns
+    -------
+    (m,) float64 array
+        Reference distance to the nearest vertex the vertex parts from
+        (:func:`parting_pairs`), model units; ``inf`` where none is closer than ``radius``.
+    """
+    pairs, rest = parting_pairs(vertices, frames, radius)
+    gaps = np.full(vertices.shape[0], np.inf)
+    for side in (0, 1):
+        np.minimum.at(gaps, pairs[:, side], rest)
+    return gaps
 
 
 def motion_frames(count: int) -> np.ndarray:
