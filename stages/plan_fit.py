@@ -8,7 +8,8 @@ import numpy as np
 from cagetrack.capture.folder import load_capture
 from cagetrack.capture.frames import evenly_spaced
 from cagetrack.cli import log, run
-from cagetrack.fit.constraints import STRATEGIES, read_constraint_list, select_constraints
+from cagetrack.fit.constraints import (PER_CAGE_VERTEX, STRATEGIES, read_constraint_list,
+                                      select_constraints)
 from cagetrack.fit.robust import LOSSES
 from cagetrack.fit.solver import CageFitter, FitOptions, write_solver
 from cagetrack.fit.weight import CANDIDATES, choose_weight
@@ -33,9 +34,12 @@ def main(args):
         constraints = read_constraint_list(args.constraints_file, m)
         strategy, fraction = "explicit", constraints.size / m
     else:
+        # At least PER_CAGE_VERTEX per cage vertex: a large cage is otherwise left to the
+        # prior between the constraints.
         constraints = select_constraints(rig.template_vertices, fraction=args.constraint_fraction,
-                                         seed=args.seed, strategy=args.constraint_strategy)
-        strategy, fraction = args.constraint_strategy, args.constraint_fraction
+                                         seed=args.seed, strategy=args.constraint_strategy,
+                                         minimum=PER_CAGE_VERTEX * rig.cage_vertices.shape[0])
+        strategy, fraction = args.constraint_strategy, constraints.size / m
     options = FitOptions(rotations=args.rotations, loss=args.loss,
                          huber_threshold=args.huber_threshold, iterations=args.fit_iterations,
                          temporal_weight=args.temporal_weight)

@@ -32,6 +32,9 @@ def test_counts():
     assert constraint_count(10002, 0.05) == 500
     assert constraint_count(10, 0.01) == 1
     assert constraint_count(10, 1.0) == 10
+    assert constraint_count(10002, 0.05, minimum=3 * 400) == 1200   # a large cage
+    assert constraint_count(10002, 0.05, minimum=3 * 141) == 500
+    assert constraint_count(10, 0.05, minimum=50) == 10
     for bad in (0.0, -0.1, 1.5):
         with pytest.raises(ValueError, match="fraction must be in"):
             constraint_count(10, bad)

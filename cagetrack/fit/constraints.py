@@ -24,8 +24,17 @@ from cagetrack.errors import InputError
 STRATEGIES = ("random", "even")
 
 
-def constraint_count(m: int, fraction: float) -> int:
-    """Number of constraints for ``fraction`` of ``m`` vertices: ``round(fraction * m)``, >= 1.
+# A cage larger than its constraints can pin down leaves vertices to the prior alone: at
+# least this many constrained template vertices per cage vertex (9 equations per 3
+# unknowns). At the paper's 141-vertex cage and 10k vertices 5 % is more (500 > 423); at
+# 400 cage vertices 5 % left the crane fit at 0.156 % RMS / 4.7 cm where 1200 reached
+# 0.132 % / 3.2 cm (issue 14).
+PER_CAGE_VERTEX = 3
+
+
+def constraint_count(m: int, fraction: float, minimum: int = 1) -> int:
+    """Number of constraints for ``fraction`` of ``m`` vertices: ``round(fraction * m)``,
+    at least ``minimum`` (and 1), at most ``m``.
 
     Raises
     ------
@@ -36,11 +45,11 @@ def constraint_count(m: int, fraction: float) -> int:
         raise ValueError(f"m must be >= 1, got {m}")
     if not 0.0 < fraction <= 1.0:
         raise ValueError(f"fraction must be in (0, 1], got {fraction}")
-    return min(m, max(1, int(round(fraction * m))))
+    return min(m, max(1, minimum, int(round(fraction * m))))
 
 
 def select_constraints(vertices: np.ndarray, *, fraction: float, seed: int,
-                       strategy: str = "even") -> np.ndarray:
+                       strategy: str = "even", minimum: int = 1) -> np.ndarray:
     """Indices of the template vertices constrained in every frame.
 
     Parameters
@@ -56,6 +65,8 @@ def select_constraints(vertices: np.ndarray, *, fraction: float, seed: int,
     strategy : {"even", "random"}, keyword-only
         ``"even"``: farthest-point sampling (every new constraint is the vertex farthest
         from those chosen); ``"random"``: uniformly without replacement.
+    minimum : int, keyword-only
+        Least number of constraints (e.g. ``PER_CAGE_VERTEX`` times the cage's size).
 
     Returns
     -------
@@ -67,7 +78,7 @@ def select_constraints(vertices: np.ndarray, *, fraction: float, seed: int,
     if strategy not in STRATEGIES:
         raise ValueError(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
     m = v.shape[0]
-    count = constraint_count(m, fraction)
+    count = constraint_count(m, fraction, minimum)
     if count == m:
         return np.arange(m, dtype=np.int64)
     rng = np.random.default_rng(seed)

@@ -51,7 +51,7 @@ properties:
     enum: [superlu, cholespy]
     default: cholespy
   constraint_fraction:
-    description: Share of template vertices used as positional constraints in every frame (1 = all).
+    description: "Share of template vertices used as positional constraints in every frame (1 = all); at least 3 per cage vertex, so a larger cage keeps being determined by the data."
     type: number
     exclusiveMinimum: 0
     maximum: 1
