@@ -38,6 +38,9 @@ def default(key: str):
 def check_config(config: dict) -> None:
     """Validate a workflow config against the schema, with a one-line error.
 
+    Booleans given as the text ``true`` / ``false`` (``--config key=false``) are turned
+    into booleans in place first.
+
     Raises
     ------
     InputError
@@ -45,6 +48,10 @@ def check_config(config: dict) -> None:
         bad key in schema order (an unknown key names the known ones' file).
     """
     props = schema()["properties"]
+    # --config key=false arrives as the string "false": read it as YAML would.
+    for key, spec in props.items():
+        if spec.get("type") == "boolean" and str(config.get(key)).lower() in ("true", "false"):
+            config[key] = str(config[key]).lower() == "true"
     unknown = [key for key in config if key not in props]
     if unknown:
         raise InputError(f"setting {unknown[0]}", "unknown setting (the settings are the keys "

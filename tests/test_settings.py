@@ -100,3 +100,9 @@ def test_every_setting_reaches_the_workflow():
     text = "".join(p.read_text() for p in (REPO / "rules").glob("*.smk"))
     for key in settings.defaults():
         assert f'config["{key}"]' in text, key
+
+
+def test_booleans_from_the_command_line_are_read_as_booleans():
+    config = {**settings.defaults(), "fit_rotations": "false", "track_velocity": "True"}
+    settings.check_config(config)
+    assert config["fit_rotations"] is False and config["track_velocity"] is True
