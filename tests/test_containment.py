@@ -101,6 +101,7 @@ def written_paths(trace):
     pending, cwd, paths = {}, {}, set()
     for line in Path(trace).read_text().splitlines():
         pid, _, rest = line.partition(" ")
+        rest = rest.lstrip()                        # strace pads short pids with spaces
         if rest.endswith("<unfinished ...>"):
             pending[pid] = rest[: -len("<unfinished ...>")]
             continue

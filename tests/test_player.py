@@ -177,7 +177,8 @@ def synthetic(tmp_path_factory):
     # 4 of the cage's 8 weights per vertex: a compression error the page must stay within.
     proc = subprocess.run([sys.executable, str(REPO / "stages" / "player.py"),
                            "--animation", str(animation), "--capture-json", str(info),
-                           "--out", str(page), "--weights", "4", "--image-width", "160"],
+                           "--out", str(page), "--stats", str(root / "player.json"),
+                           "--weights", "4", "--image-width", "160"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return {"capture": capture, "animation": read_animation(animation), "truth": truth,
@@ -336,7 +337,8 @@ def test_stage_reports_a_bad_animation_file_in_one_line(synthetic, tmp_path):
     info = synthetic["page"].parent.parent / "capture.json"
     proc = subprocess.run([sys.executable, str(REPO / "stages" / "player.py"),
                            "--animation", str(bad), "--capture-json", str(info),
-                           "--out", str(tmp_path / "player.html")],
+                           "--out", str(tmp_path / "player.html"),
+                           "--stats", str(tmp_path / "player.json")],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1].startswith(f"error: {bad}")
