@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 from cagetrack.capture.folder import MANIFEST, load_capture
+from cagetrack.capture.observations import read_observation
 from cagetrack.capture.validate import (check_camera_names, check_cameras_see,
                                         check_corresponding, check_files_exist, check_images,
                                         check_paths, check_reconstructions)
@@ -19,7 +20,6 @@ from cagetrack.cli import log, run
 from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.io.jsonio import write_json
 from cagetrack.io.meshio import read_mesh
-from cagetrack.io.pointcloud import read_points
 
 
 def main(args):
@@ -37,7 +37,8 @@ def main(args):
                             template.shape[0], faces, threads=args.threads, progress=log.info)
     if capture.has("reconstructions"):
         check_reconstructions([capture.reconstruction_path(f) for f in capture.frames],
-                              lambda p: read_points(p)[0], threads=args.threads, progress=log.info)
+                              lambda p: read_observation(p)[0], threads=args.threads,
+                              progress=log.info)
     images = check_images(capture, cameras)
     log.info("%d images checked", images)
     observed = ([capture.mesh_path(f) for f in capture.frames] if capture.mode == "fit"

@@ -17,7 +17,7 @@ from cagetrack.cli import log, run
 from cagetrack.errors import InputError
 from cagetrack.io.jsonio import read_json
 from cagetrack.rig.store import read_rig
-from cagetrack.track.observations import read_observation
+from cagetrack.capture.observations import read_observation
 from cagetrack.track.tracker import Tracker, TrackOptions
 
 

@@ -23,7 +23,7 @@ from cagetrack.synth.capture import default_capture
 from cagetrack.synth.figures import bend, capsule
 from cagetrack.synth.points import PointCloudOptions, point_cloud, sample_surface
 from cagetrack.track.correspondences import Matches, match
-from cagetrack.track.observations import read_observation
+from cagetrack.capture.observations import read_observation
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
 from cagetrack.track.system import CageSystem
 from cagetrack.track.tracker import Tracker, TrackOptions
