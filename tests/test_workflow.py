@@ -35,8 +35,11 @@ def test_summary_follows_schema_and_is_accurate(synthetic_run):
     assert summary["frames"] == 6 and summary["cameras"] == 4
     assert summary["model_vertices"] == 818
     assert abs(summary["cage_vertices"] - 141) <= 14
-    assert summary["constraint_fraction"] == 0.05
-    # 5% of the vertices constrained: a bending limb is fitted to about 1% of its size.
+    # 5% of the vertices, but at least 3 per cage vertex (PER_CAGE_VERTEX): on this small
+    # template the second decides.
+    s = max(round(0.05 * 818), 3 * summary["cage_vertices"])
+    assert summary["constraint_fraction"] == s / 818
+    # A bending limb is fitted to about 1% of its size.
     assert 0 < summary["rms_error_pct_diag"] < 1.5
     assert summary["silhouette_overlap_error"] < 0.1
     assert summary["rig_checks"]["max_row_sum_error"] < 1e-9
