@@ -9,16 +9,7 @@ import pytest
 from cagetrack.cage.build import build_cage, local_clearance
 from cagetrack.cage.check import bridged_pairs, check_cage
 from cagetrack.cage.motion import parting_gaps, parting_pairs
-
-
-def _capsule_sdf(a, b, radius):
-    """muparser expression of the signed distance to the capsule from a to b."""
-    (ax, ay, az), (bx, by, bz) = a, b
-    dx, dy, dz = bx - ax, by - ay, bz - az
-    t = (f"max(0, min(1, ((x-({ax}))*({dx}) + (y-({ay}))*({dy}) + (z-({az}))*({dz}))"
-         f" / {dx * dx + dy * dy + dz * dz}))")
-    return (f"(sqrt((x-({ax})-{t}*({dx}))^2 + (y-({ay})-{t}*({dy}))^2"
-            f" + (z-({az})-{t}*({dz}))^2) - {radius})")
+from cagetrack.synth.figures import capsule_union
 
 
 @pytest.fixture(scope="module")
@@ -32,17 +23,7 @@ def legs():
     parts = [((-0.08, 1.0, 0), (0.08, 1.0, 0), 0.12),
              ((-0.13, 0.08, 0), (-0.066, 0.92, 0), 0.065),
              ((0.13, 0.08, 0), (0.066, 0.92, 0), 0.065)]
-    expr = _capsule_sdf(*parts[0])
-    for part in parts[1:]:
-        expr = f"min({expr}, {_capsule_sdf(*part)})"
-    ms = pymeshlab.MeshSet()
-    ms.create_implicit_surface(voxelsize=0.015, minx=-0.3, maxx=0.3, miny=-0.02, maxy=1.15,
-                               minz=-0.15, maxz=0.15, expr=expr)
-    ms.meshing_merge_close_vertices()
-    ms.meshing_remove_null_faces()
-    mesh = ms.current_mesh()
-    v = np.asarray(mesh.vertex_matrix(), dtype=np.float64)
-    f = np.asarray(mesh.face_matrix(), dtype=np.int64)
+    v, f = capsule_union(parts, box=((-0.3, -0.02, -0.15), (0.3, 1.15, 0.15)), voxel=0.015)
     s = np.clip((0.95 - v[:, 1]) / 0.1, 0.0, 1.0)
     angle = (0.6 * np.sin(2 * np.pi * np.arange(12) / 12)[:, None] * np.sign(v[:, 0])
              * s * s * (3 - 2 * s))                                          # (12, m)

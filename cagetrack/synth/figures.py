@@ -1,4 +1,5 @@
-"""Procedural figures: a capsule limb and its bending at the middle."""
+"""Procedural figures: a capsule limb and its bending at the middle, and unions of
+capsules (bodies with limbs) meshed from their signed distance."""
 
 from __future__ import annotations
 
@@ -78,3 +79,47 @@ def bend(vertices: np.ndarray, angles: np.ndarray, *, blend: float = 0.15) -> np
     turned = np.einsum("fij,mj->fmi", rot, v)
     return (1 - w) * v[None] + w * turned
 
+
+
+def capsule_union(parts: list[tuple], *, box: tuple[tuple, tuple], voxel: float
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The surface of a union of capsules, meshed from its signed distance (MeshLab).
+
+    Parameters
+    ----------
+    parts : list of ((3,) a, (3,) b, radius)
+        Capsules from point a to point b, scene units.
+    box : ((3,) lower, (3,) upper), keyword-only
+        The box the surface is meshed in.
+    voxel : float, keyword-only
+        Voxel size of the marching cubes, scene units.
+
+    Returns
+    -------
+    vertices : (m, 3) float64
+    faces : (f, 3) int64, outward-oriented
+    """
+    import pymeshlab
+
+    expr = _capsule_distance(*parts[0])
+    for part in parts[1:]:
+        expr = f"min({expr}, {_capsule_distance(*part)})"
+    (x0, y0, z0), (x1, y1, z1) = box
+    ms = pymeshlab.MeshSet()
+    ms.create_implicit_surface(voxelsize=voxel, minx=x0, maxx=x1, miny=y0, maxy=y1,
+                               minz=z0, maxz=z1, expr=expr)
+    ms.meshing_merge_close_vertices()
+    ms.meshing_remove_null_faces()
+    mesh = ms.current_mesh()
+    return (np.asarray(mesh.vertex_matrix(), dtype=np.float64),
+            np.asarray(mesh.face_matrix(), dtype=np.int64))
+
+
+def _capsule_distance(a, b, radius: float) -> str:
+    """muparser expression of the signed distance to the capsule from a to b."""
+    (ax, ay, az), (bx, by, bz) = a, b
+    dx, dy, dz = bx - ax, by - ay, bz - az
+    t = (f"max(0, min(1, ((x-({ax}))*({dx}) + (y-({ay}))*({dy}) + (z-({az}))*({dz}))"
+         f" / {dx * dx + dy * dy + dz * dz}))")
+    return (f"(sqrt((x-({ax})-{t}*({dx}))^2 + (y-({ay})-{t}*({dy}))^2"
+            f" + (z-({az})-{t}*({dz}))^2) - {radius})")

@@ -21,16 +21,6 @@ def crane_sequence(cache: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.load(cache), faces
 
 
-def _capsule_sdf(a, b, radius: float) -> str:
-    """muparser expression of the signed distance to the capsule from a to b (y up)."""
-    (ax, ay, az), (bx, by, bz) = a, b
-    dx, dy, dz = bx - ax, by - ay, bz - az
-    t = (f"max(0, min(1, ((x-({ax}))*({dx}) + (y-({ay}))*({dy}) + (z-({az}))*({dz}))"
-         f" / {dx * dx + dy * dy + dz * dz}))")
-    return (f"(sqrt((x-({ax})-{t}*({dx}))^2 + (y-({ay})-{t}*({dy}))^2"
-            f" + (z-({az})-{t}*({dz}))^2) - {radius})")
-
-
 def synthetic_figure(frames: int = 24) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A capsule figure (legs 6 cm apart, arms 4 cm off the torso) and a swinging motion.
 
@@ -38,24 +28,14 @@ def synthetic_figure(frames: int = 24) -> tuple[np.ndarray, np.ndarray, np.ndarr
     Arms and legs swing about the shoulders and hips in opposite phase; each limb's
     rotation is blended in over 15 cm at its joint, so the joints stretch and fold.
     """
-    import pymeshlab
+    from cagetrack.synth.figures import capsule_union
 
     parts = [((0, 0.95, 0), (0, 1.35, 0), 0.15), ((0, 1.6, 0), (0, 1.6, 0), 0.1),
              ((0, 1.35, 0), (0, 1.6, 0), 0.05)]
     parts += [((s * 0.1, 0.1, 0), (s * 0.1, 0.95, 0), 0.07) for s in (-1, 1)]
     parts += [((s * 0.24, 1.38, 0), (s * 0.25, 0.8, 0), 0.05) for s in (-1, 1)]
     parts += [((0, 1.3, 0), (s * 0.24, 1.38, 0), 0.06) for s in (-1, 1)]     # shoulders
-    expr = _capsule_sdf(*parts[0])
-    for part in parts[1:]:
-        expr = f"min({expr}, {_capsule_sdf(*part)})"
-    ms = pymeshlab.MeshSet()
-    ms.create_implicit_surface(voxelsize=0.015, minx=-0.4, maxx=0.4, miny=-0.05, maxy=1.8,
-                               minz=-0.25, maxz=0.25, expr=expr)
-    ms.meshing_merge_close_vertices()
-    ms.meshing_remove_null_faces()
-    mesh = ms.current_mesh()
-    v = np.asarray(mesh.vertex_matrix(), dtype=np.float64)
-    f = np.asarray(mesh.face_matrix(), dtype=np.int64)
+    v, f = capsule_union(parts, box=((-0.4, -0.05, -0.25), (0.4, 1.8, 0.25)), voxel=0.015)
 
     def smooth(s):
         s = np.clip(s, 0.0, 1.0)
