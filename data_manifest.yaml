@@ -1,7 +1,7 @@
 # Captures and datasets cagetrack knows. Verify a folder against its entry with
 #   python stages/verify_data.py NAME FOLDER
 # Each `files` group: a glob pattern under the folder, the file count, and the sha256 of
-# the sorted lines "<sha256 of file>  <relative path>" (cagetrack.manifest.folder_digest);
+# the sorted lines "<sha256 of file>  <relative path>" (cagetrack.io.manifest.folder_digest);
 # `--print` recomputes them.
 format_version: 1
 datasets:

@@ -1,4 +1,4 @@
-"""Tests for cagetrack.cage_build: a valid, tight cage on a closed mesh with a concave
+"""Tests for cagetrack.cage.build: a valid, tight cage on a closed mesh with a concave
 waist; separate limbs stay separate; the motion of a sequence steers the cage."""
 
 import numpy as np

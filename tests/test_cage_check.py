@@ -1,5 +1,5 @@
-"""Tests for cagetrack.cage_check: each cage defect is caught and named; the geometric
-queries agree with closed-form answers on an axis-aligned box."""
+"""Tests for cagetrack.cage.check and geom.distance: each cage defect is caught and
+named; the geometric queries agree with closed-form answers on an axis-aligned box."""
 
 import numpy as np
 import pytest

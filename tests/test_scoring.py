@@ -1,5 +1,5 @@
-"""Multi-view scoring (cagetrack.scoring) and the overlay pictures of a view
-(cagetrack.view_overlays)."""
+"""Multi-view scoring (cagetrack.score.scoring) and the overlay pictures of a view
+(cagetrack.score.overlays)."""
 
 import cv2
 import numpy as np

@@ -1,4 +1,4 @@
-"""Tests for cagetrack.tetmesh.refine_tets: red refinement of a tet mesh."""
+"""Tests for cagetrack.coords.tetmesh.refine_tets: red refinement of a tet mesh."""
 
 import numpy as np
 import pytest

@@ -125,7 +125,7 @@ class Capture:
         return [self.root / spec["pmat"].format(camera=name) for name in spec["names"]]
 
     def load_cameras(self):
-        """The capture's cameras as :class:`cagetrack.cameras.Camera` objects."""
+        """The capture's cameras as :class:`cagetrack.capture.cameras.Camera` objects."""
         from cagetrack.capture.camera_files import read_cameras_file, read_pmat
         from cagetrack.capture.cameras import Camera
 

@@ -123,7 +123,7 @@ def interpolate_on_tets(points: np.ndarray, mesh: TetMesh, values: np.ndarray):
     interpolated : (q, n) float64
     outside : (q,) float64
         Barycentric shortfall of points outside the tet mesh (0 inside; see
-        :func:`cagetrack.geometry.locate_in_tets`).
+        :func:`cagetrack.geom.mesh.locate_in_tets`).
     """
     tet, bary, outside = locate_in_tets(points, mesh.vertices, mesh.tets)
     corners = mesh.tets[tet]

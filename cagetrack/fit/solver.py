@@ -15,9 +15,9 @@ Two refinements make the fit frame-dependent and iterate around the same factori
 (:class:`FitOptions`):
 
 - rotation-aware differential coordinates: ``delta_k`` is rotated by the rotation of
-  cage vertex k's one-ring in the current fit (:mod:`cagetrack.rotations`), and the fit
+  cage vertex k's one-ring in the current fit (:mod:`cagetrack.geom.rotations`), and the fit
   is redone with ``D @ delta'``, no new factorization;
-- a robust loss (:mod:`cagetrack.robust`): constraints with large residuals get IRLS
+- a robust loss (:mod:`cagetrack.fit.robust`): constraints with large residuals get IRLS
   weights ``omega < 1``; the normal matrix changes only in their rows, so each frame
   re-solves ``M0 - H_O^T diag(1 - omega_O) H_O`` (n × n), ``O`` the down-weighted ones.
 """
@@ -76,7 +76,7 @@ class FitOptions:
         >= 1; each re-estimates rotations and weights from the current fit. One pass gives
         all of the rotations' gain on crane; Huber needs two to five.
     temporal_weight : float
-        Weight of the temporal smoothing of :mod:`cagetrack.temporal`, >= 0 (0: off).
+        Weight of the temporal smoothing of :mod:`cagetrack.fit.temporal`, >= 0 (0: off).
     """
 
     rotations: bool = True

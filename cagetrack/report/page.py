@@ -53,7 +53,7 @@ def render_figures(frame_rows: list[dict], camera_rows: list[dict], *, units: st
         Cameras in capture order (the columns of the overlay grid).
     worst : list of (view, pictures), keyword-only
         The worst views (``summary["worst_views"]`` entries) with their pictures,
-        ``{kind: (h, w, 3) uint8 RGB}`` (:func:`cagetrack.view_overlays.view_overlays`).
+        ``{kind: (h, w, 3) uint8 RGB}`` (:func:`cagetrack.score.overlays.view_overlays`).
     grid : dict, keyword-only
         Overlay files of the chosen views: ``{(frame, camera): {kind: path}}``.
     max_grid_frames : int, keyword-only

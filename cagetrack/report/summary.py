@@ -101,7 +101,7 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         :func:`benchmark_stats` of each stage (``report`` with one job: its own time).
     storage : dict of int
         Bytes: ``animation`` (the cage animation file), ``cages`` (its per-frame part,
-        :func:`cagetrack.export.storage_bytes`) and ``usd`` (the USD export).
+        :func:`cagetrack.export.animation.storage_bytes`) and ``usd`` (the USD export).
     worst_count : int
         Number of :func:`worst_views` to list.
 

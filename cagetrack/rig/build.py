@@ -92,7 +92,7 @@ def build_harmonic_rig(mesh: TetMesh, cage_vertices: np.ndarray, cage_faces: np.
     Parameters
     ----------
     mesh : TetMesh
-        The cage interior (from :func:`cagetrack.tetmesh.tetrahedralize_cage`).
+        The cage interior (from :func:`cagetrack.coords.tetmesh.tetrahedralize_cage`).
     cage_vertices : (n, 3) float array, scene units
     cage_faces : (k, 3) int array
     template_vertices : (m, 3) float array, scene units

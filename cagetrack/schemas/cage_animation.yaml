@@ -4,7 +4,7 @@ format_version: 2
 description: >
   The compact, reusable result: the rig and the per-frame cage positions. Frame
   frames[k]'s mesh has vertices H @ cages[k] and triangles template/faces (0-based,
-  counter-clockwise seen from outside). Read it with cagetrack.export.read_animation, or
+  counter-clockwise seen from outside). Read it with cagetrack.export.animation.read_animation, or
   any HDF5 reader. Version 2 added the units and up attributes.
 attributes:
   format: {description: "always 'cage_animation'"}

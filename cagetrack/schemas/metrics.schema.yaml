@@ -10,7 +10,7 @@
 #   {"format": "frame_metrics", "format_version": 1, "rows": 175,
 #    "schema": "metrics.schema.yaml", "cagetrack_version": "0.1.0"}
 #
-# cagetrack.tables.read_table checks the sidecar, the header, the row count and every
+# cagetrack.io.tables.read_table checks the sidecar, the header, the row count and every
 # value against this file. Errors are against the capture's input frames (fit mode) or
 # its ground truth (track mode); lengths are in the capture's units. dtype: int, float
 # (finite) or str; a nullable column may be empty (a tracked capture without ground truth

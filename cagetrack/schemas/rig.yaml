@@ -1,5 +1,5 @@
-# Layout of results/<capture>/rig/rig.h5, written by stages/rig.py (cagetrack.rig).
-# Checked on every read by cagetrack.h5store.check_layout.
+# Layout of results/<capture>/rig/rig.h5, written by stages/rig.py (cagetrack.rig.store).
+# Checked on every read by cagetrack.io.h5store.check_layout.
 format: rig
 format_version: 1
 description: >

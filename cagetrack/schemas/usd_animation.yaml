@@ -1,5 +1,5 @@
 # Layout of results/<capture>/export/cage_animation.usd, written by stages/export.py
-# (cagetrack.usd_animation.write_usd). A USD file follows USD's own schemas (UsdGeom);
+# (cagetrack.export.usd.write_usd). A USD file follows USD's own schemas (UsdGeom);
 # this file says which prims and attributes cagetrack puts in it.
 format: cagetrack_usd_animation
 format_version: 1

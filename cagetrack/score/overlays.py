@@ -84,7 +84,7 @@ def view_overlays(camera, vertices: np.ndarray, faces: np.ndarray, observed: np.
 
     Parameters
     ----------
-    camera : cagetrack.cameras.Camera
+    camera : cagetrack.capture.cameras.Camera
     vertices : (m, 3) float64, scene units
         The regenerated mesh.
     faces : (f, 3) int

@@ -1,6 +1,6 @@
 """Multi-view scoring of regenerated meshes against a capture (the paper's Fig. 4d, 6).
 
-Per frame: the 3-D errors against the input mesh (:func:`cagetrack.metrics.shape_errors`)
+Per frame: the 3-D errors against the input mesh (:func:`cagetrack.score.metrics.shape_errors`)
 and, in every camera, the silhouette overlap error between the capture's silhouette and
 the regenerated mesh's rasterized silhouette.
 """
@@ -34,7 +34,7 @@ def read_observed(capture: Capture, camera, frame: int) -> np.ndarray:
     Parameters
     ----------
     capture : Capture
-    camera : cagetrack.cameras.Camera
+    camera : cagetrack.capture.cameras.Camera
     frame : int
 
     Returns
@@ -95,7 +95,7 @@ def render_silhouette(vertices: np.ndarray, faces: np.ndarray, camera) -> np.nda
     ----------
     vertices : (m, 3) float64, scene units
     faces : (f, 3) int
-    camera : cagetrack.cameras.Camera
+    camera : cagetrack.capture.cameras.Camera
 
     Returns
     -------
@@ -160,7 +160,7 @@ def score_frames(capture: Capture, cameras: list, frames: list[int], regenerated
     Parameters
     ----------
     capture : Capture
-    cameras : list of cagetrack.cameras.Camera
+    cameras : list of cagetrack.capture.cameras.Camera
     frames : list of int
         Frame numbers, F of them.
     regenerated : (F, m, 3) float64, scene units
@@ -174,7 +174,7 @@ def score_frames(capture: Capture, cameras: list, frames: list[int], regenerated
     template : (m, 3) float64, scene units, keyword-only
         The template; required when ``truth`` is None.
     overlay_views : collection of (frame, camera name), keyword-only
-        Views whose overlays (:func:`cagetrack.view_overlays.view_overlays`) are drawn.
+        Views whose overlays (:func:`cagetrack.score.overlays.view_overlays`) are drawn.
     on_overlays : callable(frame, camera name, {kind: image}), keyword-only
         Receives each view's overlays (e.g. to write them), so they are not all held
         in memory; required when ``overlay_views`` is not empty.
@@ -235,7 +235,7 @@ def draw_view(capture: Capture, camera, frame: int, vertices: np.ndarray, faces:
     """The overlays of one view from the capture and a regenerated mesh.
 
     Reads the view's silhouette and image, rasterizes the mesh and draws
-    :func:`cagetrack.view_overlays.view_overlays` (with the cage panel when ``cage``,
+    :func:`cagetrack.score.overlays.view_overlays` (with the cage panel when ``cage``,
     ``((n, 3) float64 positions, (k, 3) int triangles)``, is given).
 
     Returns
