@@ -18,7 +18,7 @@ import numpy as np
 from cagetrack.errors import InputError
 from cagetrack.io.atomic import atomic_path
 
-_PLY_TYPES = {
+PLY_TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
     "short": "i2", "int16": "i2", "ushort": "u2", "uint16": "u2",
     "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
@@ -64,13 +64,19 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     return _checked(path, vertices, faces)
 
 
+def check_finite(path, points: np.ndarray, one: str, many: str) -> None:
+    """InputError naming the file when any of the (p, 3) ``points`` is NaN or infinite:
+    ``<k> <many> have NaN or infinite coordinates (first: <one> <i>)``."""
+    bad = ~np.isfinite(points).all(axis=1)
+    if bad.any():
+        raise InputError(path, f"{int(bad.sum())} {many} have NaN or infinite "
+                               f"coordinates (first: {one} {int(np.argmax(bad))})")
+
+
 def _checked(path, vertices, faces):
     if vertices.shape[0] == 0:
         raise InputError(path, "mesh has no vertices")
-    bad = ~np.isfinite(vertices).all(axis=1)
-    if bad.any():
-        raise InputError(path, f"{int(bad.sum())} vertices have NaN or infinite "
-                               f"coordinates (first: vertex {int(np.argmax(bad))})")
+    check_finite(path, vertices, "vertex", "vertices")
     if faces.size and (faces.min() < 0 or faces.max() >= vertices.shape[0]):
         raise InputError(path, f"faces index vertices outside 0..{vertices.shape[0] - 1}")
     return vertices, faces
@@ -192,7 +198,7 @@ def _parse_ply(data: bytes) -> tuple[np.ndarray, np.ndarray]:
         scalars = [p for p in el["props"] if p[1] == "scalar"]
         lists = [p for p in el["props"] if p[1] == "list"]
         if not lists:
-            dtype = np.dtype([(p[0], "<" + _PLY_TYPES[p[2]]) for p in scalars])
+            dtype = np.dtype([(p[0], "<" + PLY_TYPES[p[2]]) for p in scalars])
             block = np.frombuffer(body, dtype=dtype, count=el["count"], offset=pos)
             pos += dtype.itemsize * el["count"]
             if el["name"] == "vertex":
@@ -200,8 +206,8 @@ def _parse_ply(data: bytes) -> tuple[np.ndarray, np.ndarray]:
         elif el["name"] == "face" and len(el["props"]) == 1:
             # Fast path: every face a triangle (what we and most tools write).
             _, _, count_t, index_t = lists[0]
-            dtype = np.dtype([("k", "<" + _PLY_TYPES[count_t]),
-                              ("i", "<" + _PLY_TYPES[index_t], (3,))])
+            dtype = np.dtype([("k", "<" + PLY_TYPES[count_t]),
+                              ("i", "<" + PLY_TYPES[index_t], (3,))])
             block = np.frombuffer(body, dtype=dtype, count=el["count"], offset=pos)
             if el["count"] and not (block["k"] == 3).all():
                 raise ValueError("binary PLY faces must be triangles")

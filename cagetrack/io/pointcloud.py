@@ -15,7 +15,7 @@ import numpy as np
 
 from cagetrack.errors import InputError
 from cagetrack.io.atomic import write_bytes
-from cagetrack.io.meshio import _PLY_TYPES
+from cagetrack.io.meshio import PLY_TYPES, check_finite
 
 
 def write_points(path: str | os.PathLike, points: np.ndarray,
@@ -79,10 +79,7 @@ def read_points(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray | None]
         raise InputError(path, f"malformed PLY point cloud ({exc})") from None
     if points.shape[0] == 0:
         raise InputError(path, "point cloud has no points")
-    bad = ~np.isfinite(points).all(axis=1)
-    if bad.any():
-        raise InputError(path, f"{int(bad.sum())} points have NaN or infinite coordinates "
-                               f"(first: point {int(np.argmax(bad))})")
+    check_finite(path, points, "point", "points")
     return points, normals
 
 
@@ -115,6 +112,6 @@ def _vertex_block(data: bytes) -> tuple[np.ndarray, list[str]]:
         lines = body.split(b"\n", count)[:count]
         block = np.array(b" ".join(lines).split(), dtype=np.float64).reshape(count, len(props))
         return block, names
-    dtype = np.dtype([(name, "<" + _PLY_TYPES[kind]) for name, kind in props])
+    dtype = np.dtype([(name, "<" + PLY_TYPES[kind]) for name, kind in props])
     raw = np.frombuffer(body, dtype=dtype, count=count)
     return np.stack([raw[name].astype(np.float64) for name in names], axis=1), names
