@@ -51,12 +51,16 @@ def main(args):
         info = read_json(args.capture_json)
         capture = load_capture(info["root"])
         frames = evenly_spaced(capture.frames, args.calibration_frames)
-        targets = np.stack([capture.read_frame(f, expect_vertices=m)[constraints]
-                            for f in frames])
-        fitter, weight, scores = choose_weight(rig, constraints, targets, options=options)
-        params.update(laplacian_weight=weight, weight_choice="loo",
+        whole = np.stack([capture.read_frame(f, expect_vertices=m) for f in frames])
+        # The frames are whole meshes: score each weight on the vertices the fit does not
+        # see (leave-one-out favours smoothing); leave-one-out only when all are constrained.
+        choice = "heldout" if constraints.size < m else "loo"
+        fitter, weight, scores = choose_weight(rig, constraints, whole[:, constraints],
+                                               options=options,
+                                               frames=whole if choice == "heldout" else None)
+        params.update(laplacian_weight=weight, weight_choice=choice,
                       weight_search={"calibration_frames": frames, "candidates": list(CANDIDATES),
-                                     "loo_rms": scores})
+                                     f"{choice}_rms": scores})
     else:
         fitter = CageFitter.solve(rig, constraints, weight=args.laplacian_weight, options=options)
         params.update(laplacian_weight=args.laplacian_weight, weight_choice="fixed")
@@ -78,7 +82,8 @@ parser.add_argument("--constraints-file", type=Path,
                     help="explicit zero-based vertex indices; overrides fraction and strategy")
 parser.add_argument("--laplacian-weight", type=weight_arg,
                     default=default("laplacian_weight"),
-                    help="scale-free weight, or 'auto' (leave-one-out on calibration frames)")
+                    help="scale-free weight, or 'auto' (the error of the unconstrained vertices "
+                         "of calibration frames)")
 parser.add_argument("--calibration-frames", type=int,
                     default=default("weight_calibration_frames"))
 parser.add_argument("--rotations", action=argparse.BooleanOptionalAction,

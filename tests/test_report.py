@@ -222,18 +222,20 @@ def test_report_names_an_unreadable_overlay(tmp_path):
                        worst=[], grid=grid)
 
 
-def test_report_states_the_fit_settings_used():
+@pytest.mark.parametrize("choice, text", [("loo", "chosen by leave-one-out"),
+                                          ("heldout", "chosen on the unconstrained vertices")])
+def test_report_states_the_fit_settings_used(choice, text):
     s = make_summary(fit={"constraint_fraction": 0.05, "laplacian_weight": 0.0316, "seed": 3,
-                          "weight_effective": 0.001, "weight_choice": "loo",
+                          "weight_effective": 0.001, "weight_choice": choice,
                           "strategy": "even",
                           "options": {"rotations": True, "loss": "huber",
                                       "huber_threshold": 4.0, "iterations": 2,
                                       "temporal_weight": 0.5}})
-    assert (s["weight_choice"], s["constraint_strategy"]) == ("loo", "even")
+    assert (s["weight_choice"], s["constraint_strategy"]) == (choice, "even")
     page = render_report(s, CAPTURE, frame_rows(), render_figures(
         frame_rows(), camera_rows(), units="m", camera_names=CAMERAS, worst=[], grid={}))
     assert "5% of the vertices, even, seed 3" in page
-    assert "0.0316 chosen by leave-one-out (scale-free; 0.001 effective)" in page
+    assert f"0.0316 {text} (scale-free; 0.001 effective)" in page
     assert ("rotation-aware, huber loss at 4 sigma, 2 refinement passes, temporal weight 0.5"
             in page)
 

@@ -218,7 +218,8 @@ def _fit_rows(s: dict) -> list[tuple]:
 
 
 def _weight_text(s: dict) -> str:
-    chosen = " chosen by leave-one-out" if s.get("weight_choice") == "loo" else ""
+    chosen = {"loo": " chosen by leave-one-out",
+              "heldout": " chosen on the unconstrained vertices"}.get(s.get("weight_choice"), "")
     effective = s.get("laplacian_weight_effective")
     return (f"{s['laplacian_weight']:g}{chosen} (scale-free"
             + (f"; {effective:.4g} effective)" if effective is not None else ")"))

@@ -69,7 +69,7 @@ properties:
     enum: [l2, huber]
     default: l2
   laplacian_weight:
-    description: "Scale-free weight of the cage Laplacian smoothness term (0 = none), or auto: the candidate (quarter decades from 0.001 to 10) with the smallest leave-one-out error of the constraints on weight_calibration_frames frames."
+    description: "Scale-free weight of the cage Laplacian smoothness term (0 = none), or auto: the candidate (quarter decades from 0.001 to 10) with the smallest RMS error of the unconstrained vertices on weight_calibration_frames frames (leave-one-out of the constraints when every vertex is constrained)."
     oneOf:
       - type: number
         minimum: 0

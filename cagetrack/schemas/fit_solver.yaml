@@ -13,7 +13,7 @@ attributes:
   format: {description: "always 'fit_solver'"}
   format_version: {description: "integer; this layout is version 1"}
   cagetrack_version: {description: "version of cagetrack that wrote the file"}
-  parameters: {description: "JSON object: constraint_fraction (requested, or s / m for an explicit list), constraints (s), seed, strategy (random, even, explicit), laplacian_weight (scale-free, the value used), weight_choice (fixed or loo), weight_search (when loo: calibration_frames, candidates, loo_rms), weight_effective, options (rotations, loss, huber_threshold, iterations, temporal_weight)"}
+  parameters: {description: "JSON object: constraint_fraction (requested, or s / m for an explicit list), constraints (s), seed, strategy (random, even, explicit), laplacian_weight (scale-free, the value used), weight_choice (fixed, heldout or loo), weight_search (when heldout or loo: calibration_frames, candidates, heldout_rms or loo_rms), weight_effective, options (rotations, loss, huber_threshold, iterations, temporal_weight)"}
 datasets:
   constraints: {shape: [s], dtype: int, description: "sorted indices of the constrained template vertices"}
   matrix: {shape: [n, s], dtype: float, description: "P, maps constraint positions to cage positions"}

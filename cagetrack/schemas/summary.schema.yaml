@@ -43,7 +43,7 @@ properties:
   constraint_fraction: {type: number, exclusiveMinimum: 0, maximum: 1, description: Share of template vertices constrained.}
   laplacian_weight: {type: number, minimum: 0, description: Scale-free weight of the cage Laplacian term.}
   laplacian_weight_effective: {type: [number, "null"], minimum: 0, description: "The weight actually used, laplacian_weight times ||H_S||^2 / ||L||^2."}
-  weight_choice: {enum: [fixed, loo], description: "How laplacian_weight was set: fixed by the configuration, or loo (chosen by leave-one-out on calibration frames)."}
+  weight_choice: {enum: [fixed, heldout, loo], description: "How laplacian_weight was set: fixed by the configuration, heldout (the least RMS error of the unconstrained vertices of calibration frames) or loo (leave-one-out of the constraints on calibration frames, when every vertex is constrained)."}
   constraint_strategy: {enum: [random, even, explicit], description: How the constrained vertices were chosen.}
   fit_options: {type: object, description: "The fit's options: rotations, loss, huber_threshold, iterations, temporal_weight."}
   seed: {type: integer, description: Seed of the constraint choice.}

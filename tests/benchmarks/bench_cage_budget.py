@@ -3,6 +3,7 @@
     python tests/benchmarks/bench_cage_budget.py                    # 141, 240, 400 vertices
     python tests/benchmarks/bench_cage_budget.py --budgets 141 --methods current
     python tests/benchmarks/bench_cage_budget.py --template figure
+    python tests/benchmarks/bench_cage_budget.py --methods current --seeds 0,1,2,3
 
 For each cage size and method, the whole chain the workflow runs on crane with its
 defaults: ``build_sequence_cage`` on the frames of ``motion_frames`` (``cage_s``, what
@@ -12,10 +13,12 @@ coordinates (cholespy), then
 - the subspace optimum: every frame projected by least squares onto span(H), all
   vertices, no regularization (``sub_*``);
 - the fit the workflow makes: 5 % of the vertices constrained (even coverage), rotations,
-  the Laplacian weight chosen by leave-one-out on 8 evenly spaced frames (``fit_*``,
-  ``weight``, ``constraints``); and the same with max(5 %, 3 n) vertices constrained
-  (``fit3n_*``, ``weight3n``; n cage vertices: as many constrained coordinates as the cage
-  has unknowns, three times over);
+  the Laplacian weight with the least RMS error of the unconstrained vertices of 8 evenly
+  spaced frames (``fit_*``, ``weight``, ``constraints``); and the same with max(5 %, 3 n)
+  vertices constrained (``fit3n_*``, ``weight3n``; n cage vertices: as many constrained
+  coordinates as the cage has unknowns, three times over), what the workflow does; and the
+  latter with the weight chosen by leave-one-out of the constraints, the choice before
+  issue 14 (``fit3n_loo_*``);
 
 RMS in % of the template's bounding-box diagonal, max in cm (scene units are metres),
 with where the max is: frame, vertex and its height as a fraction of the template's
@@ -23,6 +26,8 @@ with where the max is: frame, vertex and its height as a fraction of the templat
 closer than 6 clearances in the template that move 3x apart (``parting_pairs``; on crane
 the legs below the crotch), how many the cage joins (the straight segment between them
 stays inside the cage).
+
+``--seeds``: one row per seed of the constraint choice (the cage does not depend on it).
 
 Methods: ``current`` is this tree; ``head`` is ``cagetrack/cage/build.py`` as committed
 (``git show HEAD:...``, run against this tree's other modules), the baseline of the same
@@ -104,10 +109,14 @@ def run_one(spec: dict) -> dict:
     out.update(sub_rms_pct=100 * np.sqrt(np.mean(dist ** 2)) / diag,
                sub_max_cm=100 * dist.max(), sub_where=_where(dist, template))
     calibration = evenly_spaced(range(seq.shape[0]), 8)
-    for suffix, fraction in (("", 0.05), ("3n", max(0.05, 3 * cv.shape[0] / model.shape[0]))):
-        constraints = select_constraints(model, fraction=fraction, seed=0, strategy="even")
+    per_cage_vertex = max(0.05, 3 * cv.shape[0] / model.shape[0])
+    for suffix, fraction, heldout in (("", 0.05, True), ("3n", per_cage_vertex, True),
+                                      ("3n_loo", per_cage_vertex, False)):
+        constraints = select_constraints(model, fraction=fraction, seed=spec["seed"],
+                                         strategy="even")
         fitter, weight, _ = choose_weight(rig, constraints, seq[calibration][:, constraints],
-                                          options=FitOptions())
+                                          options=FitOptions(),
+                                          frames=seq[calibration] if heldout else None)
         dist = np.linalg.norm(deform(rig.weights, fitter.fit(seq[:, constraints])) - seq,
                               axis=2)
         out.update({f"constraints{suffix}": int(constraints.size), f"weight{suffix}": weight,
@@ -124,6 +133,7 @@ def main():
     parser.add_argument("--budgets", default="141,240,400")
     parser.add_argument("--methods", default="head,current")
     parser.add_argument("--template", default="crane/0", help="crane/N or figure")
+    parser.add_argument("--seeds", default="0", help="constraint seeds, one row each")
     parser.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir()) / "crane.npy",
                         help="crane frames as one .npy (made on first use)")
     args = parser.parse_args()
@@ -133,21 +143,23 @@ def main():
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     rows = []
     for budget in (int(b) for b in args.budgets.split(",")):
-        for method in args.methods.split(","):
+        for method, seed in ((m, int(k)) for m in args.methods.split(",")
+                             for k in args.seeds.split(",")):
             spec = {"method": method, "budget": budget, "template": args.template,
-                    "cache": str(args.cache)}
+                    "cache": str(args.cache), "seed": seed}
             proc = subprocess.run([sys.executable, __file__, "--one", json.dumps(spec)],
                                   env=env, capture_output=True, text=True)
             if proc.returncode:
-                rows.append({"method": method, "budget": budget,
+                rows.append({"method": method, "budget": budget, "seed": seed,
                              "cage_vertices": proc.stderr.strip().splitlines()[-1][:60]})
                 continue
-            rows.append({"method": method, "budget": budget,
+            rows.append({"method": method, "budget": budget, "seed": seed,
                          **json.loads(proc.stdout.strip().splitlines()[-1])})
-    print(table(rows, ["budget", "method", "cage_vertices", "floats", "reference", "cage_s",
-                       "bridged", "sub_rms_pct", "sub_max_cm", "sub_where", "constraints",
+    print(table(rows, ["budget", "method", "seed", "cage_vertices", "floats", "reference",
+                       "cage_s", "bridged", "sub_rms_pct", "sub_max_cm", "sub_where", "constraints",
                        "weight", "fit_rms_pct", "fit_max_cm", "fit_where", "constraints3n",
-                       "weight3n", "fit3n_rms_pct", "fit3n_max_cm", "fit3n_where"]))
+                       "weight3n", "fit3n_rms_pct", "fit3n_max_cm", "fit3n_where",
+                       "weight3n_loo", "fit3n_loo_rms_pct", "fit3n_loo_max_cm"]))
 
 
 if __name__ == "__main__":
