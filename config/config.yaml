@@ -32,4 +32,5 @@ player_weights: 16          # weights of H kept per vertex in the player page
 track_samples: 1500         # track mode: template vertices tracked per frame
 track_temporal_shape: 0.9   # track mode: share of the previous frame's shape in the prior
 track_loss_factor: 3.0      # track mode: residual jump (x recent median) that marks a frame lost
+track_silhouette_weight: 1.0 # track mode: weight of the silhouettes' rim terms (0: reconstructions only)
 track_velocity: true        # track mode: constant-velocity prediction of each frame

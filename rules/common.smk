@@ -188,8 +188,22 @@ def previous_track(wildcards):
 
 
 def track_sources(wildcards):
-    """What track reads for a chunk: the frames' reconstructions."""
-    return capture_files(chunk_table()[wildcards.chunk], ("reconstructions",))
+    """What track reads for a chunk: the frames' reconstructions and, unless the
+    silhouette terms are off, their silhouettes (or the images and backgrounds they are
+    cut from) and the calibration."""
+    capture, _ = opened_capture(capture_info()["root"])
+    kinds = ("reconstructions",)
+    if config["track_silhouette_weight"] > 0:
+        kinds += (
+            ("silhouettes",)
+            if capture.has("silhouettes")
+            else ("images", "backgrounds")
+        )
+    return capture_files(
+        chunk_table()[wildcards.chunk],
+        kinds,
+        calibration=config["track_silhouette_weight"] > 0,
+    )
 
 
 def player_sources(wildcards):

@@ -28,9 +28,11 @@ rule track:
         samples=config["track_samples"],
         shape=config["track_temporal_shape"],
         loss=config["track_loss_factor"],
+        silhouettes=config["track_silhouette_weight"],
         velocity="--velocity" if config["track_velocity"] else "--no-velocity",
     shell:
         "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture} --rig {input.rig}"
         " --frames {params.frames} {params.previous} --samples {params.samples}"
         " --temporal-shape {params.shape} --loss-factor {params.loss} {params.velocity}"
+        " --silhouette-weight {params.silhouettes}"
         " --out {output} 2> {log}"

@@ -1,8 +1,11 @@
-"""Track the cage through a chunk of frames from the capture's reconstructions alone.
+"""Track the cage through a chunk of frames from the capture's observations alone.
 
-The first chunk starts from the rig's rest cage (the template in the first frame's
-pose); a later chunk from the last two cages of the chunk before (--previous), so the
-velocity carries over. Ground truth, if the capture has any, is never read.
+Each frame is tracked from its reconstruction (a point cloud or a mesh), if the capture
+has them, and from its silhouettes in every camera (or the images cut against the
+backgrounds), unless --silhouette-weight is 0. The first chunk starts from the rig's rest
+cage (the template in the first frame's pose); a later chunk from the last two cages of
+the chunk before (--previous), so the velocity carries over. Ground truth, if the capture
+has any, is never read.
 """
 
 import argparse
@@ -18,14 +21,19 @@ from cagetrack.errors import InputError
 from cagetrack.io.jsonio import read_json
 from cagetrack.rig.store import read_rig
 from cagetrack.capture.observations import read_observation
+from cagetrack.score.scoring import read_observed
+from cagetrack.track.contours import contour_views
 from cagetrack.track.tracker import Tracker, TrackOptions
 
 
 def main(args):
     capture = load_capture(read_json(args.capture_json)["root"])
     manifest = capture.root / "capture.yaml"
-    if not capture.has("reconstructions"):
-        raise InputError(manifest, "has no reconstructions to track from")
+    silhouettes = args.silhouette_weight > 0 and (
+        capture.has("silhouettes") or capture.has("images") and capture.has("backgrounds"))
+    if not capture.has("reconstructions") and not silhouettes:
+        raise InputError(manifest, "has no reconstructions to track from, and silhouettes "
+                                   "are off (track_silhouette_weight 0) or missing")
     frames = parse_frames(args.frames)
     outside = sorted(set(frames) - set(capture.frames))
     if outside:
@@ -33,7 +41,8 @@ def main(args):
     try:
         options = TrackOptions(samples=args.samples, data_samples=args.data_samples,
                                temporal_shape=args.temporal_shape,
-                               loss_factor=args.loss_factor, velocity=args.velocity)
+                               loss_factor=args.loss_factor, velocity=args.velocity,
+                               silhouette_weight=args.silhouette_weight)
     except ValueError as exc:
         parser.error(str(exc))
     rig = read_rig(args.rig)
@@ -50,9 +59,15 @@ def main(args):
             raise InputError(args.previous, f"does not end just before frame {frames[0]}")
         tracker.start(list(cages[-2:]))
     tracked, residuals, lost, reliable = [], [], [], []
+    cameras = capture.load_cameras() if silhouettes else []
     for frame in frames:
-        points, normals = read_observation(capture.reconstruction_path(frame))
-        result = tracker.track(points, normals)
+        points = normals = None
+        if capture.has("reconstructions"):
+            points, normals = read_observation(capture.reconstruction_path(frame))
+        views = contour_views([read_observed(capture, c, frame) for c in cameras], cameras,
+                              reference=rig.template_vertices,
+                              sample_spacing=tracker.spacing)
+        result = tracker.track(points, normals, views)
         tracked.append(result.cage)
         residuals.append(result.residual)
         lost.append(result.lost)
@@ -87,6 +102,9 @@ parser.add_argument("--temporal-shape", type=float, default=_defaults.temporal_s
 parser.add_argument("--loss-factor", type=float, default=_defaults.loss_factor,
                     help="a frame whose residual passes this multiple of the recent median "
                          "is lost and tracked again (default %(default)s)")
+parser.add_argument("--silhouette-weight", type=float, default=_defaults.silhouette_weight,
+                    help="weight of the silhouette terms against the reconstruction's, 0: "
+                         "reconstructions only (default %(default)s)")
 parser.add_argument("--velocity", action=argparse.BooleanOptionalAction,
                     default=_defaults.velocity,
                     help="start each frame from a constant-velocity prediction")

@@ -165,7 +165,8 @@ def test_one_step_with_fresh_factor_solves_the_normal_equations(small_rig):
     matches = Matches(plane_weight=weight, plane_target=target, point_weight=point_w,
                       point_target=point_t, explained=1.0, residual=0.0)
     a = 0.3
-    factor = system.factor(matches, nrm, point_weight=a, prior_weight=0.5)
+    pull = matches.pull(x, nrm, point_weight=a)
+    factor = system.factor(pull, prior_weight=0.5)
     kept = system.rings.rotate(small_rig.delta, cage[None])[0]
 
     def gradient(c):
@@ -175,7 +176,7 @@ def test_one_step_with_fresh_factor_solves_the_normal_equations(small_rig):
         lap = small_rig.laplacian
         return surface.h.T @ pull + factor.prior_weight * (lap.T @ (kept - lap @ c))
 
-    new = system.step(cage, factor, matches, nrm, point_weight=a)
+    new = system.step(cage, factor, pull)
     assert np.abs(gradient(new)).max() < 1e-4 * np.abs(gradient(cage)).max()
 
 
@@ -375,3 +376,39 @@ def test_crane_first_frames_from_points():
     _, results = track(rig, data)
     errors = [rms(rig, r.cage, v) for r, v in zip(results, frames)]
     assert np.sqrt(np.mean(np.square(errors))) < 0.01 and max(errors) < 0.02
+
+
+
+@pytest.fixture(scope="module")
+def silhouette_capture(tmp_path_factory):
+    """A procedural capture to track from silhouettes alone, and a rig of its template."""
+    root = tmp_path_factory.mktemp("silcap")
+    path = default_capture(root / "cap", frames=6, cameras=4, width=160, height=120,
+                           max_angle_deg=40.0, track_from="silhouettes")
+    template, faces = read_mesh(path.parent / "template.obj")
+    lo, hi = template.min(axis=0), template.max(axis=0)
+    cage_v, cage_f = box_cage(lo - 0.05, hi + 0.05)
+    rig = build_mean_value_rig(*_subdivided(cage_v, cage_f), template, faces)
+    write_rig(root / "rig.h5", rig)
+    (root / "capture.json").write_text(json.dumps({"root": str(path.parent)}))
+    return root, path.parent, rig
+
+
+def test_stage_tracks_from_silhouettes_alone(silhouette_capture, tmp_path):
+    import yaml
+    root, cap, rig = silhouette_capture
+    assert "reconstructions" not in yaml.safe_load((cap / "capture.yaml").read_text())
+    frames, cages = run_track(root, tmp_path / "sil.h5", "0-5")
+    np.testing.assert_array_equal(frames, np.arange(6))
+    truth = [read_mesh(cap / "meshes" / f"mesh_{k:04d}.obj")[0] for k in range(6)]
+    errors = [surface_rms(rig, c, v) for c, v in zip(cages, truth)]
+    start = surface_rms(rig, rig.cage_vertices, truth[-1])
+    assert max(errors) < 0.02 and errors[-1] < 0.5 * start, (errors, start)
+    proc = subprocess.run([sys.executable, str(REPO / "stages" / "track.py"), "--capture-json",
+                           str(root / "capture.json"), "--rig", str(root / "rig.h5"),
+                           "--frames", "0-5", "--silhouette-weight", "0", "--out",
+                           str(tmp_path / "x.h5")], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1] == (
+        f"error: {cap / 'capture.yaml'}: has no reconstructions to track from, and "
+        "silhouettes are off (track_silhouette_weight 0) or missing")

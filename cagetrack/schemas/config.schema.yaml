@@ -155,6 +155,11 @@ properties:
     type: number
     exclusiveMinimum: 1
     default: 3.0
+  track_silhouette_weight:
+    description: "Track mode: weight of the silhouette terms (the tracked surface's rim against the observed contour in every camera) against a reconstruction's; 0 tracks from the reconstructions alone. A capture without reconstructions is tracked from its silhouettes (or images and backgrounds) alone, which needs a weight above 0."
+    type: number
+    minimum: 0
+    default: 1.0
   track_velocity:
     description: "Track mode: start every frame from a constant-velocity prediction of the cage (false: from the previous frame's cage)."
     type: boolean

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from cagetrack.track.system import Pull, plane_pull, point_pull
+
 
 @dataclass(frozen=True)
 class Matches:
@@ -54,6 +56,21 @@ class Matches:
     point_target: np.ndarray
     explained: float
     residual: float
+
+    def pull(self, points: np.ndarray, normals: np.ndarray, *, point_weight: float) -> Pull:
+        """The matches as data terms of the samples at ``points`` with ``normals``.
+
+        Parameters
+        ----------
+        points, normals : (s, 3) float arrays
+            The samples the matches were made for (scene units) and their unit normals.
+        point_weight : float, keyword-only
+            ``a`` >= 0: weight of the point-to-point terms against the point-to-plane ones.
+        """
+        s = points.shape[0]
+        offset = np.einsum("ij,ij->i", normals, self.plane_target - points)
+        return (plane_pull(s, np.arange(s), normals, offset, self.plane_weight)
+                + point_pull(points, self.point_target, point_weight * self.point_weight))
 
 
 def geman_mcclure(distance: np.ndarray, scale: float) -> np.ndarray:

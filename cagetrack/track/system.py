@@ -1,28 +1,26 @@
 """The tracker's Gauss-Newton steps: (3n × 3n) least squares in cage space.
 
-The energy of a cage ``c`` (n × 3) given the samples' matches
-(:class:`cagetrack.track.correspondences.Matches`: plane weights ``w_i`` and targets
-``t_i``, point weights ``u_i`` and targets ``q_i``) and their normals ``n_i`` is
+Every data term of an iteration, whatever it comes from (a cloud's point-to-plane and
+point-to-point matches, :mod:`cagetrack.track.correspondences`, or the silhouettes'
+planes through the cameras' centres, :mod:`cagetrack.track.contours`), is a quadratic in
+the tracked samples' positions ``x_i = H_i c``. Summed per sample they are one
+:class:`Pull`: a symmetric 3 × 3 metric ``M_i`` and a force ``f_i = M_i (t_i - x_i)``
+(``t_i`` the terms' combined target), so the energy of a cage ``c`` (n × 3) is
 
-    sum_i w_i (n_i·(H_i c - t_i))² + a sum_i u_i |H_i c - q_i|²
-        + lambda ||L c - R(c_k) d||²,
+    sum_i (H_i c - t_i)^T M_i (H_i c - t_i) + lambda ||L c - R(c_k) d||²,
 
-point-to-plane and point-to-point data terms (relative weight ``a``) and the
-rotation-aware Laplacian prior of the fit (:mod:`cagetrack.fit.solver`): the rotations
-``R`` of every cage vertex's one-ring (:class:`cagetrack.geom.rotations.OneRings`) at
-the current cage ``c_k`` turn intrinsic differential coordinates ``d`` (the rest
+with the rotation-aware Laplacian prior of the fit (:mod:`cagetrack.fit.solver`): the
+rotations ``R`` of every cage vertex's one-ring (:class:`cagetrack.geom.rotations.OneRings`)
+at the current cage ``c_k`` turn intrinsic differential coordinates ``d`` (the rest
 ``delta``, or those the tracker keeps from the previous frame). Positions are linear in
-the cage, so with normals and rotations frozen this is linear least squares. ``lambda``
-is scale-free, as the fit's weight is (:func:`cagetrack.fit.solver.effective_weight`
-over the plane-weighted rows of H).
+the cage, so with the metrics, targets and rotations frozen this is linear least squares.
+``lambda`` is scale-free, as the fit's weight is (:func:`cagetrack.fit.solver.effective_weight`
+over the rows of H weighted by the plane terms' weights).
 
-The point-to-plane part couples the three coordinates: its normal matrix is ``A^T A``
-with ``A = [diag(sqrt(w) n_x) H, diag(sqrt(w) n_y) H, diag(sqrt(w) n_z) H]``, (s × 3n);
-the other two terms are the same n × n matrix for every coordinate. Building and
-factoring it is most of a step's cost, so :meth:`CageSystem.factor` and
-:meth:`CageSystem.step` are apart: a step takes the exact gradient of the current
-matches and a factor built earlier in the same level (inexact Newton), which converges
-to the same minimizer.
+The normal matrix's (k, l) block is ``H^T diag(M[:, k, l]) H``: building and factoring it
+is most of a step's cost, so :meth:`CageSystem.factor` and :meth:`CageSystem.step` are
+apart: a step takes the exact gradient of the current terms and a factor built earlier in
+the same level (inexact Newton), which converges to the same minimizer.
 """
 
 from __future__ import annotations
@@ -35,7 +33,6 @@ import scipy.sparse as sp
 
 from cagetrack.fit.solver import effective_weight
 from cagetrack.geom.rotations import OneRings
-from cagetrack.track.correspondences import Matches
 
 
 class CageSystem:
@@ -62,6 +59,8 @@ class CageSystem:
         self.lap_normal = (self.laplacian.T @ self.laplacian).toarray()
         # effective_weight(hw, L, w) = w |hw|_F² / |L|_F²: |L|_F² once, not every factor.
         self._per_weight = effective_weight(np.ones((1, 1)), self.laplacian, 1.0)
+        self._row_norms = np.square(self.h).sum(axis=1)                # |H_i|²
+        self._h32 = None                                               # see factor
         self.delta = np.asarray(delta, dtype=np.float64)
         self.rings = OneRings(rest, faces)
 
@@ -74,17 +73,14 @@ class CageSystem:
         rotations = self.rings.rotations(cage[None])[0]
         return np.einsum("nji,nj->ni", rotations, self.laplacian @ cage)
 
-    def factor(self, matches: Matches, normals: np.ndarray, *, point_weight: float,
-               prior_weight: float, rows: int | None = None) -> "Factor":
-        """Factor the normal matrix for the matches' weights and the samples' normals.
+    def factor(self, pull: "Pull", *, prior_weight: float, rows: int | None = None
+               ) -> "Factor":
+        """Factor the normal matrix for the data terms' metrics.
 
         Parameters
         ----------
-        matches : cagetrack.track.correspondences.Matches
-        normals : (s, 3) float array
-            Unit normals of the samples at the current cage.
-        point_weight : float, keyword-only
-            ``a`` >= 0: weight of the point-to-point terms against the point-to-plane ones.
+        pull : Pull
+            The samples' data terms.
         prior_weight : float, keyword-only
             Scale-free Laplacian weight, > 0 (scaled by the plane terms' weights).
         rows : int or None, keyword-only
@@ -95,42 +91,47 @@ class CageSystem:
         n, s = self.h.shape[1], self.h.shape[0]
         used = s if rows is None else min(rows, s)
         scale = s / used
-        h = self.h[:used]
-        hw = np.sqrt(scale * matches.plane_weight[:used])[:, None] * h          # (rows, n)
-        lam = prior_weight * float(np.square(hw).sum()) * self._per_weight
-        # float32 for the one large product: the factor only preconditions the steps,
-        # whose gradients are float64 (halves the factor's time on crane).
-        plane = np.empty((hw.shape[0], 3 * n), dtype=np.float32)
+        if self._h32 is None or self._h32.shape[0] != used:
+            self._h32 = np.ascontiguousarray(self.h[:used], dtype=np.float32)
+        h = self._h32
+        # With no plane term at all (nothing observed near the surface), the prior keeps
+        # the scale of unit weights, so the step stays defined and leaves the cage.
+        weighted = float(self._row_norms[:used] @ pull.scale[:used]) or \
+            float(self._row_norms[:used].sum())
+        lam = prior_weight * scale * weighted * self._per_weight
+        # float32 for the large products: the factor only preconditions the steps, whose
+        # gradients are float64.
+        metric = (scale * pull.metric[:used]).astype(np.float32)
+        system = np.empty((3 * n, 3 * n))
         for k in range(3):
-            np.multiply(hw, normals[:used, k:k + 1], out=plane[:, k * n:(k + 1) * n],
-                        casting="same_kind")
-        system = (plane.T @ plane).astype(np.float64)
-        hp = np.sqrt(scale * point_weight * matches.point_weight[:used])[:, None] * h
-        iso = hp.T @ hp + lam * self.lap_normal
-        for k in range(3):
-            system[k * n:(k + 1) * n, k * n:(k + 1) * n] += iso
+            for m in range(k, 3):
+                block = (h * metric[:, k, m, None]).T @ h
+                system[k * n:(k + 1) * n, m * n:(m + 1) * n] = block
+                system[m * n:(m + 1) * n, k * n:(k + 1) * n] = block.T
+            system[k * n:(k + 1) * n, k * n:(k + 1) * n] += lam * self.lap_normal
+        # A Levenberg-Marquardt ridge, a millionth of the mean diagonal: where the terms
+        # leave a motion undetermined (silhouettes that fix no translation along some
+        # axis, the prior's null space) the step is zero instead of undefined.
+        system[np.diag_indices(3 * n)] += 1e-6 * np.trace(system) / (3 * n)
         return Factor(la.cho_factor(system), lam)
 
-    def step(self, cage: np.ndarray, factor: "Factor", matches: Matches,
-             normals: np.ndarray, *, point_weight: float,
+    def step(self, cage: np.ndarray, factor: "Factor", pull: "Pull", *,
              shape: np.ndarray | None = None) -> np.ndarray:
         """One Gauss-Newton step from ``cage``: ``c + N^-1 g``.
 
-        ``g`` is the energy's exact descent direction at ``cage`` for these matches
-        (normals and one-ring rotations frozen at ``cage``) and ``N`` the factored normal
-        matrix: with ``N`` factored for these same matches and normals the step lands on
-        the minimizer; with one factored earlier in the same level (similar weights) it
-        is an inexact Newton step at a fraction of the cost, converging to the same
-        minimizer.
+        ``g`` is the energy's exact descent direction at ``cage`` for these data terms
+        (their metrics, targets and the one-ring rotations frozen at ``cage``) and ``N``
+        the factored normal matrix: with ``N`` factored for these same terms the step
+        lands on the minimizer; with one factored earlier in the same level (similar
+        weights) it is an inexact Newton step at a fraction of the cost, converging to
+        the same minimizer.
 
         Parameters
         ----------
         cage : (n, 3) float array, scene units
         factor : Factor
-        matches : cagetrack.track.correspondences.Matches
-        normals : (s, 3) float array
-            Unit normals of the samples at ``cage``.
-        point_weight : float, keyword-only
+        pull : Pull
+            The data terms, with forces measured at ``cage``'s samples.
         shape : (n, 3) float array or None, keyword-only
             Intrinsic differential coordinates the prior keeps (:meth:`intrinsic`, e.g.
             of the previous frame); the rest ``delta`` by default.
@@ -140,16 +141,82 @@ class CageSystem:
         (n, 3) float64, scene units.
         """
         n = self.h.shape[1]
-        x = self.h @ cage                                                  # (s, 3)
-        along = np.einsum("ij,ij->i", normals, matches.plane_target - x)
-        pull = (matches.plane_weight * along)[:, None] * normals
-        pull += (point_weight * matches.point_weight)[:, None] * (matches.point_target - x)
         kept = self.delta if shape is None else shape
         prior = self.laplacian.T @ (self.rings.rotate(kept, cage[None])[0]
                                     - self.laplacian @ cage)
-        g = self.h.T @ pull + factor.prior_weight * prior                # (n, 3)
+        g = self.h.T @ pull.force + factor.prior_weight * prior                # (n, 3)
         delta = la.cho_solve(factor.cholesky, g.T.reshape(-1))
         return cage + delta.reshape(3, n).T
+
+
+@dataclass(frozen=True)
+class Pull:
+    """The data terms of one iteration, summed per tracked sample.
+
+    Attributes
+    ----------
+    metric : (s, 3, 3) float64
+        Symmetric positive semi-definite: the energy's Hessian in the sample's position.
+    force : (s, 3) float64, scene units (times weight)
+        ``M_i (t_i - x_i)``: half the energy's descent direction in the sample's position.
+    scale : (s,) float64, >= 0
+        The samples' plane terms' weights: what the prior's scale-free weight is
+        measured against.
+    """
+
+    metric: np.ndarray
+    force: np.ndarray
+    scale: np.ndarray
+
+    def __add__(self, other: "Pull") -> "Pull":
+        return Pull(self.metric + other.metric, self.force + other.force,
+                    self.scale + other.scale)
+
+
+def plane_pull(count: int, sample: np.ndarray, normal: np.ndarray, offset: np.ndarray,
+               weight: np.ndarray) -> Pull:
+    """Point-to-plane terms ``weight (normal·x_sample - (normal·x_sample + offset))²``.
+
+    Parameters
+    ----------
+    count : int
+        Number of tracked samples ``s``.
+    sample : (r,) int array
+        The sample each term pulls (any number of terms per sample).
+    normal : (r, 3) float array
+        Unit normals of the planes.
+    offset : (r,) float array, scene units
+        Signed distance the sample should move along the normal to reach its plane.
+    weight : (r,) float array, >= 0
+
+    Returns
+    -------
+    Pull
+    """
+    outer = (weight[:, None, None] * normal[:, :, None] * normal[:, None, :]).reshape(-1, 9)
+    force = (weight * offset)[:, None] * normal
+    metric = np.stack([np.bincount(sample, weights=outer[:, k], minlength=count)
+                       for k in range(9)], axis=1).reshape(count, 3, 3)
+    return Pull(metric=metric,
+                force=np.stack([np.bincount(sample, weights=force[:, k], minlength=count)
+                                for k in range(3)], axis=1),
+                scale=np.bincount(sample, weights=weight, minlength=count))
+
+
+def point_pull(x: np.ndarray, target: np.ndarray, weight: np.ndarray) -> Pull:
+    """Point-to-point terms ``weight |x_i - target_i|²``, one per sample.
+
+    Parameters
+    ----------
+    x, target : (s, 3) float arrays, scene units
+    weight : (s,) float array, >= 0
+
+    Returns
+    -------
+    Pull, whose ``scale`` is zero (these terms do not set the prior's weight).
+    """
+    return Pull(metric=weight[:, None, None] * np.eye(3), force=weight[:, None] * (target - x),
+                scale=np.zeros(len(weight)))
 
 
 @dataclass(frozen=True)

@@ -23,9 +23,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from cagetrack.geom.mesh import bbox_diagonal
+from cagetrack.track.contours import ContourView, match_contours
 from cagetrack.track.correspondences import match
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
-from cagetrack.track.system import CageSystem
+from cagetrack.track.system import CageSystem, Pull
 
 
 @dataclass(frozen=True)
@@ -91,6 +92,13 @@ class TrackOptions:
     converged : float
         A level ends early when a step moved no sample by more than this fraction of
         its gate, >= 0 (0: always its full iterations).
+    silhouette_weight : float
+        Weight of the silhouette terms (:func:`cagetrack.track.contours.match_contours`)
+        in units of one sample's plane term: 1 gives them half the weight of a cloud's
+        two directions, >= 0.
+    rim_cosine : float
+        A sample is on a camera's rim where its normal's cosine with the viewing ray is
+        below this, in (0, 1].
     loss_factor : float
         A frame is treated as lost when its data residual exceeds this multiple of the
         median of the recent frames' (``loss_window``; at least a tenth of the finest
@@ -113,6 +121,8 @@ class TrackOptions:
     temporal_shape: float = 0.9
     refactor: int = 3
     converged: float = 0.05
+    silhouette_weight: float = 1.0
+    rim_cosine: float = 0.3
     loss_factor: float = 3.0
     loss_window: int = 10
     seed: int = 0
@@ -145,6 +155,10 @@ class TrackOptions:
             raise ValueError(f"refactor must be an integer >= 1, got {self.refactor}")
         if not self.converged >= 0:
             raise ValueError(f"converged must be >= 0, got {self.converged}")
+        if not self.silhouette_weight >= 0:
+            raise ValueError(f"silhouette_weight must be >= 0, got {self.silhouette_weight}")
+        if not 0 < self.rim_cosine <= 1:
+            raise ValueError(f"rim_cosine must be in (0, 1], got {self.rim_cosine}")
         if not self.loss_factor > 1:
             raise ValueError(f"loss_factor must be > 1, got {self.loss_factor}")
         if int(self.loss_window) != self.loss_window or self.loss_window < 1:
@@ -163,11 +177,10 @@ class FrameResult:
     ----------
     cage : (n, 3) float64, scene units
     residual : float
-        Truncated RMS distance of the final matches along the normals, scene units
-        (:attr:`cagetrack.track.correspondences.Matches.residual`, at the first level's
-        gate).
-    explained : float
-        Fraction of data points with a match within that gate.
+        Truncated RMS distance of the final matches to their planes at the first level's
+        gate, scene units: the cloud's (:attr:`cagetrack.track.correspondences.Matches.residual`)
+        and the silhouettes' (:attr:`cagetrack.track.contours.ContourMatches.residual`)
+        combined as an RMS.
     lost : bool
         Whether the first attempt's residual jumped (the frame was tracked again).
     reliable : bool
@@ -177,7 +190,6 @@ class FrameResult:
 
     cage: np.ndarray
     residual: float
-    explained: float
     lost: bool = False
     reliable: bool = True
 
@@ -230,29 +242,34 @@ class Tracker:
         last = self.system.intrinsic(self.history[-1])
         return (1.0 - beta) * self.system.delta + beta * last
 
-    def register(self, start: np.ndarray, points: np.ndarray, normals: np.ndarray | None,
-                 *, extra_coarse: int = 0) -> FrameResult:
-        """Coarse-to-fine registration of the cage to one cloud from ``start``.
+    def register(self, start: np.ndarray, points: np.ndarray | None,
+                 normals: np.ndarray | None, views: list[ContourView] = (), *,
+                 extra_coarse: int = 0) -> FrameResult:
+        """Coarse-to-fine registration of the cage to one frame's observations.
 
         Parameters
         ----------
         start : (n, 3) float array, scene units
-        points : (p, 3) float array, scene units
+        points : (p, 3) float array, scene units, or None
+            The frame's cloud, if it has one.
         normals : (p, 3) float array or None
+            Its unit normals, if any.
+        views : list of ContourView
+            The frame's observed contours (none: no silhouette terms).
         extra_coarse : int, keyword-only
             Iterations added to the first level.
         """
         opts = self.options
-        # An unbalanced tree builds twice as fast and answers as fast for surface data.
-        tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
-        rng = np.random.default_rng(opts.seed)
-        pick = (rng.choice(points.shape[0], opts.data_samples, replace=False)
-                if points.shape[0] > opts.data_samples else np.arange(points.shape[0]))
-        sub_p = points[pick]
-        sub_n = None if normals is None else normals[pick]
+        cloud = None
+        if points is not None:
+            # An unbalanced tree builds twice as fast and answers as fast for surface data.
+            tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
+            rng = np.random.default_rng(opts.seed)
+            pick = (rng.choice(points.shape[0], opts.data_samples, replace=False)
+                    if points.shape[0] > opts.data_samples else np.arange(points.shape[0]))
+            cloud = (tree, points[pick], None if normals is None else normals[pick])
         cage = np.asarray(start, dtype=np.float64).copy()
         shape = self._shape()
-        found = None
         for k, level in enumerate(opts.levels):
             gate = level.gate * self.diagonal
             factor = moved = None
@@ -260,38 +277,57 @@ class Tracker:
                 x, nrm = self.surface.evaluate(cage)
                 if moved is not None and np.abs(x - moved).max() < opts.converged * gate:
                     break                     # the last step moved no sample noticeably
-                found = match(x, nrm, tree, sub_p, sub_n, gate=gate,
-                              scale=opts.scale_factor * gate, spacing=self.spacing,
-                              min_cosine=opts.min_normal_cosine, balance=opts.balance)
+                pull, _ = self._terms(x, nrm, cloud, views, gate)
                 if factor is None or i % opts.refactor == 0:
-                    factor = self.system.factor(found, nrm,
-                                                point_weight=opts.point_weight,
-                                                prior_weight=level.prior_weight,
+                    factor = self.system.factor(pull, prior_weight=level.prior_weight,
                                                 rows=opts.factor_samples)
-                cage = self.system.step(cage, factor, found, nrm,
-                                        point_weight=opts.point_weight, shape=shape)
+                cage = self.system.step(cage, factor, pull, shape=shape)
                 moved = x
         # The frame's residual for loss detection at the coarsest gate: a frame lost by
         # more than the finest gate still counts by how far it is.
         x, nrm = self.surface.evaluate(cage)
-        wide = opts.levels[0].gate * self.diagonal
-        found = match(x, nrm, tree, sub_p, sub_n, gate=wide, scale=opts.scale_factor * wide,
-                      spacing=self.spacing, min_cosine=opts.min_normal_cosine,
-                      balance=opts.balance)
-        return FrameResult(cage=cage, residual=found.residual, explained=found.explained)
+        _, residual = self._terms(x, nrm, cloud, views, opts.levels[0].gate * self.diagonal)
+        return FrameResult(cage=cage, residual=residual)
 
-    def track(self, points: np.ndarray, normals: np.ndarray | None = None) -> FrameResult:
+    def _terms(self, x: np.ndarray, nrm: np.ndarray, cloud, views: list[ContourView],
+               gate: float) -> tuple[Pull, float]:
+        """The data terms at the samples ``x`` (s, 3) with normals ``nrm`` at one gate,
+        and their residual: the RMS of the cloud's and the silhouettes' residuals."""
+        opts = self.options
+        terms, residuals = [], []
+        if cloud is not None:
+            tree, sub_p, sub_n = cloud
+            found = match(x, nrm, tree, sub_p, sub_n, gate=gate,
+                          scale=opts.scale_factor * gate, spacing=self.spacing,
+                          min_cosine=opts.min_normal_cosine, balance=opts.balance)
+            terms.append(found.pull(x, nrm, point_weight=opts.point_weight))
+            residuals.append(found.residual)
+        if views:
+            seen = match_contours(views, x, nrm, gate=gate, scale=opts.scale_factor * gate,
+                                  rim_cosine=opts.rim_cosine,
+                                  min_cosine=opts.min_normal_cosine,
+                                  weight=opts.silhouette_weight)
+            terms.append(seen.pull)
+            residuals.append(seen.residual)
+        return sum(terms[1:], terms[0]), float(np.sqrt(np.mean(np.square(residuals))))
+
+    def track(self, points: np.ndarray | None = None, normals: np.ndarray | None = None,
+              views: list[ContourView] = ()) -> FrameResult:
         """Track the next frame and append it to the history.
 
         Parameters
         ----------
-        points : (p, 3) float array, scene units
-            The frame's cloud.
+        points : (p, 3) float array, scene units, or None
+            The frame's cloud, if it has one.
         normals : (p, 3) float array or None
             Its unit normals, if any.
+        views : list of ContourView
+            The frame's observed contours (:func:`cagetrack.track.contours.contour_view`).
         """
+        if points is None and not views:
+            raise ValueError("a frame needs a cloud or contours to track from")
         opts = self.options
-        result = self.register(self.predict(velocity=opts.velocity), points, normals)
+        result = self.register(self.predict(velocity=opts.velocity), points, normals, views)
         recent = self.residuals[-opts.loss_window:]
         # Residuals below a tenth of the finest gate all fit: no jump among them counts.
         floor = 0.1 * opts.levels[-1].gate * self.diagonal
@@ -299,7 +335,7 @@ class Tracker:
         if result.residual > limit:
             # Lost: the prediction may have thrown it off; start again from the last
             # reliable cage, with more coarse iterations.
-            retry = self.register(self.predict(velocity=False), points, normals,
+            retry = self.register(self.predict(velocity=False), points, normals, views,
                                   extra_coarse=2 * opts.levels[0].iterations)
             if retry.residual < result.residual:
                 result = retry

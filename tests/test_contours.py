@@ -1,0 +1,136 @@
+"""Silhouette terms: observed contours, their planes, and tracking from silhouettes alone."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from cagetrack.geom.distance import surface_distance
+from cagetrack.geom.mesh import bbox_diagonal
+from cagetrack.score.scoring import render_silhouette
+from cagetrack.synth.cameras import ring_cameras
+from cagetrack.track.contours import contour_view, contour_views, match_contours
+from cagetrack.track.tracker import Tracker
+
+
+def disc(width=120, height=100, centre=(60.0, 45.0), radius=30.0):
+    rows, cols = np.mgrid[0:height, 0:width]
+    return (cols - centre[0]) ** 2 + (rows - centre[1]) ** 2 <= radius ** 2
+
+
+def camera(width=120, height=100):
+    return ring_cameras(1, center=(0.0, 0.0, 0.0), radius=3.0, height_offset=0.0,
+                        width=width, height=height)[0]
+
+
+def test_a_disc_contour_lies_on_its_edge_with_outward_normals():
+    view = contour_view(disc(), camera(), spacing=2.0)
+    offset = view.points - (60.0, 45.0)
+    # Pixel centres inside the circle, moved half a pixel out: within a pixel of it.
+    assert np.abs(np.linalg.norm(offset, axis=1) - 30.0).max() < 1.0
+    radial = offset / np.linalg.norm(offset, axis=1, keepdims=True)
+    assert np.einsum("ij,ij->i", view.normals, radial).min() > 0.9
+    # Every second pixel of a chain of about 2 pi 30 pixels.
+    assert 0.8 * np.pi * 30 < len(view.points) < 1.2 * np.pi * 30
+
+
+def test_a_hole_is_outlined_with_normals_into_it_and_the_image_border_is_not():
+    mask = np.zeros((100, 120), dtype=bool)
+    mask[20:80, :60] = True                                 # cut by the left border
+    mask[40:60, 20:40] = False                              # a hole
+    view = contour_view(mask, camera(), spacing=1.0)
+    assert (view.points[:, 0] > 0.5).all()                  # nothing on the border
+    hole = (view.points[:, 0] > 15) & (view.points[:, 0] < 45) \
+        & (view.points[:, 1] > 35) & (view.points[:, 1] < 65)
+    towards = (30.0, 50.0) - view.points[hole]
+    assert hole.sum() > 40
+    assert (np.einsum("ij,ij->i", view.normals[hole], towards) > 0).all()
+
+
+def test_planes_pass_through_the_centre_and_the_tangent_line():
+    cam = camera()
+    view = contour_view(disc(), cam, spacing=3.0)
+    normal, offset = view.planes(np.arange(len(view.points)))
+    np.testing.assert_allclose(normal @ cam.center + offset, 0.0, atol=1e-9)
+    # A 3-D point on the ray through a contour point is on its plane; one on the ray
+    # through a pixel further out along the image normal is outside (positive).
+    k = 5
+    ray = np.linalg.solve(cam.K @ cam.R, np.append(view.points[k], 1.0))
+    on = cam.center + 2.5 * ray / np.linalg.norm(ray)
+    assert abs(normal[k] @ on + offset[k]) < 1e-9
+    out_px = view.points[k] + 2.0 * view.normals[k]
+    ray = np.linalg.solve(cam.K @ cam.R, np.append(out_px, 1.0))
+    assert normal[k] @ (cam.center + 2.5 * ray / np.linalg.norm(ray)) + offset[k] > 0
+
+
+def ring(rig, count=6, size=(320, 240)):
+    centre = rig.template_vertices.mean(axis=0)
+    return ring_cameras(count, center=centre, radius=4 * bbox_diagonal(rig.template_vertices),
+                        height_offset=0.5, width=size[0], height=size[1], fov_deg=25.0)
+
+
+def views_of(rig, vertices, cameras, spacing):
+    masks = [render_silhouette(vertices, rig.template_faces, c) for c in cameras]
+    return contour_views(masks, cameras, reference=rig.template_vertices,
+                         sample_spacing=spacing)
+
+
+def test_the_silhouettes_of_the_truth_hold_it(small_rig):
+    # At the true surface, every rim sample is within a pixel or two of its outline and
+    # the residual is a small fraction of the gate.
+    cameras = ring(small_rig)
+    tracker = Tracker(small_rig)
+    views = views_of(small_rig, small_rig.template_vertices, cameras, tracker.spacing)
+    x, nrm = tracker.surface.evaluate(small_rig.cage_vertices)
+    gate = 0.05 * tracker.diagonal
+    found = match_contours(views, x, nrm, gate=gate, scale=0.5 * gate, rim_cosine=0.3,
+                           min_cosine=0.5, weight=1.0)
+    shifted = match_contours(views, x + 0.02 * tracker.diagonal, nrm, gate=gate,
+                             scale=0.5 * gate, rim_cosine=0.3, min_cosine=0.5, weight=1.0)
+    assert found.residual < 0.2 * gate
+    assert shifted.residual > 2 * found.residual
+    assert (found.pull.scale > 0).sum() > 0.1 * len(x)
+
+
+def rigid_cages(rig, frames):
+    """The rest cage turning 3 degrees and moving 1 % of the diagonal a frame."""
+    diag = bbox_diagonal(rig.template_vertices)
+    centre = rig.cage_vertices.mean(axis=0)
+    out = []
+    for f in range(frames):
+        r = Rotation.from_rotvec(np.radians(3.0 * f) * np.array([0.0, 0.96, 0.28]))
+        out.append((rig.cage_vertices - centre) @ r.as_matrix().T + centre
+                   + f * 0.01 * diag * np.array([1.0, 0.5, 0.0]))
+    return np.stack(out)
+
+
+def surface_rms(rig, cage, truth):
+    dist = surface_distance(rig.weights @ cage, truth, rig.template_faces)[0]
+    return np.sqrt(np.mean(dist ** 2)) / bbox_diagonal(rig.template_vertices)
+
+
+@pytest.mark.parametrize("garbage", [None, 4])
+def test_tracks_from_silhouettes_alone_and_recovers_from_a_garbage_frame(small_rig, garbage):
+    cameras = ring(small_rig)
+    truth = small_rig.weights @ rigid_cages(small_rig, 9)
+    tracker = Tracker(small_rig)
+    tracker.start([])
+    results = []
+    for k, v in enumerate(truth):
+        if k == garbage:       # another subject's silhouettes: far off and twice as large
+            v = 2.0 * (v - v.mean(axis=0)) + v.mean(axis=0) + 0.3 * tracker.diagonal
+        results.append(tracker.track(views=views_of(small_rig, v, cameras, tracker.spacing)))
+    start = surface_rms(small_rig, small_rig.cage_vertices, truth[-1])
+    errors = [surface_rms(small_rig, r.cage, v) for r, v in zip(results, truth)]
+    clean = [e for k, e in enumerate(errors) if k != garbage]
+    assert max(clean) < 0.01 and errors[-1] < 0.1 * start
+    if garbage is not None:
+        assert results[garbage].lost and not results[garbage].reliable
+        assert not any(r.lost for k, r in enumerate(results) if k != garbage)
+
+
+def test_a_frame_needs_something_to_track_from(small_rig):
+    tracker = Tracker(small_rig)
+    tracker.start([])
+    with pytest.raises(ValueError, match="a cloud or contours"):
+        tracker.track()
+
