@@ -1,12 +1,15 @@
-"""Frame-by-frame tracking of the cage from per-frame point clouds, in the cage subspace.
+"""Frame-by-frame tracking of the cage from per-frame observations, in the cage subspace.
 
-Each frame: a constant-velocity prediction from the two previous cages, then
-Gauss-Newton iterations (:class:`cagetrack.track.system.CageSystem`) on robust two-way
-correspondences (:func:`cagetrack.track.correspondences.match`), coarse to fine: a wide
-gate and a stiff rotation-aware Laplacian prior first, so the first steps move whole
-parts, then narrower gates and a softer prior for the detail. The prior keeps mostly
-the previous frame's intrinsic shape (``TrackOptions.temporal_shape``), not the rest
-shape: a cloud fixes the surface along its normals only, and on crane the rest shape
+A frame's observations are a point cloud (a reconstruction of any topology), its
+silhouettes' contours in every camera, or both. Each frame: a constant-velocity
+prediction from the two previous cages, then Gauss-Newton iterations
+(:class:`cagetrack.track.system.CageSystem`) on robust two-way correspondences with the
+cloud (:func:`cagetrack.track.correspondences.match`) and between the tracked surface's
+rim and the observed contours (:func:`cagetrack.track.contours.match_contours`), coarse to
+fine: a wide gate and a stiff rotation-aware Laplacian prior first, so the first steps
+move whole parts, then narrower gates and a softer prior for the detail. The prior keeps
+mostly the previous frame's intrinsic shape (``TrackOptions.temporal_shape``), not the
+rest shape: a cloud fixes the surface along its normals only, and on crane the rest shape
 pulled the vertices along the surface by 1 % of the diagonal within 25 frames.
 
 A frame whose data residual jumps against the recent frames' is tracked again from the
@@ -98,7 +101,11 @@ class TrackOptions:
         two directions, >= 0.
     rim_cosine : float
         A sample is on a camera's rim where its normal's cosine with the viewing ray is
-        below this, in (0, 1].
+        below this, in (0, 1]. A wide band keeps rim samples on every part's outline
+        (crane from silhouettes alone, 175 frames: 2.57 % RMS at 0.4, 2.68 % at 0.5,
+        2.17 % at 0.7, 2.39 % at 0.85, 5-8 % at 0.3, where limbs lost their rims; with
+        2500 samples 1.81 % at 0.5 and 1.87 % at 0.7); with clouds it changes nothing
+        (0.929 % at 0.3, 0.925 % at 0.5).
     loss_factor : float
         A frame is treated as lost when its data residual exceeds this multiple of the
         median of the recent frames' (``loss_window``; at least a tenth of the finest
@@ -122,7 +129,7 @@ class TrackOptions:
     refactor: int = 3
     converged: float = 0.05
     silhouette_weight: float = 1.0
-    rim_cosine: float = 0.3
+    rim_cosine: float = 0.5
     loss_factor: float = 3.0
     loss_window: int = 10
     seed: int = 0
