@@ -64,10 +64,13 @@ def main(args):
         points = normals = None
         if capture.has("reconstructions"):
             points, normals = read_observation(capture.reconstruction_path(frame))
-        views = contour_views([read_observed(capture, c, frame) for c in cameras], cameras,
-                              reference=rig.template_vertices,
-                              sample_spacing=tracker.spacing)
-        result = tracker.track(points, normals, views)
+        contours = contour_views([read_observed(capture, c, frame) for c in cameras],
+                                 cameras, reference=rig.template_vertices,
+                                 sample_spacing=tracker.spacing)
+        if points is None and contours is None:
+            raise InputError(manifest, f"frame {frame}: no silhouette has a contour inside "
+                                       "its image, and there is no reconstruction")
+        result = tracker.track(points, normals, contours)
         tracked.append(result.cage)
         residuals.append(result.residual)
         lost.append(result.lost)

@@ -8,7 +8,7 @@ from cagetrack.geom.distance import surface_distance
 from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.score.scoring import render_silhouette
 from cagetrack.synth.cameras import ring_cameras
-from cagetrack.track.contours import contour_view, contour_views, match_contours
+from cagetrack.track.contours import Contours, contour_views, match_contours, outline
 from cagetrack.track.tracker import Tracker
 
 
@@ -23,33 +23,33 @@ def camera(width=120, height=100):
 
 
 def test_a_disc_contour_lies_on_its_edge_with_outward_normals():
-    view = contour_view(disc(), camera(), spacing=2.0)
-    offset = view.points - (60.0, 45.0)
+    points, normals = outline(disc(), camera(), spacing=2.0)
+    offset = points - (60.0, 45.0)
     # Pixel centres inside the circle, moved half a pixel out: within a pixel of it.
     assert np.abs(np.linalg.norm(offset, axis=1) - 30.0).max() < 1.0
     radial = offset / np.linalg.norm(offset, axis=1, keepdims=True)
-    assert np.einsum("ij,ij->i", view.normals, radial).min() > 0.9
+    assert np.einsum("ij,ij->i", normals, radial).min() > 0.9
     # Every second pixel of a chain of about 2 pi 30 pixels.
-    assert 0.8 * np.pi * 30 < len(view.points) < 1.2 * np.pi * 30
+    assert 0.8 * np.pi * 30 < len(points) < 1.2 * np.pi * 30
 
 
 def test_a_hole_is_outlined_with_normals_into_it_and_the_image_border_is_not():
     mask = np.zeros((100, 120), dtype=bool)
     mask[20:80, :60] = True                                 # cut by the left border
     mask[40:60, 20:40] = False                              # a hole
-    view = contour_view(mask, camera(), spacing=1.0)
-    assert (view.points[:, 0] > 0.5).all()                  # nothing on the border
-    hole = (view.points[:, 0] > 15) & (view.points[:, 0] < 45) \
-        & (view.points[:, 1] > 35) & (view.points[:, 1] < 65)
-    towards = (30.0, 50.0) - view.points[hole]
+    points, normals = outline(mask, camera(), spacing=1.0)
+    assert (points[:, 0] > 0.5).all()                       # nothing on the border
+    hole = (points[:, 0] > 15) & (points[:, 0] < 45) & (points[:, 1] > 35) & (points[:, 1] < 65)
+    towards = (30.0, 50.0) - points[hole]
     assert hole.sum() > 40
-    assert (np.einsum("ij,ij->i", view.normals[hole], towards) > 0).all()
+    assert (np.einsum("ij,ij->i", normals[hole], towards) > 0).all()
+    assert outline(np.zeros((100, 120), dtype=bool), camera(), spacing=1.0)[0].shape == (0, 2)
 
 
 def test_planes_pass_through_the_centre_and_the_tangent_line():
     cam = camera()
-    view = contour_view(disc(), cam, spacing=3.0)
-    normal, offset = view.planes(np.arange(len(view.points)))
+    view = Contours.build([outline(disc(), cam, spacing=3.0)], [cam])
+    normal, offset = view.plane_normals, view.plane_offsets
     np.testing.assert_allclose(normal @ cam.center + offset, 0.0, atol=1e-9)
     # A 3-D point on the ray through a contour point is on its plane; one on the ray
     # through a pixel further out along the image normal is outside (positive).
@@ -118,7 +118,8 @@ def test_tracks_from_silhouettes_alone_and_recovers_from_a_garbage_frame(small_r
     for k, v in enumerate(truth):
         if k == garbage:       # another subject's silhouettes: far off and twice as large
             v = 2.0 * (v - v.mean(axis=0)) + v.mean(axis=0) + 0.3 * tracker.diagonal
-        results.append(tracker.track(views=views_of(small_rig, v, cameras, tracker.spacing)))
+        results.append(tracker.track(contours=views_of(small_rig, v, cameras,
+                                                       tracker.spacing)))
     start = surface_rms(small_rig, small_rig.cage_vertices, truth[-1])
     errors = [surface_rms(small_rig, r.cage, v) for r, v in zip(results, truth)]
     clean = [e for k, e in enumerate(errors) if k != garbage]
@@ -134,3 +135,23 @@ def test_a_frame_needs_something_to_track_from(small_rig):
     with pytest.raises(ValueError, match="a cloud or contours"):
         tracker.track()
 
+
+
+def test_cameras_matched_together_are_matched_apart(small_rig):
+    # One query over every camera's tile gives each camera its own pairs: matched
+    # together, two cameras' terms are the mean of each camera's alone (each camera's
+    # share is the total over the number of cameras).
+    cameras = ring(small_rig, count=2)
+    tracker = Tracker(small_rig)
+    cage = small_rig.cage_vertices + 0.01 * tracker.diagonal * np.array([1.0, -0.5, 0.3])
+    x, nrm = tracker.surface.evaluate(cage)
+    gate = 0.05 * tracker.diagonal
+    args = dict(gate=gate, scale=0.5 * gate, rim_cosine=0.5, min_cosine=0.5, weight=1.0)
+    both = match_contours(views_of(small_rig, small_rig.template_vertices, cameras,
+                                   tracker.spacing), x, nrm, **args).pull
+    alone = [match_contours(views_of(small_rig, small_rig.template_vertices, [c],
+                                     tracker.spacing), x, nrm, **args).pull for c in cameras]
+    assert (alone[0].scale > 0).any() and (alone[1].scale > 0).any()
+    np.testing.assert_allclose(both.metric, 0.5 * (alone[0].metric + alone[1].metric),
+                               atol=1e-12)
+    np.testing.assert_allclose(both.force, 0.5 * (alone[0].force + alone[1].force), atol=1e-12)

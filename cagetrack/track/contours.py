@@ -13,8 +13,12 @@ Both directions, as for clouds: every rim sample outside the observed outline pu
 its nearest contour pixel (the surface stays inside the outline; a rim sample inside it
 may be a rim that the body hides from the camera, so it gets no pull), and every contour
 pixel pulls its nearest rim sample (the surface reaches the outline everywhere, and a
-limb the prediction left behind). Pairs whose image normals
-disagree are dropped: a rim facing the other way belongs to another part.
+limb the prediction left behind). Pairs whose image normals disagree are dropped: a rim
+facing the other way belongs to another part.
+
+All cameras are matched at once: each camera's pixels are moved to their own far-apart
+tile of one plane, so one nearest-neighbour query per direction serves every camera and
+no pair crosses cameras.
 """
 
 from __future__ import annotations
@@ -29,58 +33,77 @@ from cagetrack.track.correspondences import geman_mcclure
 from cagetrack.track.system import Pull, plane_pull
 
 
+# Each camera's pixels are moved this far from the previous camera's: much more than any
+# image's size, so a nearest neighbour is always in the same camera.
+_TILE = 1.0e7
+
+
 @dataclass(frozen=True)
-class ContourView:
-    """One camera's observed contour, on the pinhole image (distortion removed).
+class Contours:
+    """One frame's observed contours in every camera, on the pinhole images (distortion
+    removed), with the plane of each contour point.
 
     Attributes
     ----------
-    projection : (3, 4) float64
-        The camera's ``K [R | t]``.
-    center : (3,) float64, scene units
-        Its optical centre.
+    projections : (v, 3, 4) float64
+        The cameras' ``K [R | t]``.
+    centers : (v, 3) float64, scene units
+        Their optical centres.
     points : (c, 2) float64, pixels
         Contour points, on the silhouette's edge (half a pixel out of its border pixels).
     normals : (c, 2) float64
         Their outward unit normals in the image.
+    view : (c,) int64
+        The camera of each contour point.
+    plane_normals : (c, 3) float64
+        Unit normals of the planes through each point's camera centre and its tangent
+        line, pointing to the outside of the silhouette.
+    plane_offsets : (c,) float64, scene units
+        ``plane_normal · x + plane_offset`` is a point's signed distance to the plane.
     tree : scipy.spatial.cKDTree
-        Of ``points``.
+        Of ``points``, each camera's in its own tile.
     """
 
-    projection: np.ndarray
-    center: np.ndarray
+    projections: np.ndarray
+    centers: np.ndarray
     points: np.ndarray
     normals: np.ndarray
+    view: np.ndarray
+    plane_normals: np.ndarray
+    plane_offsets: np.ndarray
     tree: cKDTree
 
-    def project(self, x: np.ndarray) -> np.ndarray:
-        """Pinhole projection of world points (m, 3) to pixels (m, 2)."""
-        h = x @ self.projection[:, :3].T + self.projection[:, 3]
+    @classmethod
+    def build(cls, outlines: list[tuple[np.ndarray, np.ndarray]], cameras: list) -> "Contours":
+        """From each camera's ``(points, normals)`` (:func:`outline`); cameras without
+        contour points are left out."""
+        seen = [k for k, (p, _) in enumerate(outlines) if len(p)]
+        outlines, cameras = [outlines[k] for k in seen], [cameras[k] for k in seen]
+        projections = np.stack([c.P for c in cameras])
+        view = np.concatenate([np.full(len(p), k) for k, (p, _) in enumerate(outlines)])
+        points = np.concatenate([p for p, _ in outlines])
+        normals = np.concatenate([n for _, n in outlines])
+        line = np.column_stack([normals, -np.einsum("ij,ij->i", normals, points)])
+        plane = np.einsum("ci,cij->cj", line, projections[view])             # (c, 4)
+        norm = np.linalg.norm(plane[:, :3], axis=1)
+        return cls(projections=projections, centers=np.stack([c.center for c in cameras]),
+                   points=points, normals=normals, view=view,
+                   plane_normals=plane[:, :3] / norm[:, None], plane_offsets=plane[:, 3] / norm,
+                   tree=cKDTree(_tiled(points, view)))
+
+    def project(self, x: np.ndarray, view: np.ndarray) -> np.ndarray:
+        """Pinhole projection of world points (r, 3) in cameras ``view`` (r,), pixels (r, 2)."""
+        p = self.projections[view]
+        h = np.einsum("rij,rj->ri", p[:, :, :3], x) + p[:, :, 3]
         return h[:, :2] / h[:, 2:]
 
-    def planes(self, index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The planes through the centre and the tangent lines at contour points.
 
-        Parameters
-        ----------
-        index : (r,) int array
-            Contour points.
-
-        Returns
-        -------
-        normal : (r, 3) float64
-            Unit normals, pointing to the outside of the silhouette.
-        offset : (r,) float64, scene units
-            ``normal · x + offset`` is a point's signed distance to its plane.
-        """
-        m, q = self.normals[index], self.points[index]
-        line = np.column_stack([m, -np.einsum("ij,ij->i", m, q)])           # (r, 3)
-        plane = line @ self.projection                                      # (r, 4)
-        norm = np.linalg.norm(plane[:, :3], axis=1)
-        return plane[:, :3] / norm[:, None], plane[:, 3] / norm
+def _tiled(uv: np.ndarray, view: np.ndarray) -> np.ndarray:
+    """Pixels (r, 2) of cameras ``view`` (r,) moved to each camera's tile."""
+    return uv + (_TILE * view)[:, None] * (1.0, 0.0)
 
 
-def contour_view(mask: np.ndarray, camera, *, spacing: float) -> ContourView | None:
+def outline(mask: np.ndarray, camera, *, spacing: float) -> tuple[np.ndarray, np.ndarray]:
     """The observed contour of a silhouette, every ``spacing`` pixels along it.
 
     Contour pixels on the image's border are dropped (the silhouette is cut there, not
@@ -96,12 +119,15 @@ def contour_view(mask: np.ndarray, camera, *, spacing: float) -> ContourView | N
 
     Returns
     -------
-    ContourView, or None if the silhouette has no contour inside the image.
+    points : (c, 2) float64, pixels
+        On the pinhole image (the camera's distortion removed), half a pixel out of the
+        silhouette's border pixels: on its edge. ``c`` may be 0.
+    normals : (c, 2) float64
+        Outward unit normals in the image.
     """
-    pixels = mask.astype(np.uint8)
-    chains, _ = cv2.findContours(pixels, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
+    chains, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
     step = max(1, int(round(spacing)))
-    points, tangents = [], []
+    points, tangents = [np.zeros((0, 2))], [np.zeros((0, 2))]
     for chain in chains:
         c = chain[:, 0, :].astype(np.float64)
         if len(c) < 3:
@@ -111,31 +137,25 @@ def contour_view(mask: np.ndarray, camera, *, spacing: float) -> ContourView | N
         keep = np.arange(0, len(c), step)
         points.append(c[keep])
         tangents.append(np.roll(c, -k, axis=0)[keep] - np.roll(c, k, axis=0)[keep])
-    if not points:
-        return None
     p, t = np.concatenate(points), np.concatenate(tangents)
     h, w = mask.shape
-    inner = (p[:, 0] > 0) & (p[:, 1] > 0) & (p[:, 0] < w - 1) & (p[:, 1] < h - 1)
-    p, t = p[inner], t[inner]
     length = np.linalg.norm(t, axis=1)
-    p, t = p[length > 0], t[length > 0] / length[length > 0, None]
-    if not len(p):
-        return None
+    keep = (p[:, 0] > 0) & (p[:, 1] > 0) & (p[:, 0] < w - 1) & (p[:, 1] < h - 1) & (length > 0)
+    p, t = p[keep], t[keep] / length[keep, None]
     n = np.column_stack([t[:, 1], -t[:, 0]])
     # Outward: the side where the mask ends (a chain's direction differs for holes).
     ahead = _inside(mask, p + 1.5 * n)
     behind = _inside(mask, p - 1.5 * n)
     n[ahead & ~behind] *= -1.0
     p = p + 0.5 * n            # border pixels' centres are half a pixel inside the edge
-    if camera.dist.any():
+    if camera.dist.any() and len(p):
         p = cv2.undistortPoints(p[:, None, :], camera.K, camera.dist, P=camera.K)[:, 0, :]
-    return ContourView(projection=camera.P, center=camera.center, points=p, normals=n,
-                       tree=cKDTree(p))
+    return p, n
 
 
 def contour_views(masks: list[np.ndarray], cameras: list, *, reference: np.ndarray,
-                  sample_spacing: float) -> list[ContourView]:
-    """One frame's observed contours in every camera that sees one.
+                  sample_spacing: float) -> Contours | None:
+    """One frame's observed contours in every camera.
 
     Contour points are kept every half a sample spacing, measured in each camera at the
     median depth of ``reference`` (the template): about two contour points per rim
@@ -153,17 +173,16 @@ def contour_views(masks: list[np.ndarray], cameras: list, *, reference: np.ndarr
 
     Returns
     -------
-    list of ContourView (cameras whose silhouette has no contour inside the image are
-    left out).
+    Contours, or None without cameras or contour points.
     """
-    views = []
+    outlines = []
     for mask, camera in zip(masks, cameras):
         depth = float(np.median(camera.depth(reference)))
-        view = contour_view(mask, camera,
-                            spacing=0.5 * sample_spacing * camera.K[0, 0] / depth)
-        if view is not None:
-            views.append(view)
-    return views
+        outlines.append(outline(mask, camera,
+                                spacing=0.5 * sample_spacing * camera.K[0, 0] / depth))
+    if not outlines or not sum(len(p) for p, _ in outlines):
+        return None
+    return Contours.build(outlines, cameras)
 
 
 def _inside(mask: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -184,21 +203,22 @@ class ContourMatches:
     pull : Pull
     residual : float
         RMS distance of both directions' pairs to their planes, each truncated at the
-        gate (a rim sample or contour point without a pair counts the gate), scene units.
+        gate (a rim sample outside the outline or a contour point without a pair counts
+        the gate; a rim sample inside it, zero), scene units.
     """
 
     pull: Pull
     residual: float
 
 
-def match_contours(views: list[ContourView], points: np.ndarray, normals: np.ndarray, *,
+def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, *,
                    gate: float, scale: float, rim_cosine: float, min_cosine: float,
                    weight: float) -> ContourMatches:
     """Two-way matches between the samples' rims and the observed contours.
 
     Parameters
     ----------
-    views : list of ContourView
+    contours : Contours
     points, normals : (s, 3) float arrays
         The tracked samples' positions (scene units) and unit normals.
     gate : float, keyword-only
@@ -211,50 +231,46 @@ def match_contours(views: list[ContourView], points: np.ndarray, normals: np.nda
         Pairs whose image normals make a larger angle are dropped.
     weight : float, keyword-only
         Total weight of the silhouette terms in units of one sample's plane term: each
-        direction of each view shares ``weight * s / (2 views)``.
+        direction of each camera shares ``weight * s / (2 cameras)``.
 
     Returns
     -------
     ContourMatches
     """
-    s = points.shape[0]
-    rows_sample, rows_normal, rows_offset, rows_weight, cut = [], [], [], [], []
-    share = weight * s / (2.0 * max(len(views), 1))
-    for view in views:
-        ray = points - view.center
-        cos = np.einsum("ij,ij->i", normals, ray) / np.linalg.norm(ray, axis=1)
-        rim = np.flatnonzero(np.abs(cos) < rim_cosine)
-        if not len(rim):
-            cut.append(np.full(len(view.points), gate))
-            continue
-        uv = view.project(points[rim])
-        # The rim's image normal: where its 3-D normal points on the image.
-        step = view.project(points[rim] + 1e-3 * gate * normals[rim]) - uv
-        m = step / np.maximum(np.linalg.norm(step, axis=1, keepdims=True), 1e-300)
-        # Rim -> contour: each rim sample's nearest contour point; contour -> rim: each
-        # contour point's nearest rim sample. Pairs as (index in rim, contour point).
-        pairs = ((np.arange(len(rim)), view.tree.query(uv)[1]),
-                 (cKDTree(uv).query(view.points)[1], np.arange(len(view.points))))
-        for (at, contour), one_sided in zip(pairs, (True, False)):
-            sample = rim[at]
-            plane_n, plane_d = view.planes(contour)
-            signed = np.einsum("ij,ij->i", plane_n, points[sample]) + plane_d
-            ok = np.abs(signed) <= gate
-            ok &= np.einsum("ij,ij->i", m[at], view.normals[contour]) >= min_cosine
-            cut.append(np.where(ok, np.abs(signed), gate))
-            if one_sided:
-                # A rim sample inside the outline may be a rim the body hides (a leg's
-                # inner side): only those outside it are certainly wrong.
-                cut[-1][signed <= 0] = 0.0
-                ok &= signed > 0
-            rows_sample.append(sample[ok])
-            rows_normal.append(plane_n[ok])
-            rows_offset.append(-signed[ok])
-            rows_weight.append(geman_mcclure(signed[ok], scale) * (share / len(at)))
-    if rows_sample:
-        pull = plane_pull(s, np.concatenate(rows_sample), np.concatenate(rows_normal),
-                          np.concatenate(rows_offset), np.concatenate(rows_weight))
-    else:
-        pull = plane_pull(s, np.zeros(0, int), np.zeros((0, 3)), np.zeros(0), np.zeros(0))
-    residual = float(np.sqrt(np.mean(np.square(np.concatenate(cut))))) if cut else gate
-    return ContourMatches(pull=pull, residual=residual)
+    s, views = points.shape[0], len(contours.projections)
+    ray = points[None] - contours.centers[:, None]                            # (v, s, 3)
+    cos = np.einsum("sd,vsd->vs", normals, ray) / np.linalg.norm(ray, axis=2)
+    view, sample = np.nonzero(np.abs(cos) < rim_cosine)                       # rim pairs
+    uv = contours.project(points[sample], view)
+    # The rim's image normal: where its 3-D normal points on the image.
+    step = contours.project(points[sample] + 1e-3 * gate * normals[sample], view) - uv
+    m = step / np.maximum(np.linalg.norm(step, axis=1, keepdims=True), 1e-300)
+    share = weight * s / (2.0 * views)
+    everyone = np.arange(len(contours.points))
+    # Rim -> contour: each rim sample's nearest contour point in its camera; contour ->
+    # rim: each contour point's nearest rim sample in its camera. As (rim pair, point).
+    pairs = [(np.arange(len(sample)), contours.tree.query(_tiled(uv, view))[1])]
+    if len(sample):
+        near = cKDTree(_tiled(uv, view)).query(_tiled(contours.points, contours.view))[1]
+        same = view[near] == contours.view      # a camera without rim samples has none
+        pairs.append((near[same], everyone[same]))
+    rows, cut = [], [np.full(len(everyone) - (same.sum() if len(sample) else 0), gate)]
+    for k, (at, contour) in enumerate(pairs):
+        signed = np.einsum("ij,ij->i", contours.plane_normals[contour], points[sample[at]]) \
+            + contours.plane_offsets[contour]
+        ok = (np.abs(signed) <= gate) & (np.einsum("ij,ij->i", m[at],
+                                                   contours.normals[contour]) >= min_cosine)
+        cut.append(np.where(ok, np.abs(signed), gate))
+        if k == 0:
+            # A rim sample inside the outline may be a rim the body hides (a leg's inner
+            # side): only those outside it are certainly wrong.
+            cut[-1][signed <= 0] = 0.0
+            ok &= signed > 0
+        # Each direction of each camera shares the same total weight.
+        cam = view[at]
+        count = np.bincount(cam, minlength=views)
+        w = geman_mcclure(signed, scale) * share / np.maximum(count[cam], 1)
+        rows.append((sample[at][ok], contours.plane_normals[contour][ok], -signed[ok], w[ok]))
+    pull = plane_pull(s, *(np.concatenate(parts) for parts in zip(*rows)))
+    return ContourMatches(pull=pull,
+                          residual=float(np.sqrt(np.mean(np.square(np.concatenate(cut))))))

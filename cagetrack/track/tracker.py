@@ -26,7 +26,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from cagetrack.geom.mesh import bbox_diagonal
-from cagetrack.track.contours import ContourView, match_contours
+from cagetrack.track.contours import Contours, match_contours
 from cagetrack.track.correspondences import match
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
 from cagetrack.track.system import CageSystem, Pull
@@ -250,7 +250,7 @@ class Tracker:
         return (1.0 - beta) * self.system.delta + beta * last
 
     def register(self, start: np.ndarray, points: np.ndarray | None,
-                 normals: np.ndarray | None, views: list[ContourView] = (), *,
+                 normals: np.ndarray | None, contours: Contours | None = None, *,
                  extra_coarse: int = 0) -> FrameResult:
         """Coarse-to-fine registration of the cage to one frame's observations.
 
@@ -261,8 +261,8 @@ class Tracker:
             The frame's cloud, if it has one.
         normals : (p, 3) float array or None
             Its unit normals, if any.
-        views : list of ContourView
-            The frame's observed contours (none: no silhouette terms).
+        contours : Contours or None
+            The frame's observed contours (None: no silhouette terms).
         extra_coarse : int, keyword-only
             Iterations added to the first level.
         """
@@ -284,7 +284,7 @@ class Tracker:
                 x, nrm = self.surface.evaluate(cage)
                 if moved is not None and np.abs(x - moved).max() < opts.converged * gate:
                     break                     # the last step moved no sample noticeably
-                pull, _ = self._terms(x, nrm, cloud, views, gate)
+                pull, _ = self._terms(x, nrm, cloud, contours, gate)
                 if factor is None or i % opts.refactor == 0:
                     factor = self.system.factor(pull, prior_weight=level.prior_weight,
                                                 rows=opts.factor_samples)
@@ -293,10 +293,11 @@ class Tracker:
         # The frame's residual for loss detection at the coarsest gate: a frame lost by
         # more than the finest gate still counts by how far it is.
         x, nrm = self.surface.evaluate(cage)
-        _, residual = self._terms(x, nrm, cloud, views, opts.levels[0].gate * self.diagonal)
+        _, residual = self._terms(x, nrm, cloud, contours,
+                                  opts.levels[0].gate * self.diagonal)
         return FrameResult(cage=cage, residual=residual)
 
-    def _terms(self, x: np.ndarray, nrm: np.ndarray, cloud, views: list[ContourView],
+    def _terms(self, x: np.ndarray, nrm: np.ndarray, cloud, contours: Contours | None,
                gate: float) -> tuple[Pull, float]:
         """The data terms at the samples ``x`` (s, 3) with normals ``nrm`` at one gate,
         and their residual: the RMS of the cloud's and the silhouettes' residuals."""
@@ -309,8 +310,8 @@ class Tracker:
                           min_cosine=opts.min_normal_cosine, balance=opts.balance)
             terms.append(found.pull(x, nrm, point_weight=opts.point_weight))
             residuals.append(found.residual)
-        if views:
-            seen = match_contours(views, x, nrm, gate=gate, scale=opts.scale_factor * gate,
+        if contours is not None:
+            seen = match_contours(contours, x, nrm, gate=gate, scale=opts.scale_factor * gate,
                                   rim_cosine=opts.rim_cosine,
                                   min_cosine=opts.min_normal_cosine,
                                   weight=opts.silhouette_weight)
@@ -319,7 +320,7 @@ class Tracker:
         return sum(terms[1:], terms[0]), float(np.sqrt(np.mean(np.square(residuals))))
 
     def track(self, points: np.ndarray | None = None, normals: np.ndarray | None = None,
-              views: list[ContourView] = ()) -> FrameResult:
+              contours: Contours | None = None) -> FrameResult:
         """Track the next frame and append it to the history.
 
         Parameters
@@ -328,13 +329,14 @@ class Tracker:
             The frame's cloud, if it has one.
         normals : (p, 3) float array or None
             Its unit normals, if any.
-        views : list of ContourView
-            The frame's observed contours (:func:`cagetrack.track.contours.contour_view`).
+        contours : Contours or None
+            The frame's observed contours (:func:`cagetrack.track.contours.contour_views`).
         """
-        if points is None and not views:
+        if points is None and contours is None:
             raise ValueError("a frame needs a cloud or contours to track from")
         opts = self.options
-        result = self.register(self.predict(velocity=opts.velocity), points, normals, views)
+        result = self.register(self.predict(velocity=opts.velocity), points, normals,
+                               contours)
         recent = self.residuals[-opts.loss_window:]
         # Residuals below a tenth of the finest gate all fit: no jump among them counts.
         floor = 0.1 * opts.levels[-1].gate * self.diagonal
@@ -342,7 +344,7 @@ class Tracker:
         if result.residual > limit:
             # Lost: the prediction may have thrown it off; start again from the last
             # reliable cage, with more coarse iterations.
-            retry = self.register(self.predict(velocity=False), points, normals, views,
+            retry = self.register(self.predict(velocity=False), points, normals, contours,
                                   extra_coarse=2 * opts.levels[0].iterations)
             if retry.residual < result.residual:
                 result = retry
