@@ -250,11 +250,13 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
     # Rim -> contour: each rim sample's nearest contour point in its camera; contour ->
     # rim: each contour point's nearest rim sample in its camera. As (rim pair, point).
     pairs = [(np.arange(len(sample)), contours.tree.query(_tiled(uv, view))[1])]
+    unpaired = len(everyone)                    # contour points without a rim sample
     if len(sample):
         near = cKDTree(_tiled(uv, view)).query(_tiled(contours.points, contours.view))[1]
         same = view[near] == contours.view      # a camera without rim samples has none
         pairs.append((near[same], everyone[same]))
-    rows, cut = [], [np.full(len(everyone) - (same.sum() if len(sample) else 0), gate)]
+        unpaired -= int(same.sum())
+    rows, cut = [], [np.full(unpaired, gate)]
     for k, (at, contour) in enumerate(pairs):
         signed = np.einsum("ij,ij->i", contours.plane_normals[contour], points[sample[at]]) \
             + contours.plane_offsets[contour]
