@@ -192,18 +192,15 @@ def track_sources(wildcards):
     silhouette terms are off, their silhouettes (or the images and backgrounds they are
     cut from) and the calibration."""
     capture, _ = opened_capture(capture_info()["root"])
+    silhouettes = config["track_silhouette_weight"] > 0
     kinds = ("reconstructions",)
-    if config["track_silhouette_weight"] > 0:
+    if silhouettes:
         kinds += (
             ("silhouettes",)
             if capture.has("silhouettes")
             else ("images", "backgrounds")
         )
-    return capture_files(
-        chunk_table()[wildcards.chunk],
-        kinds,
-        calibration=config["track_silhouette_weight"] > 0,
-    )
+    return capture_files(chunk_table()[wildcards.chunk], kinds, calibration=silhouettes)
 
 
 def player_sources(wildcards):

@@ -3,7 +3,11 @@
 import numpy as np
 import pytest
 
+from scipy.spatial.transform import Rotation
+
 from cagetrack.coords.tetmesh import tetrahedralize_cage
+from cagetrack.geom.distance import surface_distance
+from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.rig.build import build_harmonic_rig
 from cagetrack.synth.figures import capsule
 
@@ -31,3 +35,24 @@ def small_rig():
     cv, cf = ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
     mesh = tetrahedralize_cage(cv, cf, edge_length=0.08)
     return build_harmonic_rig(mesh, cv, cf, tv, tf)
+
+
+def rigid_cages(rig, frames):
+    """The rest cage turning 3 degrees and moving 1 % of the diagonal a frame.
+
+    About an axis across the capsule's: its turns about its own axis are invisible.
+    """
+    diag = bbox_diagonal(rig.template_vertices)
+    centre = rig.cage_vertices.mean(axis=0)
+    cages = []
+    for f in range(frames):
+        r = Rotation.from_rotvec(np.radians(3.0 * f) * np.array([0.0, 0.96, 0.28]))
+        cages.append((rig.cage_vertices - centre) @ r.as_matrix().T + centre
+                     + f * 0.01 * diag * np.array([1.0, 0.5, 0.0]))
+    return np.stack(cages)
+
+
+def surface_rms(rig, cage, truth):
+    """RMS distance of a cage's mesh vertices to the true surface, fraction of the diagonal."""
+    dist = surface_distance(rig.weights @ cage, truth, rig.template_faces)[0]
+    return np.sqrt(np.mean(dist ** 2)) / bbox_diagonal(rig.template_vertices)

@@ -2,14 +2,13 @@
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
-from cagetrack.geom.distance import surface_distance
 from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.score.scoring import render_silhouette
 from cagetrack.synth.cameras import ring_cameras
 from cagetrack.track.contours import Contours, contour_views, match_contours, outline
 from cagetrack.track.tracker import Tracker
+from conftest import rigid_cages, surface_rms
 
 
 def disc(width=120, height=100, centre=(60.0, 45.0), radius=30.0):
@@ -89,23 +88,6 @@ def test_the_silhouettes_of_the_truth_hold_it(small_rig):
     assert found.residual < 0.2 * gate
     assert shifted.residual > 2 * found.residual
     assert (found.pull.scale > 0).sum() > 0.1 * len(x)
-
-
-def rigid_cages(rig, frames):
-    """The rest cage turning 3 degrees and moving 1 % of the diagonal a frame."""
-    diag = bbox_diagonal(rig.template_vertices)
-    centre = rig.cage_vertices.mean(axis=0)
-    out = []
-    for f in range(frames):
-        r = Rotation.from_rotvec(np.radians(3.0 * f) * np.array([0.0, 0.96, 0.28]))
-        out.append((rig.cage_vertices - centre) @ r.as_matrix().T + centre
-                   + f * 0.01 * diag * np.array([1.0, 0.5, 0.0]))
-    return np.stack(out)
-
-
-def surface_rms(rig, cage, truth):
-    dist = surface_distance(rig.weights @ cage, truth, rig.template_faces)[0]
-    return np.sqrt(np.mean(dist ** 2)) / bbox_diagonal(rig.template_vertices)
 
 
 @pytest.mark.parametrize("garbage", [None, 4])

@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
-from scipy.spatial.transform import Rotation
 
 from cagetrack.cage.store import read_cages
 from cagetrack.geom.distance import surface_distance
@@ -27,7 +26,7 @@ from cagetrack.capture.observations import read_observation
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
 from cagetrack.track.system import CageSystem
 from cagetrack.track.tracker import Tracker, TrackOptions
-from conftest import box_cage
+from conftest import box_cage, rigid_cages, surface_rms
 
 REPO = Path(__file__).resolve().parent.parent
 CRANE = REPO.parent / "shared" / "data" / "crane" / "meshes"
@@ -37,21 +36,6 @@ def rms(rig, cage, truth):
     """RMS vertex error of a cage's mesh against the truth, fraction of the diagonal."""
     err = np.linalg.norm(rig.weights @ cage - truth, axis=1)
     return np.sqrt(np.mean(err ** 2)) / bbox_diagonal(rig.template_vertices)
-
-
-def rigid_cages(rig, frames):
-    """The rest cage turning 3 degrees and moving 1 % of the diagonal a frame.
-
-    About an axis across the capsule's: its turns about its own axis are invisible.
-    """
-    diag = bbox_diagonal(rig.template_vertices)
-    centre = rig.cage_vertices.mean(axis=0)
-    cages = []
-    for f in range(frames):
-        r = Rotation.from_rotvec(np.radians(3.0 * f) * np.array([0.0, 0.96, 0.28]))
-        cages.append((rig.cage_vertices - centre) @ r.as_matrix().T + centre
-                     + f * 0.01 * diag * np.array([1.0, 0.5, 0.0]))
-    return np.stack(cages)
 
 
 def bent_frames(rig, frames, max_deg=40.0):
@@ -89,12 +73,6 @@ def test_exact_recovery_when_the_truth_is_in_the_subspace(small_rig):
     for c, r in zip(cages, results):
         assert rms(small_rig, r.cage, small_rig.weights @ c) < 1e-6
         assert not r.lost
-
-
-def surface_rms(rig, cage, truth):
-    """RMS distance of a cage's mesh vertices to the true surface, fraction of the diagonal."""
-    dist = surface_distance(rig.weights @ cage, truth, rig.template_faces)[0]
-    return np.sqrt(np.mean(dist ** 2)) / bbox_diagonal(rig.template_vertices)
 
 
 def test_follows_a_bending_limb_from_noisy_clouds_without_normals(small_rig):
@@ -276,13 +254,10 @@ def test_point_cloud_files_round_trip(tmp_path):
 # --- the stage on a procedural capture --------------------------------------------------
 
 
-@pytest.fixture(scope="module")
-def track_capture(tmp_path_factory):
-    """A procedural capture to track from points, and a mean value rig of its template."""
-    root = tmp_path_factory.mktemp("trackcap")
-    path = default_capture(root / "cap", frames=6, cameras=2, width=40, height=30,
-                           max_angle_deg=40.0, track_from="points",
-                           points=PointCloudOptions(points=3000))
+def procedural_track_capture(root, **kwargs):
+    """A procedural capture to track (``default_capture(..., **kwargs)``), a mean value rig
+    of its template in a subdivided box cage, and the stage's capture.json."""
+    path = default_capture(root / "cap", frames=6, max_angle_deg=40.0, **kwargs)
     template, faces = read_mesh(path.parent / "template.obj")
     lo, hi = template.min(axis=0), template.max(axis=0)
     cage_v, cage_f = box_cage(lo - 0.05, hi + 0.05)
@@ -290,6 +265,14 @@ def track_capture(tmp_path_factory):
     write_rig(root / "rig.h5", rig)
     (root / "capture.json").write_text(json.dumps({"root": str(path.parent)}))
     return root, path.parent, rig
+
+
+@pytest.fixture(scope="module")
+def track_capture(tmp_path_factory):
+    """A procedural capture to track from points (and its two tiny silhouettes)."""
+    return procedural_track_capture(tmp_path_factory.mktemp("trackcap"), cameras=2,
+                                    width=40, height=30, track_from="points",
+                                    points=PointCloudOptions(points=3000))
 
 
 def _subdivided(v, f):
@@ -381,17 +364,9 @@ def test_crane_first_frames_from_points():
 
 @pytest.fixture(scope="module")
 def silhouette_capture(tmp_path_factory):
-    """A procedural capture to track from silhouettes alone, and a rig of its template."""
-    root = tmp_path_factory.mktemp("silcap")
-    path = default_capture(root / "cap", frames=6, cameras=4, width=160, height=120,
-                           max_angle_deg=40.0, track_from="silhouettes")
-    template, faces = read_mesh(path.parent / "template.obj")
-    lo, hi = template.min(axis=0), template.max(axis=0)
-    cage_v, cage_f = box_cage(lo - 0.05, hi + 0.05)
-    rig = build_mean_value_rig(*_subdivided(cage_v, cage_f), template, faces)
-    write_rig(root / "rig.h5", rig)
-    (root / "capture.json").write_text(json.dumps({"root": str(path.parent)}))
-    return root, path.parent, rig
+    """A procedural capture to track from silhouettes alone."""
+    return procedural_track_capture(tmp_path_factory.mktemp("silcap"), cameras=4,
+                                    width=160, height=120, track_from="silhouettes")
 
 
 def test_stage_tracks_from_silhouettes_alone(silhouette_capture, tmp_path):
