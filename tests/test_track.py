@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pykdtree.kdtree import KDTree
 from scipy.spatial import cKDTree
 
 from cagetrack.cage.store import read_cages
@@ -183,12 +184,12 @@ def test_matches_gate_by_distance_and_normal():
     nrm = np.array([[0.0, 0, 1], [0.0, 0, 1]])
     data = np.array([[0.0, 0, 0.01], [1.0, 0, 0.5]])       # the second too far
     data_n = np.array([[0.0, 0, 1], [0.0, 0, 1]])
-    m = match(pts, nrm, cKDTree(data), data, data_n, gate=0.1, scale=0.05, spacing=0.0,
+    m = match(pts, nrm, KDTree(data), data, data_n, gate=0.1, scale=0.05, spacing=0.0,
               min_cosine=0.5)
     assert m.plane_weight[0] > 0 and m.plane_weight[1] == 0 and m.point_weight[1] == 0
     np.testing.assert_allclose(m.point_target[0], data[0])
     np.testing.assert_allclose(m.plane_target[0], data[0])      # on the normal here
-    flipped = match(pts, nrm, cKDTree(data), data, -data_n, gate=0.1, scale=0.05,
+    flipped = match(pts, nrm, KDTree(data), data, -data_n, gate=0.1, scale=0.05,
                     spacing=0.0, min_cosine=0.5)
     assert (flipped.plane_weight == 0).all()
     assert m.explained == 0.5

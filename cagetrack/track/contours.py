@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from scipy.spatial import cKDTree
+from pykdtree.kdtree import KDTree
 
 from cagetrack.track.correspondences import geman_mcclure
 from cagetrack.track.system import Pull, plane_pull
@@ -60,7 +60,7 @@ class Contours:
         line, pointing to the outside of the silhouette.
     plane_offsets : (c,) float64, scene units
         ``plane_normal · x + plane_offset`` is a point's signed distance to the plane.
-    tree : scipy.spatial.cKDTree
+    tree : pykdtree.kdtree.KDTree
         Of ``points``, each camera's in its own tile.
     """
 
@@ -71,7 +71,7 @@ class Contours:
     view: np.ndarray
     plane_normals: np.ndarray
     plane_offsets: np.ndarray
-    tree: cKDTree
+    tree: KDTree
 
     @classmethod
     def build(cls, outlines: list[tuple[np.ndarray, np.ndarray]], cameras: list) -> "Contours":
@@ -89,7 +89,7 @@ class Contours:
         return cls(projections=projections, centers=np.stack([c.center for c in cameras]),
                    points=points, normals=normals, view=view,
                    plane_normals=plane[:, :3] / norm[:, None], plane_offsets=plane[:, 3] / norm,
-                   tree=cKDTree(_tiled(points, view)))
+                   tree=KDTree(_tiled(points, view)))
 
     def project(self, x: np.ndarray, view: np.ndarray) -> np.ndarray:
         """Pinhole projection of world points (r, 3) in cameras ``view`` (r,), pixels (r, 2)."""
@@ -249,10 +249,12 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
     everyone = np.arange(len(contours.points))
     # Rim -> contour: each rim sample's nearest contour point in its camera; contour ->
     # rim: each contour point's nearest rim sample in its camera. As (rim pair, point).
-    pairs = [(np.arange(len(sample)), contours.tree.query(_tiled(uv, view))[1])]
+    pairs = [(np.arange(len(sample)),
+              contours.tree.query(_tiled(uv, view))[1].astype(np.intp))]
     unpaired = len(everyone)                    # contour points without a rim sample
     if len(sample):
-        near = cKDTree(_tiled(uv, view)).query(_tiled(contours.points, contours.view))[1]
+        near = KDTree(_tiled(uv, view)).query(
+            _tiled(contours.points, contours.view))[1].astype(np.intp)
         same = view[near] == contours.view      # a camera without rim samples has none
         pairs.append((near[same], everyone[same]))
         unpaired -= int(same.sum())

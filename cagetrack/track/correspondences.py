@@ -22,7 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
+from pykdtree.kdtree import KDTree
 
 from cagetrack.track.system import Pull, plane_pull, point_pull
 
@@ -78,7 +78,7 @@ def geman_mcclure(distance: np.ndarray, scale: float) -> np.ndarray:
     return 1.0 / np.square(1.0 + np.square(distance / scale))
 
 
-def match(points: np.ndarray, normals: np.ndarray, data_tree: cKDTree,
+def match(points: np.ndarray, normals: np.ndarray, data_tree: KDTree,
           data_points: np.ndarray, data_normals: np.ndarray | None, *, gate: float,
           scale: float, spacing: float, min_cosine: float, balance: float = 1.0) -> Matches:
     """Two-way nearest-point matches between the samples and the data.
@@ -92,7 +92,7 @@ def match(points: np.ndarray, normals: np.ndarray, data_tree: cKDTree,
     ----------
     points, normals : (s, 3) float arrays
         The tracked samples' positions (scene units) and unit normals.
-    data_tree : scipy.spatial.cKDTree
+    data_tree : pykdtree.kdtree.KDTree
         Of the frame's whole cloud (surface -> data matches).
     data_points : (d, 3) float array, scene units
         The data points matched the other way (the cloud or a subsample of it).
@@ -120,8 +120,8 @@ def match(points: np.ndarray, normals: np.ndarray, data_tree: cKDTree,
     # Surface -> data.
     dist, near = data_tree.query(points, distance_upper_bound=reach)
     ok = np.isfinite(dist)
-    near = np.where(ok, near, 0)
-    t_sd = data_tree.data[near]
+    near = np.where(ok, near, 0).astype(np.intp)
+    t_sd = data_tree.data_pts.reshape(-1, 3)[near]         # the tree keeps them flat
     offset = np.einsum("ij,ij->i", normals, t_sd - points)
     plane = np.abs(offset)
     ok &= plane <= gate
@@ -129,10 +129,9 @@ def match(points: np.ndarray, normals: np.ndarray, data_tree: cKDTree,
         ok &= np.einsum("ij,ij->i", normals, data_normals[near]) >= min_cosine
     w_sd = np.where(ok, geman_mcclure(plane, scale), 0.0)
     # Data -> surface, summed per sample.
-    dist2, owner = cKDTree(points, balanced_tree=False, compact_nodes=False).query(
-        data_points, distance_upper_bound=reach)
+    dist2, owner = KDTree(points).query(data_points, distance_upper_bound=reach)
     ok2 = np.isfinite(dist2)
-    owner = np.where(ok2, owner, 0)
+    owner = np.where(ok2, owner, 0).astype(np.intp)
     offset2 = np.einsum("ij,ij->i", normals[owner], data_points - points[owner])
     plane2 = np.abs(offset2)
     ok2 &= plane2 <= gate

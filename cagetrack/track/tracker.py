@@ -23,6 +23,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+from pykdtree.kdtree import KDTree
 from scipy.spatial import cKDTree
 
 from cagetrack.geom.mesh import bbox_diagonal
@@ -269,8 +270,7 @@ class Tracker:
         opts = self.options
         cloud = None
         if points is not None:
-            # An unbalanced tree builds twice as fast and answers as fast for surface data.
-            tree = cKDTree(points, balanced_tree=False, compact_nodes=False)
+            tree = KDTree(np.ascontiguousarray(points, dtype=np.float64))
             rng = np.random.default_rng(opts.seed)
             pick = (rng.choice(points.shape[0], opts.data_samples, replace=False)
                     if points.shape[0] > opts.data_samples else np.arange(points.shape[0]))

@@ -1,0 +1,136 @@
+"""Benchmark of the tracker on a track capture's own files: clouds, silhouettes, or both.
+
+    python tests/benchmarks/bench_track_capture.py --capture CAPTURES/crane_track \
+        --rig results/crane_track/rig/rig.h5
+    python tests/benchmarks/bench_track_capture.py --capture CAPTURES/crane_sil --rig RIG \
+        --frames 60 --runs 3 --set temporal_shape=0.7
+
+Every frame's observations are read and outlined first (the reconstructions, the
+silhouettes' contours in every camera), so the times are the tracker's alone, wall-clock,
+BLAS on one thread. Each input the capture has is tracked: its clouds, its clouds with the
+silhouettes, its silhouettes alone. Errors are against the capture's ground truth over all
+vertices: RMS over all frames and the worst frame's RMS, % of the template's bounding-box
+diagonal, and the RMS distance of the tracked vertices to the true surface (what is left
+when the error is the skin sliding along the surface). ``--runs k`` repeats each input with
+the rest cage moved by 1e-12 of the diagonal (seeds 1..k-1; run 0 is unmoved): the runs
+differ by chaos only, so their spread is the run-to-run spread of that input.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import json  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+from bench_track import frame_errors  # noqa: E402
+from benchtable import table  # noqa: E402
+
+from cagetrack.capture.folder import load_capture  # noqa: E402
+from cagetrack.capture.observations import read_observation  # noqa: E402
+from cagetrack.geom.distance import surface_distance as distance_to  # noqa: E402
+from cagetrack.geom.mesh import bbox_diagonal  # noqa: E402
+from cagetrack.rig.store import read_rig  # noqa: E402
+from cagetrack.score.scoring import read_observed  # noqa: E402
+from cagetrack.track.contours import contour_views  # noqa: E402
+from cagetrack.track.tracker import Tracker, TrackOptions  # noqa: E402
+
+
+def parse_settings(items: list[str]) -> dict:
+    """``["samples=2500", "velocity=false"]`` -> TrackOptions keyword arguments."""
+    out = {}
+    for item in items:
+        key, _, value = item.partition("=")
+        out[key] = json.loads(value)
+    return out
+
+
+def track(rig, options: TrackOptions, clouds, contours, jitter: int):
+    """Tracked meshes (F, m, 3), seconds per frame (F,) and lost frames of one run."""
+    if jitter:
+        rest = rig.cage_vertices + 1e-12 * bbox_diagonal(rig.template_vertices) * \
+            np.random.default_rng(jitter).standard_normal(rig.cage_vertices.shape)
+        rig = dataclasses.replace(rig, cage_vertices=rest)
+    tracker = Tracker(rig, options)
+    tracker.start([])
+    cages, seconds, lost = [], [], 0
+    for (points, normals), seen in zip(clouds, contours):
+        start = time.perf_counter()
+        result = tracker.track(points, normals, seen)
+        seconds.append(time.perf_counter() - start)
+        cages.append(result.cage)
+        lost += result.lost
+    return rig.weights @ np.stack(cages), np.array(seconds), lost
+
+
+def surface_distance(meshes: np.ndarray, truth: np.ndarray, faces: np.ndarray,
+                     diagonal: float) -> float:
+    """RMS distance of the tracked vertices to the true surfaces, % of the diagonal (every
+    tenth frame, every fourth vertex: brute force over the faces)."""
+    d = [distance_to(m[::4], t, faces)[0] for m, t in zip(meshes[::10], truth[::10])]
+    return 100 * float(np.sqrt(np.mean(np.square(np.concatenate(d))))) / diagonal
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--capture", type=Path, required=True,
+                        help="a track capture with ground truth")
+    parser.add_argument("--rig", type=Path, required=True, help="its rig (rig.h5)")
+    parser.add_argument("--frames", type=int, help="the first N frames (default: all)")
+    parser.add_argument("--runs", type=int, default=1, help="runs per input (see above)")
+    parser.add_argument("--inputs", default="points,both,silhouettes",
+                        help="comma-separated: points, both, silhouettes")
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON",
+                        help="TrackOptions settings, e.g. samples=2500")
+    args = parser.parse_args()
+
+    capture = load_capture(args.capture)
+    rig = read_rig(args.rig)
+    options = TrackOptions(**parse_settings(args.set))
+    frames = capture.frames[:args.frames]
+    m = rig.template_vertices.shape[0]
+    truth = np.stack([capture.read_truth(f, expect_vertices=m) for f in frames])
+    diagonal = bbox_diagonal(rig.template_vertices)
+    spacing = Tracker(rig, options).spacing
+    clouds = [read_observation(capture.reconstruction_path(f)) for f in frames] \
+        if capture.has("reconstructions") else None
+    cameras = capture.load_cameras()
+    start = time.perf_counter()
+    contours = [contour_views([read_observed(capture, c, f) for c in cameras], cameras,
+                              reference=rig.template_vertices, sample_spacing=spacing)
+                for f in frames]
+    outlining = (time.perf_counter() - start) / len(frames)
+    none = [None] * len(frames)
+    inputs = {"points": (clouds, none), "both": (clouds, contours),
+              "silhouettes": ([(None, None)] * len(frames), contours)}
+    rows = []
+    for name in args.inputs.split(","):
+        observed, seen = inputs[name]
+        if observed is None:
+            continue
+        for run in range(args.runs):
+            meshes, seconds, lost = track(rig, options, observed, seen, run)
+            errors = frame_errors(meshes, truth, diagonal)
+            rows.append({"input": name, "run": run, "frames": len(frames),
+                         "RMS %": float(np.sqrt(np.mean(errors ** 2))),
+                         "worst %": float(errors.max()), "worst frame": frames[np.argmax(errors)],
+                         "surface %": surface_distance(meshes, truth, rig.template_faces,
+                                                       diagonal),
+                         "ms/frame": 1000 * float(np.median(seconds)), "lost": lost})
+            print(table(rows[-1:], list(rows[-1])), flush=True)
+    print(table(rows, list(rows[0])))
+    print(f"settings: {args.set or 'defaults'}; reading and outlining the silhouettes: "
+          f"{1000 * outlining:.0f} ms a frame; load average (1 min): "
+          f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+
+
+if __name__ == "__main__":
+    main()
