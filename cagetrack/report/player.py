@@ -101,13 +101,16 @@ def _fit_kept(weights: np.ndarray, idx: np.ndarray, start: np.ndarray,
     the cages never move along, and keeps ``start`` where it is already exact (k = n).
     """
     m, k = idx.shape
+    frames, n = cages.shape[:2]
     out = np.empty_like(start)
-    chunk = max(1, 2_000_000 // (cages.shape[0] * k * 3))  # ~50 MB of float64 at a time
+    by_vertex = np.ascontiguousarray(cages.transpose(1, 0, 2)).reshape(n, 3 * frames)
+    chunk = max(1, 2_000_000 // (frames * k * 3))  # ~50 MB of float64 at a time
     for s in range(0, m, chunk):
         rows = slice(s, s + chunk)
-        x = np.einsum("mn,fnc->fmc", weights[rows], cages)              # (F, c, 3)
-        d = cages[:, idx[rows]] - x[:, :, None, :]                       # (F, c, k, 3)
-        G = np.einsum("fmjc,fmlc->mjl", d, d)
+        x = weights[rows] @ by_vertex                                    # (c, 3F)
+        d = by_vertex[idx[rows]] - x[:, None, :]                         # (c, k, 3F)
+        # Batched matrix products (BLAS), not an einsum over (c, k, k, 3F): 10x faster.
+        G = d @ d.transpose(0, 2, 1)                                     # (c, k, k)
         trace = np.trace(G, axis1=1, axis2=2)
         lam = np.where(trace > 0, 1e-6 * trace / k, 1.0)  # G = 0: any ridge keeps start
         kkt = np.zeros((G.shape[0], k + 1, k + 1))
@@ -134,7 +137,12 @@ def compressed_positions(indices: np.ndarray, q: np.ndarray, scale: int,
     """
     w = q.astype(np.float64) / scale
     cages = np.asarray(cages, dtype=np.float64)
-    return np.einsum("mk,fmkc->fmc", w, cages[:, indices.astype(np.int64)])
+    idx = indices.astype(np.int64)
+    out = np.zeros((cages.shape[0], idx.shape[0], 3))
+    # One kept weight at a time: (F, m, 3) temporaries, not all of (F, m, k, 3) at once.
+    for j in range(idx.shape[1]):
+        out += w[:, j, None] * cages[:, idx[:, j]]
+    return out
 
 
 def regeneration_error(weights: np.ndarray, indices: np.ndarray, q: np.ndarray, scale: int,
@@ -161,8 +169,8 @@ def regeneration_error(weights: np.ndarray, indices: np.ndarray, q: np.ndarray, 
 
 def vertex_positions(weights: np.ndarray, cages: np.ndarray) -> np.ndarray:
     """``H @ cages[k]`` for every frame: (F, m, 3) float64, scene units."""
-    return np.einsum("mn,fnc->fmc", np.asarray(weights, dtype=np.float64),
-                     np.asarray(cages, dtype=np.float64))
+    # A matrix product (BLAS), which np.einsum would not use here.
+    return np.matmul(np.asarray(weights, dtype=np.float64), np.asarray(cages, dtype=np.float64))
 
 
 def camera_clip_matrix(camera, near: float, far: float) -> np.ndarray:
