@@ -53,8 +53,11 @@ class Level:
 
 
 def _default_levels() -> tuple[Level, ...]:
-    return (Level(0.08, 3.0, 3), Level(0.04, 1.0, 3), Level(0.02, 0.3, 3),
-            Level(0.01, 0.1, 3))
+    # The fine levels' steps are small (they start near the minimizer): two each do as
+    # well as three (crane, 175 frames: 0.929 % RMS against 0.931 % from points; from
+    # silhouettes alone within the run-to-run spread), at 15 % less time.
+    return (Level(0.08, 3.0, 3), Level(0.04, 1.0, 3), Level(0.02, 0.3, 2),
+            Level(0.01, 0.1, 2))
 
 
 @dataclass(frozen=True)
