@@ -18,6 +18,7 @@ from cagetrack.capture.folder import load_capture
 from cagetrack.capture.frames import parse_frames
 from cagetrack.cli import log, run
 from cagetrack.errors import InputError
+from cagetrack.io.ahead import read_ahead
 from cagetrack.io.jsonio import read_json
 from cagetrack.rig.store import read_rig
 from cagetrack.capture.observations import read_observation
@@ -60,7 +61,8 @@ def main(args):
         tracker.start(list(cages[-2:]))
     tracked, residuals, lost, reliable = [], [], [], []
     cameras = capture.load_cameras() if silhouettes else []
-    for frame in frames:
+
+    def observe(frame):
         points = normals = None
         if capture.has("reconstructions"):
             points, normals = read_observation(capture.reconstruction_path(frame))
@@ -70,6 +72,9 @@ def main(args):
         if points is None and contours is None:
             raise InputError(manifest, f"frame {frame}: no silhouette has a contour inside "
                                        "its image, and there is no reconstruction")
+        return points, normals, contours
+
+    for frame, (points, normals, contours) in zip(frames, read_ahead(observe, frames)):
         result = tracker.track(points, normals, contours)
         tracked.append(result.cage)
         residuals.append(result.residual)
