@@ -24,7 +24,16 @@ from cagetrack.rig.store import read_rig
 from cagetrack.capture.observations import read_observation
 from cagetrack.score.scoring import read_observed
 from cagetrack.track.contours import contour_views
-from cagetrack.track.tracker import Tracker, TrackOptions
+from cagetrack.track.tracker import Tracker, TrackOptions, auto_temporal_shape
+
+
+def shape_arg(text):
+    if text == "auto":
+        return text
+    value = float(text)
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1] or 'auto', got {text}")
+    return value
 
 
 def main(args):
@@ -39,9 +48,12 @@ def main(args):
     outside = sorted(set(frames) - set(capture.frames))
     if outside:
         raise InputError(manifest, f"has no frame {outside[0]} (--frames)")
+    shape = args.temporal_shape
+    if shape == "auto":
+        shape = auto_temporal_shape(clouds=capture.has("reconstructions"))
     try:
         options = TrackOptions(samples=args.samples, data_samples=args.data_samples,
-                               temporal_shape=args.temporal_shape,
+                               temporal_shape=shape,
                                loss_factor=args.loss_factor, velocity=args.velocity,
                                silhouette_weight=args.silhouette_weight)
     except ValueError as exc:
@@ -82,7 +94,8 @@ def main(args):
         reliable.append(result.reliable)
         log.info("frame %d: residual %.3g (%.3f%% of the diagonal)%s", frame, result.residual,
                  100 * result.residual / tracker.diagonal,
-                 "" if not result.lost else ", lost and tracked again" if result.reliable
+                 "" if not result.retried else ", tracked again from the last cage"
+                 if not result.lost else ", lost and tracked again" if result.reliable
                  else ", lost (not used for the next frames)")
     params = {"source": "track", "options": tracker.options.as_dict(),
               "residual": residuals, "lost": lost, "reliable": reliable}
@@ -104,9 +117,10 @@ parser.add_argument("--samples", type=int, default=_defaults.samples,
 parser.add_argument("--data-samples", type=int, default=_defaults.data_samples,
                     help="data points matched to the surface per iteration (default "
                          "%(default)s)")
-parser.add_argument("--temporal-shape", type=float, default=_defaults.temporal_shape,
-                    help="share of the previous frame's shape in the Laplacian prior, 0-1 "
-                         "(default %(default)s)")
+parser.add_argument("--temporal-shape", type=shape_arg, default="auto",
+                    help="share of the previous frame's shape in the Laplacian prior, 0-1, "
+                         "or auto: by what the capture is tracked from (default "
+                         "%(default)s)")
 parser.add_argument("--loss-factor", type=float, default=_defaults.loss_factor,
                     help="a frame whose residual passes this multiple of the recent median "
                          "is lost and tracked again (default %(default)s)")

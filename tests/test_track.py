@@ -14,6 +14,7 @@ from scipy.spatial import cKDTree
 
 from cagetrack.cage.store import read_cages
 from cagetrack.geom.distance import surface_distance
+from cagetrack.io import h5store
 from cagetrack.geom.mesh import bbox_diagonal, vertex_normals
 from cagetrack.io.meshio import read_mesh, write_mesh
 from cagetrack.io.pointcloud import read_points, write_points
@@ -26,7 +27,7 @@ from cagetrack.track.correspondences import Matches, match
 from cagetrack.capture.observations import read_observation
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
 from cagetrack.track.system import CageSystem
-from cagetrack.track.tracker import Tracker, TrackOptions
+from cagetrack.track.tracker import FrameResult, Tracker, TrackOptions
 from conftest import box_cage, rigid_cages, surface_rms
 
 REPO = Path(__file__).resolve().parent.parent
@@ -125,6 +126,35 @@ def test_a_garbage_frame_is_detected_and_the_next_frames_recover(small_rig):
         assert surface_rms(small_rig, results[k].cage, frames[k]) < 0.005
 
 
+def test_a_frame_whose_residual_rises_is_tracked_again_and_the_better_kept(small_rig):
+    # The decision alone, on scripted registrations: usual residuals 1, then a rise
+    # between the retry and loss factors, one below the retry factor, and a jump past
+    # the loss factor that the second attempt does not bring back.
+    tracker = Tracker(small_rig, TrackOptions(retry_factor=1.5, loss_factor=3.0))
+    tracker.start([])
+    unit = 0.01 * tracker.diagonal          # well above the residuals' floor
+    script = iter([1, 1, 1, 1, 2.0, 1.2, 1.4, 4.0, 3.5, 1])
+    calls = []
+
+    def register(start, points, normals, contours, *, extra_coarse=0):
+        calls.append((start.copy(), extra_coarse))
+        return FrameResult(cage=start + 0.01 * len(calls), residual=unit * next(script))
+
+    tracker.register = register
+    points = np.zeros((1, 3))
+    results = [tracker.track(points) for _ in range(8)]
+    r = results[4]                            # 2.0 -> retried from the last cage: 1.2
+    assert r.retried and not r.lost and r.reliable and r.residual == 1.2 * unit
+    last = results[3].cage
+    np.testing.assert_array_equal(calls[5][0], last)
+    assert calls[5][1] > 0 and calls[4][1] == 0
+    assert not results[5].retried             # 1.4 < 1.5 x 1
+    r = results[6]                            # 4.0 then 3.5: lost, and not used after
+    assert r.retried and r.lost and not r.reliable and r.residual == 3.5 * unit
+    assert len(calls) == 10 and not results[7].retried
+    np.testing.assert_array_equal(calls[9][0], 2 * results[5].cage - results[4].cage)
+
+
 def test_one_step_with_fresh_factor_solves_the_normal_equations(small_rig):
     # With the factor built for the step's own weights and normals, one step lands on
     # the minimizer of the energy with normals and rotations frozen: its gradient there
@@ -202,6 +232,8 @@ def test_options_are_checked():
         TrackOptions(levels=())
     with pytest.raises(ValueError):
         TrackOptions(temporal_shape=1.5)
+    with pytest.raises(ValueError):
+        TrackOptions(retry_factor=4.0, loss_factor=3.0)
     assert json.loads(json.dumps(TrackOptions().as_dict()))["samples"] == 1500
 
 
@@ -284,6 +316,12 @@ def _subdivided(v, f):
     return ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
 
 
+def track_parameters(path):
+    """The parameters a track stage wrote into its cages file."""
+    with h5store.open_checked(path, "cages") as f:
+        return h5store.get_json(f, "parameters")
+
+
 def run_track(root, out, frames, previous=None, capture_json=None):
     cmd = [sys.executable, str(REPO / "stages" / "track.py"), "--capture-json",
            str(capture_json or root / "capture.json"), "--rig", str(root / "rig.h5"),
@@ -314,6 +352,7 @@ def test_stage_tracks_chunks_and_never_reads_ground_truth(track_capture, tmp_pat
     root, cap, rig = track_capture
     frames, whole = run_track(root, tmp_path / "whole.h5", "0-5")
     np.testing.assert_array_equal(frames, np.arange(6))
+    assert track_parameters(tmp_path / "whole.h5")["options"]["temporal_shape"] == 0.9
     for k in range(6):
         truth = read_mesh(cap / "meshes" / f"mesh_{k:04d}.obj")[0]
         assert surface_rms(rig, whole[k], truth) < 0.005
@@ -376,6 +415,8 @@ def test_stage_tracks_from_silhouettes_alone(silhouette_capture, tmp_path):
     assert "reconstructions" not in yaml.safe_load((cap / "capture.yaml").read_text())
     frames, cages = run_track(root, tmp_path / "sil.h5", "0-5")
     np.testing.assert_array_equal(frames, np.arange(6))
+    # --temporal-shape auto: the rest shape held firmer without reconstructions.
+    assert track_parameters(tmp_path / "sil.h5")["options"]["temporal_shape"] == 0.7
     truth = [read_mesh(cap / "meshes" / f"mesh_{k:04d}.obj")[0] for k in range(6)]
     errors = [surface_rms(rig, c, v) for c, v in zip(cages, truth)]
     start = surface_rms(rig, rig.cage_vertices, truth[-1])

@@ -145,11 +145,13 @@ properties:
     minimum: 4
     default: 1500
   track_temporal_shape:
-    description: "Track mode: how much the cage's Laplacian prior keeps the previous frame's shape rather than the rest cage's, 0 to 1. A reconstruction fixes the surface only along its normals; along it (a limb sliding in its own skin) the prior decides."
-    type: number
-    minimum: 0
-    maximum: 1
-    default: 0.9
+    description: "Track mode: how much the cage's Laplacian prior keeps the previous frame's shape rather than the rest cage's, 0 to 1, or auto: 0.9 with reconstructions, 0.7 from silhouettes alone. Where nothing fixes the surface (along a reconstruction; off the rims, with silhouettes alone) the prior decides: the previous frame's shape follows the motion closer, the rest shape drifts less."
+    oneOf:
+      - type: number
+        minimum: 0
+        maximum: 1
+      - const: auto
+    default: auto
   track_loss_factor:
     description: "Track mode: a frame whose data residual exceeds this multiple of the recent frames' median is lost: it is tracked again from the previous cage without velocity, and not used to predict the next frames if it stays bad."
     type: number

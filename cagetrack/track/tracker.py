@@ -60,6 +60,19 @@ def _default_levels() -> tuple[Level, ...]:
             Level(0.01, 0.1, 2))
 
 
+def auto_temporal_shape(*, clouds: bool) -> float:
+    """``TrackOptions.temporal_shape`` by what the frames are tracked from.
+
+    A cloud fixes the surface along its normals wherever it was seen, and the previous
+    frame's shape is the better guess for the rest: 0.9. Silhouettes fix the rims only:
+    most of the surface follows the prior alone frame after frame, and a firmer pull back
+    to the rest shape bounds how far it drifts: 0.7 (crane from silhouettes alone, 3
+    perturbed runs of 175 frames: 1.89-1.91 % RMS at 0.7 against 2.26-2.67 % at 0.9; from
+    clouds 0.93 % at 0.9 against 1.09 % at 0.7).
+    """
+    return 0.9 if clouds else 0.7
+
+
 @dataclass(frozen=True)
 class TrackOptions:
     """How the tracker runs; every length is relative to the template's size.
@@ -110,10 +123,18 @@ class TrackOptions:
         2.17 % at 0.7, 2.39 % at 0.85, 5-8 % at 0.3, where limbs lost their rims; with
         2500 samples 1.81 % at 0.5 and 1.87 % at 0.7); with clouds it changes nothing
         (0.929 % at 0.3, 0.925 % at 0.5).
+    retry_factor : float
+        A frame whose data residual exceeds this multiple of the median of the recent
+        frames' (``loss_window``; at least a tenth of the finest gate) is tracked again
+        from the last cage without velocity, and the attempt with the lower residual is
+        kept; in (1, ``loss_factor``]. A second start costs one more registration and can
+        only lower the residual, so it is tried well before a frame counts as lost (crane
+        from silhouettes alone: a frame at 16.5 % error whose residual rose 1.7 times
+        came back to 2.8 %).
     loss_factor : float
-        A frame is treated as lost when its data residual exceeds this multiple of the
-        median of the recent frames' (``loss_window``; at least a tenth of the finest
-        gate), > 1.
+        A frame is treated as lost when its first attempt's residual exceeds this multiple
+        of that median, and kept out of the next frames' prediction when even the better
+        attempt does, > 1.
     loss_window : int
         Recent frames for that median, >= 1.
     seed : int
@@ -134,6 +155,7 @@ class TrackOptions:
     converged: float = 0.05
     silhouette_weight: float = 1.0
     rim_cosine: float = 0.5
+    retry_factor: float = 1.5
     loss_factor: float = 3.0
     loss_window: int = 10
     seed: int = 0
@@ -172,6 +194,9 @@ class TrackOptions:
             raise ValueError(f"rim_cosine must be in (0, 1], got {self.rim_cosine}")
         if not self.loss_factor > 1:
             raise ValueError(f"loss_factor must be > 1, got {self.loss_factor}")
+        if not 1 < self.retry_factor <= self.loss_factor:
+            raise ValueError(f"retry_factor must be in (1, loss_factor], got "
+                             f"{self.retry_factor}")
         if int(self.loss_window) != self.loss_window or self.loss_window < 1:
             raise ValueError(f"loss_window must be an integer >= 1, got {self.loss_window}")
 
@@ -193,7 +218,9 @@ class FrameResult:
         and the silhouettes' (:attr:`cagetrack.track.contours.ContourMatches.residual`)
         combined as an RMS.
     lost : bool
-        Whether the first attempt's residual jumped (the frame was tracked again).
+        Whether the first attempt's residual jumped past ``loss_factor``.
+    retried : bool
+        Whether it passed ``retry_factor`` (the frame was tracked a second time).
     reliable : bool
         Whether the final residual is back in line with the recent frames'; an
         unreliable frame's cage is kept out of the next frames' prediction and prior.
@@ -202,6 +229,7 @@ class FrameResult:
     cage: np.ndarray
     residual: float
     lost: bool = False
+    retried: bool = False
     reliable: bool = True
 
 
@@ -343,15 +371,17 @@ class Tracker:
         recent = self.residuals[-opts.loss_window:]
         # Residuals below a tenth of the finest gate all fit: no jump among them counts.
         floor = 0.1 * opts.levels[-1].gate * self.diagonal
-        limit = opts.loss_factor * max(float(np.median(recent)), floor) if recent else np.inf
-        if result.residual > limit:
-            # Lost: the prediction may have thrown it off; start again from the last
-            # reliable cage, with more coarse iterations.
+        usual = max(float(np.median(recent)), floor) if recent else np.inf
+        limit = opts.loss_factor * usual
+        if result.residual > opts.retry_factor * usual:
+            # The prediction may have thrown it off: start again from the last reliable
+            # cage, with more coarse iterations, and keep the better of the two.
+            first = result.residual
             retry = self.register(self.predict(velocity=False), points, normals, contours,
                                   extra_coarse=2 * opts.levels[0].iterations)
             if retry.residual < result.residual:
                 result = retry
-            result.lost = True
+            result.retried, result.lost = True, first > limit
             result.reliable = result.residual <= limit
         if result.reliable:
             self.history = (self.history + [result.cage])[-2:]

@@ -53,21 +53,23 @@ def parse_settings(items: list[str]) -> dict:
 
 
 def track(rig, options: TrackOptions, clouds, contours, jitter: int):
-    """Tracked meshes (F, m, 3), seconds per frame (F,) and lost frames of one run."""
+    """Tracked meshes (F, m, 3), seconds per frame (F,), and the frames tracked again and
+    lost, of one run."""
     if jitter:
         rest = rig.cage_vertices + 1e-12 * bbox_diagonal(rig.template_vertices) * \
             np.random.default_rng(jitter).standard_normal(rig.cage_vertices.shape)
         rig = dataclasses.replace(rig, cage_vertices=rest)
     tracker = Tracker(rig, options)
     tracker.start([])
-    cages, seconds, lost = [], [], 0
+    cages, seconds, retried, lost = [], [], 0, 0
     for (points, normals), seen in zip(clouds, contours):
         start = time.perf_counter()
         result = tracker.track(points, normals, seen)
         seconds.append(time.perf_counter() - start)
         cages.append(result.cage)
+        retried += result.retried
         lost += result.lost
-    return rig.weights @ np.stack(cages), np.array(seconds), lost
+    return rig.weights @ np.stack(cages), np.array(seconds), retried, lost
 
 
 def surface_distance(meshes: np.ndarray, truth: np.ndarray, faces: np.ndarray,
@@ -117,14 +119,15 @@ def main():
         if observed is None:
             continue
         for run in range(args.runs):
-            meshes, seconds, lost = track(rig, options, observed, seen, run)
+            meshes, seconds, retried, lost = track(rig, options, observed, seen, run)
             errors = frame_errors(meshes, truth, diagonal)
             rows.append({"input": name, "run": run, "frames": len(frames),
                          "RMS %": float(np.sqrt(np.mean(errors ** 2))),
                          "worst %": float(errors.max()), "worst frame": frames[np.argmax(errors)],
                          "surface %": surface_distance(meshes, truth, rig.template_faces,
                                                        diagonal),
-                         "ms/frame": 1000 * float(np.median(seconds)), "lost": lost})
+                         "ms/frame": 1000 * float(np.median(seconds)), "retried": retried,
+                         "lost": lost})
             print(table(rows[-1:], list(rows[-1])), flush=True)
     print(table(rows, list(rows[0])))
     print(f"settings: {args.set or 'defaults'}; reading and outlining the silhouettes: "
