@@ -10,10 +10,12 @@ silhouettes' contours in every camera), so the times are the tracker's alone, wa
 BLAS on one thread. Each input the capture has is tracked: its clouds, its clouds with the
 silhouettes, its silhouettes alone. Errors are against the capture's ground truth over all
 vertices: RMS over all frames and the worst frame's RMS, % of the template's bounding-box
-diagonal, and the RMS distance of the tracked vertices to the true surface (what is left
-when the error is the skin sliding along the surface). ``--runs k`` repeats each input with
-the rest cage moved by 1e-12 of the diagonal (seeds 1..k-1; run 0 is unmoved): the runs
-differ by chaos only, so their spread is the run-to-run spread of that input.
+diagonal, the RMS distance of the tracked vertices to the true surface (what is left
+when the error is the skin sliding along the surface), and the mean volume change against
+the truth (a bias of the data terms that inflates or shrinks the body). ``--runs k``
+repeats each input with the rest cage moved by 1e-12 of the diagonal (seeds 1..k-1; run 0
+is unmoved): the runs differ by chaos only, so their spread is the run-to-run spread of
+that input.
 """
 
 from __future__ import annotations
@@ -36,11 +38,11 @@ from benchtable import table  # noqa: E402
 from cagetrack.capture.folder import load_capture  # noqa: E402
 from cagetrack.capture.observations import read_observation  # noqa: E402
 from cagetrack.geom.distance import surface_distance as distance_to  # noqa: E402
-from cagetrack.geom.mesh import bbox_diagonal  # noqa: E402
+from cagetrack.geom.mesh import bbox_diagonal, mesh_volume  # noqa: E402
 from cagetrack.rig.store import read_rig  # noqa: E402
 from cagetrack.score.scoring import read_observed  # noqa: E402
 from cagetrack.track.contours import contour_views  # noqa: E402
-from cagetrack.track.tracker import Tracker, TrackOptions  # noqa: E402
+from cagetrack.track.tracker import Tracker, TrackOptions, auto_temporal_shape  # noqa: E402
 
 
 def parse_settings(items: list[str]) -> dict:
@@ -96,7 +98,8 @@ def main():
 
     capture = load_capture(args.capture)
     rig = read_rig(args.rig)
-    options = TrackOptions(**parse_settings(args.set))
+    settings = parse_settings(args.set)
+    options = TrackOptions(**settings)
     frames = capture.frames[:args.frames]
     m = rig.template_vertices.shape[0]
     truth = np.stack([capture.read_truth(f, expect_vertices=m) for f in frames])
@@ -118,14 +121,21 @@ def main():
         observed, seen = inputs[name]
         if observed is None:
             continue
+        # As the track stage's temporal shape auto, unless set.
+        shape = settings.get("temporal_shape",
+                             auto_temporal_shape(clouds=name != "silhouettes"))
         for run in range(args.runs):
-            meshes, seconds, retried, lost = track(rig, options, observed, seen, run)
+            meshes, seconds, retried, lost = track(
+                rig, dataclasses.replace(options, temporal_shape=shape), observed, seen, run)
             errors = frame_errors(meshes, truth, diagonal)
             rows.append({"input": name, "run": run, "frames": len(frames),
                          "RMS %": float(np.sqrt(np.mean(errors ** 2))),
                          "worst %": float(errors.max()), "worst frame": frames[np.argmax(errors)],
                          "surface %": surface_distance(meshes, truth, rig.template_faces,
                                                        diagonal),
+                         "volume %": 100 * float(np.mean(
+                             mesh_volume(meshes, rig.template_faces)
+                             / mesh_volume(truth, rig.template_faces) - 1)),
                          "ms/frame": 1000 * float(np.median(seconds)), "retried": retried,
                          "lost": lost})
             print(table(rows[-1:], list(rows[-1])), flush=True)
