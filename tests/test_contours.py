@@ -2,11 +2,14 @@
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
-from cagetrack.geom.mesh import bbox_diagonal
+from cagetrack.geom.mesh import bbox_diagonal, vertex_normals
 from cagetrack.score.scoring import render_silhouette
 from cagetrack.synth.cameras import ring_cameras
-from cagetrack.track.contours import Contours, contour_views, match_contours, outline
+from cagetrack.track.contours import (Contours, RimInsets, contour_views, match_contours,
+                                      outline)
+from cagetrack.track.surface import farthest_point_subsample
 from cagetrack.track.tracker import Tracker
 from conftest import rigid_cages, surface_rms
 
@@ -88,6 +91,52 @@ def test_the_silhouettes_of_the_truth_hold_it(small_rig):
     assert found.residual < 0.2 * gate
     assert shifted.residual > 2 * found.residual
     assert (found.pull.scale > 0).sum() > 0.1 * len(x)
+
+
+def fine_sphere(radius):
+    import pymeshlab
+    ms = pymeshlab.MeshSet()
+    ms.create_sphere(radius=radius, subdiv=5)
+    return ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
+
+
+def test_rim_insets_follow_the_curvature_and_the_spacing():
+    v, f = fine_sphere(0.3)
+    samples = farthest_point_subsample(v, 200)
+    insets = RimInsets.of_template(v, f, samples, spacing=0.05)
+    np.testing.assert_allclose(insets.radius, 0.3, rtol=0.01)
+    edge = np.median(np.linalg.norm(v[f[:, 0]] - v[f[:, 1]], axis=1))
+    np.testing.assert_allclose(insets.edge_cos, np.cos(edge / 0.6), rtol=1e-3)
+    a = np.radians([0.0, 10.0, 20.0])
+    got = insets.inset(np.array([0, 1, 2]), np.sin(a))
+    np.testing.assert_allclose(got, np.minimum(
+        np.maximum(0.3 * (np.cos(edge / 0.6) - np.cos(a)), 0.0), 0.05 * np.sin(a)), rtol=0.02)
+    flat = RimInsets(radius=np.array([np.inf]), edge_cos=np.ones(1), spacing=0.05)
+    assert flat.inset(np.array([0]), np.array([0.5]))[0] == pytest.approx(0.025)
+
+
+@pytest.mark.parametrize("held", [False, True])
+def test_the_silhouettes_of_a_sphere_do_not_swell_it(held):
+    # A finely meshed sphere tracked by sparse samples: at the truth, the nearest sample
+    # to each contour point lies inside its rim, so the terms push the sphere out unless
+    # the samples are held at their insets; then the net radial force is about zero.
+    v, f = fine_sphere(0.3)
+    samples = farthest_point_subsample(v, 300)
+    x, nrm = v[samples], vertex_normals(v, f)[samples]
+    cameras = ring_cameras(6, center=(0.0, 0.0, 0.0), radius=2.0, height_offset=0.3,
+                           width=320, height=240, fov_deg=30.0)
+    masks = [render_silhouette(v, f, c) for c in cameras]
+    spacing = float(np.median(cKDTree(x).query(x, k=2)[0][:, 1]))
+    views = contour_views(masks, cameras, reference=v, sample_spacing=spacing)
+    insets = RimInsets.of_template(v, f, samples, spacing=spacing) if held else None
+    found = match_contours(views, x, nrm, gate=0.05, scale=0.025, rim_cosine=0.5,
+                           min_cosine=0.5, weight=1.0, insets=insets)
+    radial = np.einsum("ij,ij->", found.pull.force, nrm) / found.pull.scale.sum()
+    pixel = 2.0 / cameras[0].K[0, 0]           # a pixel at the sphere's distance
+    if held:
+        assert abs(radial) < 0.1 * pixel
+    else:
+        assert radial > 0.3 * pixel, radial    # outward, by a good part of a pixel
 
 
 @pytest.mark.parametrize("garbage", [None, 4])

@@ -29,6 +29,8 @@ import cv2
 import numpy as np
 from pykdtree.kdtree import KDTree
 
+from cagetrack.geom.curvature import max_principal_curvature
+from cagetrack.geom.mesh import unique_edges
 from cagetrack.track.correspondences import geman_mcclure
 from cagetrack.track.system import Pull, plane_pull
 
@@ -153,6 +155,65 @@ def outline(mask: np.ndarray, camera, *, spacing: float) -> tuple[np.ndarray, np
     return p, n
 
 
+@dataclass(frozen=True)
+class RimInsets:
+    """How far inside its outline a tracked sample near a rim projects, at the truth.
+
+    A sample at angle ``a`` from its rim (``sin a = |normal · ray|``) on a part of radius
+    of curvature ``r`` across the rim projects ``r (1 - cos a)`` inside the smooth
+    surface's outline. The observed outline is the template mesh's, which runs through
+    vertices up to half an edge from the smooth rim (angle ``a_e``), so the inset is
+    ``r (cos a_e - cos a)`` where positive, and at most ``spacing sin a`` (a sample is
+    within about a spacing of its rim, also where the surface is flat). Without it every
+    contour point pulls its nearest sample, which sparse samples leave inside the rim, out
+    to the outline, and the body swells (crane, frame 0 from its own silhouettes: the
+    nearest samples 3.1 mm, a pixel, inside; +5.4 % volume in one frame).
+
+    Attributes
+    ----------
+    radius : (s,) float64, scene units
+        Each sample's radius of curvature across a rim: ``1 / k1``
+        (:func:`cagetrack.geom.curvature.max_principal_curvature`), the rim being where a
+        part turns fastest from the camera (around a limb, not along it), with ``k1`` the
+        median over the template vertices nearest to the sample (a vertex's own estimate
+        is noisy); infinite where the surface is flat or hollow there.
+    edge_cos : (s,) float64
+        ``cos a_e``, ``a_e = min(edge / (2 r), pi / 2)``, ``edge`` the template's median
+        edge length.
+    spacing : float
+        The samples' spacing, scene units.
+    """
+
+    radius: np.ndarray
+    edge_cos: np.ndarray
+    spacing: float
+
+    @classmethod
+    def of_template(cls, vertices: np.ndarray, faces: np.ndarray, samples: np.ndarray,
+                    spacing: float) -> "RimInsets":
+        """For the samples (s,) int of a template (m, 3) with faces (f, 3), scene units."""
+        v = np.ascontiguousarray(vertices, dtype=np.float64)
+        k1 = max_principal_curvature(v, faces)
+        owner = KDTree(v[samples]).query(v)[1].astype(np.intp)
+        order = np.argsort(owner, kind="stable")
+        cells = np.split(k1[order], np.cumsum(np.bincount(owner, minlength=len(samples)))[:-1])
+        curvature = np.array([np.median(cell) if len(cell) else 0.0 for cell in cells])
+        radius = np.divide(1.0, curvature, out=np.full(len(samples), np.inf),
+                           where=curvature > 0)
+        edges = unique_edges(np.asarray(faces))
+        edge = float(np.median(np.linalg.norm(v[edges[:, 0]] - v[edges[:, 1]], axis=1)))
+        return cls(radius=radius, edge_cos=np.cos(np.minimum(edge / (2.0 * radius), np.pi / 2)),
+                   spacing=float(spacing))
+
+    def inset(self, sample: np.ndarray, sin: np.ndarray) -> np.ndarray:
+        """Insets (r,) of samples ``sample`` (r,) int at ``sin a`` (r,), scene units."""
+        r = self.radius[sample]
+        finite = np.isfinite(r)
+        curved = np.where(finite, r, 0.0) * np.maximum(
+            self.edge_cos[sample] - np.sqrt(1.0 - sin ** 2), 0.0)
+        return np.minimum(np.where(finite, curved, np.inf), self.spacing * sin)
+
+
 def contour_views(masks: list[np.ndarray], cameras: list, *, reference: np.ndarray,
                   sample_spacing: float) -> Contours | None:
     """One frame's observed contours in every camera.
@@ -213,7 +274,7 @@ class ContourMatches:
 
 def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, *,
                    gate: float, scale: float, rim_cosine: float, min_cosine: float,
-                   weight: float) -> ContourMatches:
+                   weight: float, insets: RimInsets | None = None) -> ContourMatches:
     """Two-way matches between the samples' rims and the observed contours.
 
     Parameters
@@ -232,6 +293,9 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
     weight : float, keyword-only
         Total weight of the silhouette terms in units of one sample's plane term: each
         direction of each camera shares ``weight * s / (2 cameras)``.
+    insets : RimInsets or None, keyword-only
+        Where the samples belong relative to the outline (None: on it): a rim sample is
+        held that far inside, in both directions.
 
     Returns
     -------
@@ -242,6 +306,8 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
     cos = np.einsum("sd,vsd->vs", normals, ray) / np.linalg.norm(ray, axis=2)
     view, sample = np.nonzero(np.abs(cos) < rim_cosine)                       # rim pairs
     uv = contours.project(points[sample], view)
+    inset = np.zeros(len(sample)) if insets is None else \
+        insets.inset(sample, np.abs(cos[view, sample]))
     # The rim's image normal: where its 3-D normal points on the image.
     step = contours.project(points[sample] + 1e-3 * gate * normals[sample], view) - uv
     m = step / np.maximum(np.linalg.norm(step, axis=1, keepdims=True), 1e-300)
@@ -261,7 +327,7 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
     rows, cut = [], [np.full(unpaired, gate)]
     for k, (at, contour) in enumerate(pairs):
         signed = np.einsum("ij,ij->i", contours.plane_normals[contour], points[sample[at]]) \
-            + contours.plane_offsets[contour]
+            + contours.plane_offsets[contour] + inset[at]
         ok = (np.abs(signed) <= gate) & (np.einsum("ij,ij->i", m[at],
                                                    contours.normals[contour]) >= min_cosine)
         cut.append(np.where(ok, np.abs(signed), gate))

@@ -27,7 +27,7 @@ from pykdtree.kdtree import KDTree
 from scipy.spatial import cKDTree
 
 from cagetrack.geom.mesh import bbox_diagonal
-from cagetrack.track.contours import Contours, match_contours
+from cagetrack.track.contours import Contours, RimInsets, match_contours
 from cagetrack.track.correspondences import match
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
 from cagetrack.track.system import CageSystem, Pull
@@ -253,6 +253,8 @@ class Tracker:
         # Median distance between neighbouring samples.
         self.spacing = float(np.median(cKDTree(self.surface.points(rig.cage_vertices)).query(
             self.surface.points(rig.cage_vertices), k=2)[0][:, 1]))
+        self.insets = RimInsets.of_template(rig.template_vertices, rig.template_faces,
+                                            samples, self.spacing)
         self.system = CageSystem(self.surface.h, rig.laplacian, rig.cage_vertices,
                                  rig.cage_faces, rig.delta)
         self.rest = np.asarray(rig.cage_vertices, dtype=np.float64)
@@ -345,7 +347,7 @@ class Tracker:
             seen = match_contours(contours, x, nrm, gate=gate, scale=opts.scale_factor * gate,
                                   rim_cosine=opts.rim_cosine,
                                   min_cosine=opts.min_normal_cosine,
-                                  weight=opts.silhouette_weight)
+                                  weight=opts.silhouette_weight, insets=self.insets)
             terms.append(seen.pull)
             residuals.append(seen.residual)
         return sum(terms[1:], terms[0]), float(np.sqrt(np.mean(np.square(residuals))))
