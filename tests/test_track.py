@@ -204,7 +204,8 @@ def test_surface_normals_match_the_mesh_normals(small_rig):
     cage = rigid_cages(small_rig, 5)[-1]
     x, nrm = surface.evaluate(cage)
     mesh = small_rig.weights @ cage
-    np.testing.assert_allclose(x, mesh[surface.samples], atol=1e-12)
+    # float32 products: positions to 1e-7 of the scene's size.
+    np.testing.assert_allclose(x, mesh[surface.samples], atol=1e-6 * np.abs(mesh).max())
     exact = vertex_normals(mesh, small_rig.template_faces)[surface.samples]
     assert np.einsum("ij,ij->i", nrm, exact).min() > 0.9
 

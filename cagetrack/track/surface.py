@@ -107,8 +107,11 @@ class TrackedSurface:
         flip = across[pick, second] < 0           # orient e1 x e2 outward
         c, d = np.where(flip, d, c), np.where(flip, c, d)
         self.h = np.ascontiguousarray(h[self.samples])
+        # float32: half the memory traffic of the tracker's most repeated product, and
+        # positions to 1e-7 of the scene's size.
         self._stack = np.ascontiguousarray(np.vstack([
-            self.h, h[ring[pick, a]] - h[ring[pick, b]], h[ring[pick, c]] - h[ring[pick, d]]]))
+            self.h, h[ring[pick, a]] - h[ring[pick, b]], h[ring[pick, c]] - h[ring[pick, d]]]),
+            dtype=np.float32)
 
     def points(self, cage: np.ndarray) -> np.ndarray:
         """Sample positions ``H_s c``, (s, 3) float64, scene units, for a cage (n, 3)."""
@@ -117,7 +120,7 @@ class TrackedSurface:
     def evaluate(self, cage: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Sample positions (s, 3), scene units, and unit normals (s, 3) for a cage."""
         s = self.samples.size
-        out = self._stack @ cage
+        out = (self._stack @ np.asarray(cage, dtype=np.float32)).astype(np.float64)
         n = np.cross(out[s:2 * s], out[2 * s:])
         return out[:s], n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True),
                                        np.finfo(float).tiny)

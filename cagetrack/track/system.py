@@ -101,13 +101,16 @@ class CageSystem:
         lam = prior_weight * scale * weighted * self._per_weight
         # float32 for the large products: the factor only preconditions the steps, whose
         # gradients are float64.
-        metric = (scale * pull.metric[:used]).astype(np.float32)
+        upper = [(k, m) for k in range(3) for m in range(k, 3)]
+        metric = scale * np.stack([pull.metric[:used, k, m] for k, m in upper], axis=1)
+        # All six blocks H^T diag(M_km) H in one matrix product: (n, 6n).
+        blocks = h.T @ (h[:, None, :] * metric.astype(np.float32)[:, :, None]).reshape(used, -1)
         system = np.empty((3 * n, 3 * n))
+        for b, (k, m) in enumerate(upper):
+            block = blocks[:, b * n:(b + 1) * n]
+            system[k * n:(k + 1) * n, m * n:(m + 1) * n] = block
+            system[m * n:(m + 1) * n, k * n:(k + 1) * n] = block.T
         for k in range(3):
-            for m in range(k, 3):
-                block = (h * metric[:, k, m, None]).T @ h
-                system[k * n:(k + 1) * n, m * n:(m + 1) * n] = block
-                system[m * n:(m + 1) * n, k * n:(k + 1) * n] = block.T
             system[k * n:(k + 1) * n, k * n:(k + 1) * n] += lam * self.lap_normal
         # A Levenberg-Marquardt ridge, a millionth of the mean diagonal: where the terms
         # leave a motion undetermined (silhouettes that fix no translation along some

@@ -118,11 +118,14 @@ class TrackOptions:
         two directions, >= 0.
     rim_cosine : float
         A sample is on a camera's rim where its normal's cosine with the viewing ray is
-        below this, in (0, 1]. A wide band keeps rim samples on every part's outline
-        (crane from silhouettes alone, 175 frames: 2.57 % RMS at 0.4, 2.68 % at 0.5,
-        2.17 % at 0.7, 2.39 % at 0.85, 5-8 % at 0.3, where limbs lost their rims; with
-        2500 samples 1.81 % at 0.5 and 1.87 % at 0.7); with clouds it changes nothing
-        (0.929 % at 0.3, 0.925 % at 0.5).
+        below this, in (0, 1]. A wide band keeps rim samples on every part's outline in
+        every camera, and held at their insets (:class:`~cagetrack.track.contours.RimInsets`)
+        the samples deep in the band fit as well as those on the rim (crane from
+        silhouettes alone, 175 frames, 3 perturbed runs: 1.76-1.82 % RMS at 0.5,
+        1.60-1.63 % at 0.7, 1.57-1.58 % at 0.85, 1.59-1.60 % at 1; before the insets,
+        5-8 % at 0.3, where limbs lost their rims); with clouds 0.944 % at 0.5, 0.934 %
+        at 0.7, 0.933 % at 0.85. A wider band has more rim samples to match: 0.7 takes
+        1.17 times the time of 0.5 from silhouettes, 0.85 1.40 times.
     retry_factor : float
         A frame whose data residual exceeds this multiple of the median of the recent
         frames' (``loss_window``; at least a tenth of the finest gate) is tracked again
@@ -154,7 +157,7 @@ class TrackOptions:
     refactor: int = 3
     converged: float = 0.05
     silhouette_weight: float = 1.0
-    rim_cosine: float = 0.5
+    rim_cosine: float = 0.7
     retry_factor: float = 1.5
     loss_factor: float = 3.0
     loss_window: int = 10
