@@ -12,10 +12,11 @@ mostly the previous frame's intrinsic shape (``TrackOptions.temporal_shape``), n
 rest shape: a cloud fixes the surface along its normals only, and on crane the rest shape
 pulled the vertices along the surface by 1 % of the diagonal within 25 frames.
 
-A frame whose data residual jumps against the recent frames' is tracked again from the
-previous cage without velocity (the prediction may have thrown it off) and with more
-iterations at the coarse level; the better of the two is kept, and if even that one is
-out of line (a garbage reconstruction) the frame is not used to predict the next ones.
+A frame whose data residual rises well above the recent frames' (``retry_factor``) is
+tracked again from the previous cage without velocity (the prediction may have thrown it
+off) and with more iterations at the coarse level, and the better of the two is kept; a
+frame whose residual jumped (``loss_factor``) counts as lost, and if even the better
+attempt is out of line (a garbage reconstruction) it is not used to predict the next ones.
 """
 
 from __future__ import annotations
