@@ -1,13 +1,15 @@
 """Benchmark of tracking without correspondences (issue 10) against a peer. Prints a table.
 
-    python tests/benchmarks/bench_track.py                       # crane, all 175 frames
-    python tests/benchmarks/bench_track.py --frames 60 --peer-frames 30
+    python tests/benchmarks/bench_track.py --rig RIG             # crane, all 175 frames
+    python tests/benchmarks/bench_track.py --rig RIG --frames 60 --peer-frames 30
+
+RIG is a crane run's rig: results/crane/rig/rig.h5 after ``snakemake --config
+capture=CAPTURES/crane``.
 
 The clouds are made in memory as stages/synth_capture.py --track-from points makes them
 (cagetrack.synth.points defaults: 20,000 points a frame, noise 0.1 % of the diagonal,
-1 % outliers, frame f seeded by (seed, f)); the tracker runs on the crane rig (--rig;
-the reference run's 141-vertex harmonic rig by default) from the rest cage, frame by
-frame, never seeing the meshes. The peer is probreg's non-rigid CPD (beta 2, lambda 2,
+1 % outliers, frame f seeded by (seed, f)); the tracker runs on the crane rig (--rig)
+from the rest cage, frame by frame, never seeing the meshes. The peer is probreg's non-rigid CPD (beta 2, lambda 2,
 1000 tracked vertices, 5000 points of the same clouds, frame to frame from its previous
 result, --peer-iterations iterations, probreg's stopping tolerance --peer-tol), run by
 peer_cpd.py in its own venv (--peer-python). Errors are against the true meshes over
@@ -41,7 +43,6 @@ from cagetrack.track.surface import farthest_point_subsample  # noqa: E402
 from cagetrack.track.tracker import Tracker  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
-RIG = Path("/work/base/results/crane/rig/rig.h5")
 PEER = Path("/work/venvs/peer/bin/python")
 
 
@@ -87,7 +88,7 @@ def run_peer(python: Path, template, clouds, args) -> tuple[np.ndarray, np.ndarr
 def main():
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--rig", type=Path, default=RIG)
+    parser.add_argument("--rig", type=Path, required=True, help="a crane run's rig.h5")
     parser.add_argument("--frames", type=int, default=175, help="the first N crane frames")
     parser.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir()) /
                         "crane_frames.npy", help="the crane frames as one .npy (made once)")
