@@ -126,21 +126,30 @@ def test_a_garbage_frame_is_detected_and_the_next_frames_recover(small_rig):
         assert surface_rms(small_rig, results[k].cage, frames[k]) < 0.005
 
 
-def test_a_frame_whose_residual_rises_is_tracked_again_and_the_better_kept(small_rig):
-    # The decision alone, on scripted registrations: usual residuals 1, then a rise
-    # between the retry and loss factors, one below the retry factor, and a jump past
-    # the loss factor that the second attempt does not bring back.
-    tracker = Tracker(small_rig, TrackOptions(retry_factor=1.5, loss_factor=3.0))
+def scripted(rig, options, residuals):
+    """A tracker whose registrations return the scripted residuals (in hundredths of the
+    diagonal, well above the residuals' floor), and the list of their (start, extra
+    coarse iterations)."""
+    tracker = Tracker(rig, options)
     tracker.start([])
-    unit = 0.01 * tracker.diagonal          # well above the residuals' floor
-    script = iter([1, 1, 1, 1, 2.0, 1.2, 1.4, 4.0, 3.5, 1])
-    calls = []
+    script, calls = iter(residuals), []
 
     def register(start, points, normals, contours, *, extra_coarse=0):
         calls.append((start.copy(), extra_coarse))
-        return FrameResult(cage=start + 0.01 * len(calls), residual=unit * next(script))
+        return FrameResult(cage=start + 0.01 * len(calls),
+                           residual=0.01 * tracker.diagonal * next(script))
 
     tracker.register = register
+    return tracker, calls
+
+
+def test_a_frame_whose_residual_rises_is_tracked_again_and_the_better_kept(small_rig):
+    # The decision alone: usual residuals 1, then a rise between the retry and loss
+    # factors, one below the retry factor, and a jump past the loss factor that the
+    # second attempt does not bring back.
+    tracker, calls = scripted(small_rig, TrackOptions(retry_factor=1.5, loss_factor=3.0),
+                              [1, 1, 1, 1, 2.0, 1.2, 1.4, 4.0, 3.5, 1])
+    unit = 0.01 * tracker.diagonal
     points = np.zeros((1, 3))
     results = [tracker.track(points) for _ in range(8)]
     r = results[4]                            # 2.0 -> retried from the last cage: 1.2
@@ -153,6 +162,14 @@ def test_a_frame_whose_residual_rises_is_tracked_again_and_the_better_kept(small
     assert r.retried and r.lost and not r.reliable and r.residual == 3.5 * unit
     assert len(calls) == 10 and not results[7].retried
     np.testing.assert_array_equal(calls[9][0], 2 * results[5].cage - results[4].cage)
+
+
+def test_a_lost_frame_is_tracked_again_even_below_the_retry_factor(small_rig):
+    tracker, calls = scripted(small_rig, TrackOptions(retry_factor=1.5, loss_factor=1.2),
+                              [1, 1, 1.3, 1.25])
+    results = [tracker.track(np.zeros((1, 3))) for _ in range(3)]
+    assert len(calls) == 4 and results[2].retried and results[2].lost
+    assert not results[2].reliable             # 1.25 is still past 1.2
 
 
 def test_one_step_with_fresh_factor_solves_the_normal_equations(small_rig):
@@ -234,7 +251,7 @@ def test_options_are_checked():
     with pytest.raises(ValueError):
         TrackOptions(temporal_shape=1.5)
     with pytest.raises(ValueError):
-        TrackOptions(retry_factor=4.0, loss_factor=3.0)
+        TrackOptions(retry_factor=1.0)
     assert json.loads(json.dumps(TrackOptions().as_dict()))["samples"] == 1500
 
 

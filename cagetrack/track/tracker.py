@@ -68,8 +68,9 @@ def auto_temporal_shape(*, clouds: bool) -> float:
     frame's shape is the better guess for the rest: 0.9. Silhouettes fix the rims only:
     most of the surface follows the prior alone frame after frame, and a firmer pull back
     to the rest shape bounds how far it drifts: 0.7 (crane from silhouettes alone, 3
-    perturbed runs of 175 frames: 1.89-1.91 % RMS at 0.7 against 2.26-2.67 % at 0.9; from
-    clouds 0.93 % at 0.9 against 1.09 % at 0.7).
+    perturbed runs of 175 frames, before the rim insets: 1.89-1.91 % RMS at 0.7 against
+    2.26-2.67 % at 0.9; with them, 0.5-0.8 all give 1.62-1.63 %; from clouds 0.93 % at 0.9
+    against 1.09 % at 0.7).
     """
     return 0.9 if clouds else 0.7
 
@@ -131,10 +132,10 @@ class TrackOptions:
         A frame whose data residual exceeds this multiple of the median of the recent
         frames' (``loss_window``; at least a tenth of the finest gate) is tracked again
         from the last cage without velocity, and the attempt with the lower residual is
-        kept; in (1, ``loss_factor``]. A second start costs one more registration and can
-        only lower the residual, so it is tried well before a frame counts as lost (crane
-        from silhouettes alone: a frame at 16.5 % error whose residual rose 1.7 times
-        came back to 2.8 %).
+        kept; > 1, and a lost frame (``loss_factor``) is always tracked again. A second
+        start costs one more registration and can only lower the residual, so it is
+        tried well before a frame counts as lost (crane from silhouettes alone: a frame
+        at 16.5 % error whose residual rose 1.7 times came back to 2.8 %).
     loss_factor : float
         A frame is treated as lost when its first attempt's residual exceeds this multiple
         of that median, and kept out of the next frames' prediction when even the better
@@ -198,9 +199,8 @@ class TrackOptions:
             raise ValueError(f"rim_cosine must be in (0, 1], got {self.rim_cosine}")
         if not self.loss_factor > 1:
             raise ValueError(f"loss_factor must be > 1, got {self.loss_factor}")
-        if not 1 < self.retry_factor <= self.loss_factor:
-            raise ValueError(f"retry_factor must be in (1, loss_factor], got "
-                             f"{self.retry_factor}")
+        if not self.retry_factor > 1:
+            raise ValueError(f"retry_factor must be > 1, got {self.retry_factor}")
         if int(self.loss_window) != self.loss_window or self.loss_window < 1:
             raise ValueError(f"loss_window must be an integer >= 1, got {self.loss_window}")
 
@@ -379,7 +379,7 @@ class Tracker:
         floor = 0.1 * opts.levels[-1].gate * self.diagonal
         usual = max(float(np.median(recent)), floor) if recent else np.inf
         limit = opts.loss_factor * usual
-        if result.residual > opts.retry_factor * usual:
+        if result.residual > min(opts.retry_factor, opts.loss_factor) * usual:
             # The prediction may have thrown it off: start again from the last reliable
             # cage, with more coarse iterations, and keep the better of the two.
             first = result.residual

@@ -9,14 +9,14 @@ capture=CAPTURES/crane``.
 The clouds are made in memory as stages/synth_capture.py --track-from points makes them
 (cagetrack.synth.points defaults: 20,000 points a frame, noise 0.1 % of the diagonal,
 1 % outliers, frame f seeded by (seed, f)); the tracker runs on the crane rig (--rig)
-from the rest cage, frame by frame, never seeing the meshes. The peer is probreg's non-rigid CPD (beta 2, lambda 2,
-1000 tracked vertices, 5000 points of the same clouds, frame to frame from its previous
-result, --peer-iterations iterations, probreg's stopping tolerance --peer-tol), run by
-peer_cpd.py in its own venv (--peer-python). Errors are against the true meshes over
-all vertices: RMS over all frames and vertices and the worst frame's RMS, in % of the
-template's bounding-box diagonal. Times are wall-clock medians per frame, in-process,
-BLAS on one thread, clouds in memory (no file reading); the machine's load average is
-printed with them.
+from the rest cage, frame by frame, never seeing the meshes. The peer is probreg's
+non-rigid CPD (beta 2, lambda 2, 1000 tracked vertices, 5000 points of the same clouds,
+frame to frame from its previous result, --peer-iterations iterations, probreg's stopping
+tolerance --peer-tol), run by peer_cpd.py in its own venv (--peer-python). Errors are
+against the true meshes over all vertices: RMS over all frames and vertices and the worst
+frame's RMS, in % of the template's bounding-box diagonal. Times are wall-clock medians
+per frame, in-process, BLAS on one thread, clouds in memory (no file reading); the
+machine's load average is printed with them.
 """
 
 from __future__ import annotations
