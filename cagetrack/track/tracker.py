@@ -134,8 +134,10 @@ class TrackOptions:
         from the last cage without velocity, and the attempt with the lower residual is
         kept; > 1, and a lost frame (``loss_factor``) is always tracked again. A second
         start costs one more registration and can only lower the residual, so it is
-        tried well before a frame counts as lost (crane from silhouettes alone: a frame
-        at 16.5 % error whose residual rose 1.7 times came back to 2.8 %).
+        tried well before a frame counts as lost. From silhouettes alone a lost limb
+        barely shows in the residual (crane, frames 85-89 of one run: 3-7.9 % error while
+        the residual rose 1.26-1.5 times; 1.92 % RMS over the sequence at 1.5, 1.63 % at
+        1.25, with 4 of 175 frames tracked again; from clouds no frame passes 1.25).
     loss_factor : float
         A frame is treated as lost when its first attempt's residual exceeds this multiple
         of that median, and kept out of the next frames' prediction when even the better
@@ -160,7 +162,7 @@ class TrackOptions:
     converged: float = 0.05
     silhouette_weight: float = 1.0
     rim_cosine: float = 0.7
-    retry_factor: float = 1.5
+    retry_factor: float = 1.25
     loss_factor: float = 3.0
     loss_window: int = 10
     seed: int = 0
