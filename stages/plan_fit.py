@@ -7,7 +7,7 @@ import numpy as np
 
 from cagetrack.capture.folder import load_capture
 from cagetrack.capture.frames import evenly_spaced
-from cagetrack.cli import log, run
+from cagetrack.cli import log, number_or_auto, run
 from cagetrack.fit.constraints import (PER_CAGE_VERTEX, STRATEGIES, read_constraint_list,
                                       select_constraints)
 from cagetrack.fit.robust import LOSSES
@@ -16,15 +16,6 @@ from cagetrack.fit.weight import CANDIDATES, choose_weight
 from cagetrack.io.jsonio import read_json
 from cagetrack.rig.store import read_rig
 from cagetrack.settings import default
-
-
-def weight_arg(text):
-    if text == "auto":
-        return text
-    value = float(text)
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0 or 'auto', got {text}")
-    return value
 
 
 def main(args):
@@ -80,7 +71,7 @@ parser.add_argument("--constraint-strategy", choices=STRATEGIES,
                     default=default("constraint_strategy"))
 parser.add_argument("--constraints-file", type=Path,
                     help="explicit zero-based vertex indices; overrides fraction and strategy")
-parser.add_argument("--laplacian-weight", type=weight_arg,
+parser.add_argument("--laplacian-weight", type=number_or_auto(0.0),
                     default=default("laplacian_weight"),
                     help="scale-free weight, or 'auto' (the error of the unconstrained vertices "
                          "of calibration frames)")

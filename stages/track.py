@@ -16,7 +16,7 @@ import numpy as np
 from cagetrack.cage.store import read_cages, write_cages
 from cagetrack.capture.folder import load_capture
 from cagetrack.capture.frames import parse_frames
-from cagetrack.cli import log, run
+from cagetrack.cli import log, number_or_auto, run
 from cagetrack.errors import InputError
 from cagetrack.io.ahead import read_ahead
 from cagetrack.io.jsonio import read_json
@@ -26,14 +26,6 @@ from cagetrack.score.scoring import read_observed
 from cagetrack.track.contours import contour_views
 from cagetrack.track.tracker import Tracker, TrackOptions, auto_temporal_shape
 
-
-def shape_arg(text):
-    if text == "auto":
-        return text
-    value = float(text)
-    if not 0 <= value <= 1:
-        raise argparse.ArgumentTypeError(f"must be in [0, 1] or 'auto', got {text}")
-    return value
 
 
 def main(args):
@@ -117,7 +109,7 @@ parser.add_argument("--samples", type=int, default=_defaults.samples,
 parser.add_argument("--data-samples", type=int, default=_defaults.data_samples,
                     help="data points matched to the surface per iteration (default "
                          "%(default)s)")
-parser.add_argument("--temporal-shape", type=shape_arg, default="auto",
+parser.add_argument("--temporal-shape", type=number_or_auto(0.0, 1.0), default="auto",
                     help="share of the previous frame's shape in the Laplacian prior, 0-1, "
                          "or auto: by what the capture is tracked from (default "
                          "%(default)s)")
