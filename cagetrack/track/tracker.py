@@ -22,6 +22,7 @@ attempt is out of line (a garbage reconstruction) it is not used to predict the 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from functools import cached_property
 
 import numpy as np
 from pykdtree.kdtree import KDTree
@@ -259,13 +260,18 @@ class Tracker:
         # Median distance between neighbouring samples.
         self.spacing = float(np.median(cKDTree(self.surface.points(rig.cage_vertices)).query(
             self.surface.points(rig.cage_vertices), k=2)[0][:, 1]))
-        self.insets = RimInsets.of_template(rig.template_vertices, rig.template_faces,
-                                            samples, self.spacing)
+        self._template = (rig.template_vertices, rig.template_faces)
         self.system = CageSystem(self.surface.h, rig.laplacian, rig.cage_vertices,
                                  rig.cage_faces, rig.delta)
         self.rest = np.asarray(rig.cage_vertices, dtype=np.float64)
         self.history: list[np.ndarray] = []
         self.residuals: list[float] = []
+
+    @cached_property
+    def insets(self) -> RimInsets:
+        """The samples' rim insets, made when a frame first has silhouettes (0.17 s of a
+        chunk's start-up on crane, which a track from clouds alone does not need)."""
+        return RimInsets.of_template(*self._template, self.surface.samples, self.spacing)
 
     def start(self, cages: list[np.ndarray]) -> None:
         """Set the last known cages (oldest first): the rest cage, or a previous chunk's."""
