@@ -18,7 +18,7 @@ from cagetrack.export.animation import (
 )
 from cagetrack.export.usd import meters_per_unit, write_usd
 from cagetrack.io.meshio import read_mesh
-from cagetrack.rig.build import Rig
+from cagetrack.rig.store import Rig
 
 FRAMES = np.array([10, 11, 12, 14])
 

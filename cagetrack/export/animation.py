@@ -16,7 +16,7 @@ import numpy as np
 from cagetrack.coords.deform import deform
 from cagetrack.io import h5store
 from cagetrack.io.meshio import write_mesh
-from cagetrack.rig.build import Rig
+from cagetrack.rig.store import Rig
 
 FORMAT = "cage_animation"
 FORMAT_VERSION = 2

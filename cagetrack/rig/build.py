@@ -5,50 +5,14 @@ Built once per capture by the ``rig`` stage and read by every fit and regenerate
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
-import scipy.sparse as sp
 
 from cagetrack.coords.harmonic import harmonic_weights_on_tets, interpolate_on_tets
 from cagetrack.coords.mean_value import mean_value_coordinates
 from cagetrack.coords.tetmesh import TetMesh
 from cagetrack.geom.laplacian import cotangent_laplacian
 from cagetrack.geom.mesh import bbox_diagonal
-
-
-@dataclass
-class Rig:
-    """Everything the fit needs, as arrays.
-
-    Attributes
-    ----------
-    weights : (m, n) float64
-        H: row i gives template vertex i as a combination of the n cage vertices.
-    cage_vertices : (n, 3) float64, scene units
-        The rest cage.
-    cage_faces : (k, 3) int64
-    template_vertices : (m, 3) float64, scene units
-    template_faces : (f, 3) int64
-    laplacian : (n, n) scipy.sparse.csr_matrix
-        Cotangent Laplacian of the rest cage.
-    delta : (n, 3) float64, scene units
-        Differential coordinates ``laplacian @ cage_vertices``.
-    parameters : dict
-        How the rig was built.
-    checks : dict
-        Measured properties of H (see :func:`rig_checks`).
-    """
-
-    weights: np.ndarray
-    cage_vertices: np.ndarray
-    cage_faces: np.ndarray
-    template_vertices: np.ndarray
-    template_faces: np.ndarray
-    laplacian: sp.csr_matrix
-    delta: np.ndarray
-    parameters: dict = field(default_factory=dict)
-    checks: dict = field(default_factory=dict)
+from cagetrack.rig.store import Rig
 
 
 def rig_checks(weights: np.ndarray, cage_vertices: np.ndarray,

@@ -1,17 +1,51 @@
-"""rig.h5: write and read a rig (schemas/rig.yaml)."""
+"""The rig and its file, rig.h5: write and read it (schemas/rig.yaml)."""
 
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
 
 from cagetrack.io import h5store
-from cagetrack.rig.build import Rig
 
 FORMAT = "rig"
 FORMAT_VERSION = 1
+
+
+@dataclass
+class Rig:
+    """Everything the fit needs, as arrays.
+
+    Attributes
+    ----------
+    weights : (m, n) float64
+        H: row i gives template vertex i as a combination of the n cage vertices.
+    cage_vertices : (n, 3) float64, scene units
+        The rest cage.
+    cage_faces : (k, 3) int64
+    template_vertices : (m, 3) float64, scene units
+    template_faces : (f, 3) int64
+    laplacian : (n, n) scipy.sparse.csr_matrix
+        Cotangent Laplacian of the rest cage.
+    delta : (n, 3) float64, scene units
+        Differential coordinates ``laplacian @ cage_vertices``.
+    parameters : dict
+        How the rig was built.
+    checks : dict
+        Measured properties of H (see :func:`cagetrack.rig.build.rig_checks`).
+    """
+
+    weights: np.ndarray
+    cage_vertices: np.ndarray
+    cage_faces: np.ndarray
+    template_vertices: np.ndarray
+    template_faces: np.ndarray
+    laplacian: sp.csr_matrix
+    delta: np.ndarray
+    parameters: dict = field(default_factory=dict)
+    checks: dict = field(default_factory=dict)
 
 
 def write_rig(path: str | os.PathLike, rig: Rig) -> None:

@@ -284,7 +284,7 @@ def scaling_case(m: int, n: int, frames: int, repeat: int) -> dict:
     from scipy.spatial import ConvexHull
 
     from cagetrack.geom.laplacian import cotangent_laplacian
-    from cagetrack.rig.build import Rig
+    from cagetrack.rig.store import Rig
 
     rng = np.random.default_rng(0)
     sphere = rng.normal(size=(n, 3))
