@@ -68,7 +68,7 @@ def test_compression_is_exact_but_for_rounding_when_k_covers_the_cage():
     idx, q, scale = compress_weights(H, 50, np.concatenate([rest[None], cages]))
     assert idx.shape == (200, 12) and (idx == np.arange(12)).all()
     assert np.abs(q / scale - H).max() <= 1.0 / scale
-    err = regeneration_error(H, idx, q, scale, cages)
+    err = regeneration_error(vertex_positions(H, cages), idx, q, scale, cages)
     extent = np.abs(cages).max()
     assert err["max"] <= 12 / scale * 2 * extent and err["rms"] <= err["max"]
 
@@ -88,7 +88,7 @@ def test_compression_error_is_within_the_weight_bound_and_measured_right():
     reach = np.linalg.norm(cages[:, None, :, :] - full[:, :, None, :], axis=3).max(axis=2)
     d = np.linalg.norm(got - full, axis=2)
     assert (d <= dw * reach + 1e-12).all() and d.max() > 1e-3   # bound holds, not trivially
-    err = regeneration_error(H, idx, q, scale, cages)
+    err = regeneration_error(vertex_positions(H, cages), idx, q, scale, cages)
     assert err["max"] == pytest.approx(d.max()) and err["rms"] == pytest.approx(
         np.sqrt(np.mean(d ** 2)))
 
