@@ -64,6 +64,26 @@ def test_planes_pass_through_the_centre_and_the_tangent_line():
     assert normal[k] @ (cam.center + 2.5 * ray / np.linalg.norm(ray)) + offset[k] > 0
 
 
+def test_every_camera_sees_the_samples_as_it_projects_them():
+    # seen() against each camera's own projection, a finite difference along the
+    # normal, and the cosine from the viewing ray itself.
+    cams = ring_cameras(3, center=(0.0, 0.0, 0.0), radius=3.0, height_offset=0.5,
+                        width=120, height=100)
+    outlines = [outline(disc(), c, spacing=3.0) for c in cams]
+    view = Contours.build(outlines, cams)
+    rng = np.random.default_rng(0)
+    x = rng.uniform(-0.3, 0.3, (50, 3))
+    n = rng.standard_normal((50, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    uv, direction, cos = view.seen(x, n)
+    for k, c in enumerate(cams):
+        np.testing.assert_allclose(uv[k], c.project(x), atol=1e-9)
+        eps = 1e-6
+        np.testing.assert_allclose(direction[k], (c.project(x + eps * n) - c.project(x)) / eps,
+                                   rtol=1e-4, atol=1e-3)
+        ray = x - c.center
+        np.testing.assert_allclose(cos[k], np.einsum("ij,ij->i", n, ray)
+                                   / np.linalg.norm(ray, axis=1), atol=1e-12)
 def ring(rig, count=6, size=(320, 240)):
     centre = rig.template_vertices.mean(axis=0)
     return ring_cameras(count, center=centre, radius=4 * bbox_diagonal(rig.template_vertices),

@@ -93,11 +93,30 @@ class Contours:
                    plane_normals=plane[:, :3] / norm[:, None], plane_offsets=plane[:, 3] / norm,
                    tree=KDTree(_tiled(points, view)))
 
-    def project(self, x: np.ndarray, view: np.ndarray) -> np.ndarray:
-        """Pinhole projection of world points (r, 3) in cameras ``view`` (r,), pixels (r, 2)."""
-        p = self.projections[view]
-        h = np.einsum("rij,rj->ri", p[:, :, :3], x) + p[:, :, 3]
-        return h[:, :2] / h[:, 2:]
+    def seen(self, points: np.ndarray, normals: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Points (s, 3) with unit normals (s, 3), scene units, in every camera at once.
+
+        Returns
+        -------
+        uv : (v, s, 2) float64, pixels
+            Pinhole projections.
+        direction : (v, s, 2) float64
+            Where each normal points on each image: the derivative of the projection
+            along it (not normalized).
+        cos : (v, s) float64
+            Cosine of the normal and the viewing ray.
+        """
+        a = self.projections[:, :, :3].transpose(0, 2, 1)                    # (v, 3, 3)
+        h = points @ a + self.projections[:, None, :, 3]                     # (v, s, 3)
+        dh = normals @ a
+        uv = h[..., :2] / h[..., 2:]
+        direction = (dh[..., :2] - uv * dh[..., 2:]) / h[..., 2:]
+        # n · (x - c) / |x - c| for every camera centre c, by matrix products.
+        along = np.einsum("sd,sd->s", normals, points)[None] - self.centers @ normals.T
+        dist2 = (np.einsum("sd,sd->s", points, points)[None] - 2.0 * self.centers @ points.T
+                 + np.einsum("vd,vd->v", self.centers, self.centers)[:, None])
+        return uv, direction, along / np.sqrt(dist2)
 
 
 def _tiled(uv: np.ndarray, view: np.ndarray) -> np.ndarray:
@@ -302,15 +321,14 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
     ContourMatches
     """
     s, views = points.shape[0], len(contours.projections)
-    ray = points[None] - contours.centers[:, None]                            # (v, s, 3)
-    cos = np.einsum("sd,vsd->vs", normals, ray) / np.linalg.norm(ray, axis=2)
+    uv_all, direction, cos = contours.seen(points, normals)
     view, sample = np.nonzero(np.abs(cos) < rim_cosine)                       # rim pairs
-    uv = contours.project(points[sample], view)
+    uv = uv_all[view, sample]
     inset = np.zeros(len(sample)) if insets is None else \
         insets.inset(sample, np.abs(cos[view, sample]))
     # The rim's image normal: where its 3-D normal points on the image.
-    step = contours.project(points[sample] + 1e-3 * gate * normals[sample], view) - uv
-    m = step / np.maximum(np.linalg.norm(step, axis=1, keepdims=True), 1e-300)
+    m = direction[view, sample]
+    m /= np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-300)
     share = weight * s / (2.0 * views)
     everyone = np.arange(len(contours.points))
     # Rim -> contour: each rim sample's nearest contour point in its camera; contour ->
