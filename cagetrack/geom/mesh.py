@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
+from pykdtree.kdtree import KDTree
 
 
 def tet_signed_volumes(vertices: np.ndarray, tets: np.ndarray) -> np.ndarray:
@@ -90,12 +90,12 @@ def locate_in_tets(points: np.ndarray, vertices: np.ndarray, tets: np.ndarray,
     t = np.asarray(tets, dtype=np.int64)
     corners = v[t]                                              # (t, 4, 3)
     k = min(candidates, t.shape[0])
-    tree = cKDTree(corners.mean(axis=1))
+    tree = KDTree(corners.mean(axis=1))
     tet = np.empty(q.shape[0], dtype=np.int64)
     b = np.empty((q.shape[0], 4))
     for s in range(0, q.shape[0], chunk):
         qs = q[s:s + chunk]
-        cand = tree.query(qs, k=k)[1].reshape(qs.shape[0], k)
+        cand = tree.query(np.ascontiguousarray(qs), k=k)[1].reshape(qs.shape[0], k).astype(np.int64)
         tet[s:s + chunk], b[s:s + chunk] = _best_tet(qs, corners, cand)
     missed = np.flatnonzero(b.min(axis=1) < 0)
     if missed.size:

@@ -26,7 +26,6 @@ from functools import cached_property
 
 import numpy as np
 from pykdtree.kdtree import KDTree
-from scipy.spatial import cKDTree
 
 from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.track.contours import Contours, RimInsets, match_contours
@@ -258,8 +257,8 @@ class Tracker:
         self.surface = TrackedSurface(rig.weights, rig.template_vertices,
                                       rig.template_faces, samples)
         # Median distance between neighbouring samples.
-        self.spacing = float(np.median(cKDTree(self.surface.points(rig.cage_vertices)).query(
-            self.surface.points(rig.cage_vertices), k=2)[0][:, 1]))
+        at_rest = self.surface.points(rig.cage_vertices)
+        self.spacing = float(np.median(KDTree(at_rest).query(at_rest, k=2)[0][:, 1]))
         self._template = (rig.template_vertices, rig.template_faces)
         self.system = CageSystem(self.surface.h, rig.laplacian, rig.cage_vertices,
                                  rig.cage_faces, rig.delta)
