@@ -206,3 +206,27 @@ def test_cameras_matched_together_are_matched_apart(small_rig):
     np.testing.assert_allclose(both.metric, 0.5 * (alone[0].metric + alone[1].metric),
                                atol=1e-12)
     np.testing.assert_allclose(both.force, 0.5 * (alone[0].force + alone[1].force), atol=1e-12)
+
+
+def test_a_camera_with_an_empty_silhouette_is_left_out(small_rig):
+    # The subject out of one camera's view: that frame is tracked from the other cameras,
+    # with the same terms as if the camera were not there.
+    cameras = ring(small_rig, count=3)
+    tracker = Tracker(small_rig)
+    masks = [render_silhouette(small_rig.template_vertices, small_rig.template_faces, c)
+             for c in cameras]
+    masks[1][:] = False
+    kept = [cameras[0], cameras[2]]
+    seen = contour_views(masks, cameras, reference=small_rig.template_vertices,
+                         sample_spacing=tracker.spacing)
+    without = views_of(small_rig, small_rig.template_vertices, kept, tracker.spacing)
+    np.testing.assert_array_equal(seen.points, without.points)
+    np.testing.assert_array_equal(seen.projections, without.projections)
+    x, nrm = tracker.surface.evaluate(small_rig.cage_vertices + 0.01 * tracker.diagonal)
+    gate = 0.05 * tracker.diagonal
+    args = dict(gate=gate, scale=0.5 * gate, rim_cosine=0.5, min_cosine=0.5, weight=1.0)
+    np.testing.assert_allclose(match_contours(seen, x, nrm, **args).pull.force,
+                               match_contours(without, x, nrm, **args).pull.force, atol=1e-12)
+    assert contour_views([np.zeros_like(m) for m in masks], cameras,
+                         reference=small_rig.template_vertices,
+                         sample_spacing=tracker.spacing) is None

@@ -11,6 +11,7 @@ from cagetrack.errors import InputError
 from cagetrack.io.images import write_image
 from cagetrack.io.tables import columns, read_table, sidecar_path, write_table
 from cagetrack.report.page import SECTIONS, render_figures, render_report
+from cagetrack.report.plots import view_grid, view_heatmap
 from cagetrack.report.summary import benchmark_stats, summarize, validate_summary, worst_views
 from cagetrack.score.overlays import overlay_name
 
@@ -251,3 +252,13 @@ def test_vertex_errors_may_be_empty_and_read_back_as_none(tmp_path):
     assert read_table(path, "frame_metrics") == [row]
     with pytest.raises(ValueError, match="edge_length_variation"):
         write_table(path, "frame_metrics", [{**row, "edge_length_variation": None}])
+
+
+def test_a_view_left_unscored_is_a_hole_in_the_grid():
+    rows = [{"frame": f, "camera": c, "silhouette_overlap_error": 0.01 * f + (c == "b")}
+            for f in (4, 5, 6) for c in ("a", "b") if (f, c) != (5, "b")]
+    frames, cameras, errors = view_grid(rows)
+    np.testing.assert_array_equal(frames, [4, 5, 6])
+    assert cameras == ["a", "b"]
+    np.testing.assert_allclose(errors, [[0.04, 0.05, 0.06], [1.04, np.nan, 1.06]])
+    assert view_heatmap(rows).startswith(b"\x89PNG")

@@ -101,13 +101,32 @@ def test_fast_mask_reading_gives_read_masks_errors(tmp_path):
         _read_mask_fast(tmp_path / "missing.png", (40, 30))
 
 
-def test_read_observed_rejects_an_empty_silhouette(capture, tmp_path):
-    cam = capture.load_cameras()[0]
-    assert read_observed(capture, cam, 0).sum() > 100
+def test_a_view_with_an_empty_silhouette_is_left_out_of_the_scores(capture, tmp_path):
+    # The subject out of one camera's view in one frame: that view gets no row and is not
+    # in the frame's means; a frame out of every view cannot be scored.
+    cameras = capture.load_cameras()
     copy = load_capture(default_capture(tmp_path / "c").parent)
-    write_image(copy.image_path("silhouettes", cam.name, 2), np.zeros((120, 160), np.uint8))
-    with pytest.raises(InputError, match=r"silhouette_0002\.png: the silhouette in camera"):
-        read_observed(copy, cam, 2)
+    blank = np.zeros((cameras[0].height, cameras[0].width), np.uint8)
+    write_image(copy.image_path("silhouettes", cameras[1].name, 3), blank)
+    assert not read_observed(copy, cameras[1], 3).any()
+    frames = [0, 3]
+    truth, faces = zip(*(read_mesh(capture.mesh_path(f)) for f in frames))
+    shifted = np.stack(truth) + np.array([0.05, 0.0, 0.0])
+    full_frames, full_views = score_frames(capture, cameras, frames, shifted,
+                                           np.stack(truth), faces[0])
+    frame_rows, camera_rows = score_frames(copy, cameras, frames, shifted, np.stack(truth),
+                                           faces[0])
+    assert [(r["frame"], r["camera"]) for r in camera_rows] == [
+        (r["frame"], r["camera"]) for r in full_views
+        if (r["frame"], r["camera"]) != (3, cameras[1].name)]
+    kept = [r["silhouette_overlap_error"] for r in camera_rows if r["frame"] == 3]
+    assert frame_rows[1]["silhouette_overlap_error"] == pytest.approx(np.mean(kept))
+    assert frame_rows[0] == full_frames[0]
+    for cam in cameras:
+        write_image(copy.image_path("silhouettes", cam.name, 3), blank)
+    with pytest.raises(InputError, match=r"capture\.yaml: frame 3: every camera's "
+                                         "silhouette is empty"):
+        score_frames(copy, cameras, frames, shifted, np.stack(truth), faces[0])
 
 
 def test_score_frames_is_zero_on_the_input_and_grows_with_an_offset(capture):

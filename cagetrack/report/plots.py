@@ -45,13 +45,11 @@ def metric_plots(frame_rows: list[dict], camera_rows: list[dict], units: str) ->
 def view_heatmap(camera_rows: list[dict]) -> bytes:
     """Silhouette overlap error of every view (frames across, cameras down), PNG bytes."""
     plt = _pyplot()
-    per_camera = _per_camera(camera_rows)
-    frames = next(iter(per_camera.values()))[:, 0]
-    errors = np.stack([e[:, 1] for e in per_camera.values()]) * 100
-    fig, ax = plt.subplots(figsize=(10, 0.35 * len(per_camera) + 1.2))
-    image = ax.imshow(errors, aspect="auto", cmap="magma_r", interpolation="nearest",
-                      extent=(frames[0] - 0.5, frames[-1] + 0.5, len(per_camera) - 0.5, -0.5))
-    ax.set_yticks(range(len(per_camera)), [f"camera {c}" for c in per_camera], fontsize=8)
+    frames, cameras, errors = view_grid(camera_rows)
+    fig, ax = plt.subplots(figsize=(10, 0.35 * len(cameras) + 1.2))
+    image = ax.imshow(100 * errors, aspect="auto", cmap="magma_r", interpolation="nearest",
+                      extent=(frames[0] - 0.5, frames[-1] + 0.5, len(cameras) - 0.5, -0.5))
+    ax.set_yticks(range(len(cameras)), [f"camera {c}" for c in cameras], fontsize=8)
     ax.set_xlabel("frame")
     fig.colorbar(image, ax=ax, label="silhouette overlap error (%)", pad=0.01)
     return _png(fig)
@@ -72,6 +70,26 @@ def _png(fig) -> bytes:
     fig.savefig(buf, format="png", dpi=90)
     _pyplot().close(fig)
     return buf.getvalue()
+
+
+def view_grid(camera_rows: list[dict]) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """The silhouette overlap error of every view as a grid.
+
+    Returns
+    -------
+    frames : (F,) float64
+        Every frame with a scored view, ascending.
+    cameras : list of str
+        In capture order.
+    errors : (len(cameras), F) float64
+        NaN for a view that was not scored (its silhouette is empty).
+    """
+    per_camera = _per_camera(camera_rows)
+    frames = np.unique(np.concatenate([e[:, 0] for e in per_camera.values()]))
+    errors = np.full((len(per_camera), len(frames)), np.nan)
+    for row, e in enumerate(per_camera.values()):
+        errors[row, np.searchsorted(frames, e[:, 0])] = e[:, 1]
+    return frames, list(per_camera), errors
 
 
 def _per_camera(camera_rows: list[dict]) -> dict[str, np.ndarray]:

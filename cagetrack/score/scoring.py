@@ -7,6 +7,7 @@ the regenerated mesh's rasterized silhouette.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable, Collection
 
 import cv2
@@ -20,6 +21,8 @@ from cagetrack.io.images import read_image, read_mask
 from cagetrack.score.metrics import shape_errors
 from cagetrack.score.overlap import overlap_error
 from cagetrack.score.overlays import view_overlays
+
+log = logging.getLogger(__name__)
 
 # read_mask keeps pixels with value / 255 > 0.5, i.e. 8-bit values of 128 and more.
 _MASK_LEVEL_8BIT = 127
@@ -40,13 +43,13 @@ def read_observed(capture: Capture, camera, frame: int) -> np.ndarray:
     Returns
     -------
     (height, width) bool
+        Empty where the subject is out of the camera's view.
 
     Raises
     ------
     InputError
-        If a file is missing, unreadable or of another size than the camera's, if the
-        capture has neither silhouettes nor images with backgrounds, or if the
-        silhouette is empty (the overlap error is undefined for it).
+        If a file is missing, unreadable or of another size than the camera's, or if the
+        capture has neither silhouettes nor images with backgrounds.
     """
     size = (camera.width, camera.height)
     if capture.has("silhouettes"):
@@ -61,9 +64,6 @@ def read_observed(capture: Capture, camera, frame: int) -> np.ndarray:
     else:
         raise InputError(capture.root / "capture.yaml",
                          "has neither silhouettes nor images with backgrounds to score against")
-    if not observed.any():
-        raise InputError(path, f"the silhouette in camera {camera.name!r} is empty: the "
-                               "overlap error needs the subject in view")
     return observed
 
 
@@ -191,7 +191,9 @@ def score_frames(capture: Capture, cameras: list, frames: list[int], regenerated
     ValueError
         For arrays of the wrong shape.
     InputError
-        For unreadable or empty silhouettes (:func:`read_observed`).
+        For unreadable silhouettes (:func:`read_observed`), or a frame whose silhouette
+        is empty in every camera. A view with an empty silhouette (the subject out of
+        that camera's view) is left out: no camera row, and not in the frame's means.
     """
     regenerated = np.asarray(regenerated, dtype=np.float64)
     if regenerated.ndim != 3 or regenerated.shape[0] != len(frames):
@@ -213,13 +215,21 @@ def score_frames(capture: Capture, cameras: list, frames: list[int], regenerated
         for cam in cameras:
             observed = read_observed(capture, cam, frame)
             rendered = render_silhouette(regenerated[k], faces, cam)
-            scores = compare_silhouettes(observed, rendered)
-            view_errors.append(scores["silhouette_overlap_error"])
-            camera_rows.append({"frame": frame, "camera": cam.name, **scores})
+            if observed.any():
+                scores = compare_silhouettes(observed, rendered)
+                view_errors.append(scores["silhouette_overlap_error"])
+                camera_rows.append({"frame": frame, "camera": cam.name, **scores})
+            else:
+                log.warning("frame %d, camera %s: the silhouette is empty; the view is not "
+                            "scored", frame, cam.name)
             if (frame, cam.name) in overlay_views:
                 on_overlays(frame, cam.name, view_overlays(
                     cam, regenerated[k], faces, observed, rendered,
                     image=camera_image(capture, cam, frame)))
+        if not view_errors:
+            raise InputError(capture.root / "capture.yaml",
+                             f"frame {frame}: every camera's silhouette is empty: there is "
+                             "no view to score it in")
         frame_rows.append({"frame": frame,
                            **{key: float(errors[key][k]) if vertex_errors else None
                               for key in ("rms_error", "max_error")},
