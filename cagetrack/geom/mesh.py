@@ -44,9 +44,14 @@ def mesh_volume(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 def unique_edges(faces: np.ndarray) -> np.ndarray:
     """Undirected edges of a triangle mesh, each once, as (e, 2) int64 with i < j."""
-    f = np.asarray(faces, dtype=np.int64)
-    e = np.sort(f[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    return np.unique(e, axis=0)
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    if not f.size:
+        return np.empty((0, 2), np.int64)
+    a, b = f, f[:, [1, 2, 0]]
+    # One int64 key per edge, i n + j: a 1-D unique is several times faster than unique
+    # rows, and sorts the same (lexicographically).
+    n = int(f.max()) + 1
+    return np.stack(np.divmod(np.unique(np.minimum(a, b) * n + np.maximum(a, b)), n), axis=1)
 
 
 def bbox_diagonal(vertices: np.ndarray) -> float:
