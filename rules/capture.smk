@@ -6,6 +6,7 @@
 localrules:
     synthetic_capture,
     check_capture,
+    check_truth,
 
 
 rule synthetic_capture:
@@ -43,3 +44,27 @@ checkpoint check_capture:
         capture=lambda wildcards: CAPTURE_DIR,
     shell:
         "{params.run} --capture {params.capture} --threads {threads} --out {output} 2> {log}"
+
+
+# A track capture's ground truth only scores the track: checked beside the tracking, and
+# before any chunk is scored (truth_checked).
+rule check_truth:
+    input:
+        capture=capture_json(),
+        sources=lambda wildcards: capture_files(
+            capture_info()["frames"], ("ground_truth",), template=True
+        ),
+    output:
+        touch(f"{OUT}/ground_truth.checked"),
+    log:
+        f"{LOGS}/check_truth.log",
+    benchmark:
+        f"{BENCH}/check_truth.tsv"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=MIN_RUNTIME,
+    params:
+        run=stage("check_truth"),
+    shell:
+        "{params.run} --capture-json {input.capture} --threads {threads} 2> {log}"

@@ -121,6 +121,12 @@ def capture_json():
     return ancient(rules.check_capture.output[0])
 
 
+def truth_checked(wildcards):
+    """The check of a track capture's ground truth, for the jobs that read it."""
+    track_truth = MODE == "track" and capture_info()["ground_truth"]
+    return [f"{OUT}/ground_truth.checked"] if track_truth else []
+
+
 def capture_files(
     frames=(), kinds=(), *, template=False, calibration=False, cameras=None
 ):

@@ -5,6 +5,7 @@ rule player:
     input:
         capture=capture_json(),
         sources=player_sources,
+        truth=truth_checked,
         animation=rules.export.output.animation,
     output:
         html=f"{OUT}/report/player.html",

@@ -43,7 +43,9 @@ rule report:
         animation=rules.export.output.animation,
         usd=rules.export.output.usd,
         scores=per_chunk(f"{OUT}/scores/{{chunk}}"),
-        b_check=f"{BENCH}/check_capture.tsv",
+        # The check's time includes the ground truth's, in track mode.
+        b_check=lambda wildcards: [f"{BENCH}/check_capture.tsv"]
+        + [f"{BENCH}/check_truth.tsv" for _ in truth_checked(wildcards)],
         # The report's "prepare_cage" time includes the tets.
         b_prepare=[f"{BENCH}/prepare_cage.tsv"]
         + ([f"{BENCH}/tetrahedralize.tsv"] if HARMONIC else []),

@@ -5,6 +5,7 @@ rule score:
     input:
         capture=capture_json(),
         sources=score_sources,
+        truth=truth_checked,
         regenerated=rules.regenerate.output,
     output:
         directory(f"{OUT}/scores/{{chunk}}"),

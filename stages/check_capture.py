@@ -4,7 +4,8 @@ Everything cheap to check is checked here, before any expensive stage: the manif
 against its schema, that its paths stay inside the folder, that every promised file
 exists, that every frame's mesh parses and matches the template (or every reconstruction
 parses), that every image has its camera's size and is complete, and that the cameras
-parse and see the template in front of them.
+parse and see the template in front of them. A track capture's ground truth, which only
+scores the track, is checked beside the tracking (check_truth).
 """
 
 import argparse
@@ -32,8 +33,8 @@ def main(args):
     check_files_exist(capture, names)
     template, faces = read_mesh(capture.template_path)
     check_cameras_see(cameras, template, capture.root / MANIFEST)
-    if capture.truth_key is not None:
-        check_corresponding([capture.truth_path(f) for f in capture.frames],
+    if capture.mode == "fit":
+        check_corresponding([capture.mesh_path(f) for f in capture.frames],
                             template.shape[0], faces, threads=args.threads, progress=log.info)
     if capture.has("reconstructions"):
         check_reconstructions([capture.reconstruction_path(f) for f in capture.frames],

@@ -188,6 +188,12 @@ ROWS = [
         lambda cap: _edit_lines(cap / "meshes" / "mesh_0003.obj", _drop_vertex),
         "error: <capture>/meshes/mesh_0003.obj: has 817 vertices, the template has 818: "
         "frames must be in full correspondence"),
+    Row("truth-vertex-count", "a track capture's ground truth: frame 3 has one vertex less",
+        lambda cap: (_set(cap, meshes=None, template="meshes/mesh_0000.obj",
+                          ground_truth="meshes/mesh_{frame:04d}.obj"),
+                     _edit_lines(cap / "meshes" / "mesh_0003.obj", _drop_vertex)),
+        "error: <capture>/meshes/mesh_0003.obj: has 817 vertices, the template has 818: "
+        "frames must be in full correspondence", until="check_truth"),
     Row("faces-differ", "frame 3's triangles differ from the template's",
         lambda cap: _edit_lines(cap / "meshes" / "mesh_0003.obj", _swap_face),
         "error: <capture>/meshes/mesh_0003.obj: its triangles differ from the template's: "

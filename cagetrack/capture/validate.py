@@ -68,7 +68,8 @@ def check_files_exist(capture: Capture, names: list[str]) -> None:
 
 
 def check_corresponding(paths: list[Path], m: int, faces: np.ndarray, *, threads: int = 2,
-                        progress: Callable[[str], None] | None = None) -> None:
+                        progress: Callable[[str], None] | None = None,
+                        what: str = "meshes") -> None:
     """Each file is a mesh with the template's vertex count and triangles, finite.
 
     Parameters
@@ -79,6 +80,8 @@ def check_corresponding(paths: list[Path], m: int, faces: np.ndarray, *, threads
         The template's vertex count.
     faces : (f, 3) int array
         The template's triangles.
+    progress : callable(str) or None, keyword-only
+        Receives ``<what>: <k>/<n> checked`` every tenth of the way.
     """
 
     def check(path):
@@ -90,7 +93,7 @@ def check_corresponding(paths: list[Path], m: int, faces: np.ndarray, *, threads
             raise InputError(path, "its triangles differ from the template's: frames must "
                                    "share the template's connectivity")
 
-    _each(check, paths, threads, progress, "meshes")
+    _each(check, paths, threads, progress, what)
 
 
 def check_reconstructions(paths: list[Path], read: Callable[[Path], np.ndarray], *,

@@ -1,0 +1,35 @@
+"""Check a tracked capture's ground truth: every frame's registered mesh has the template's
+vertex count and triangles, and finite positions.
+
+The ground truth only scores the track (the tracker never reads it), so it is checked
+beside the tracking instead of before it, by check_capture: a bad file still stops the
+run with one line before any chunk is scored, and the track does not wait for the check.
+"""
+
+import argparse
+from pathlib import Path
+
+from cagetrack.capture.folder import load_capture
+from cagetrack.capture.validate import check_corresponding
+from cagetrack.cli import log, run
+from cagetrack.errors import InputError
+from cagetrack.io.jsonio import read_json
+from cagetrack.io.meshio import read_mesh
+
+
+def main(args):
+    capture = load_capture(read_json(args.capture_json)["root"])
+    if capture.mode != "track" or capture.truth_key is None:
+        raise InputError(capture.root / "capture.yaml", "has no ground truth to check "
+                                                        "(only a track capture has one)")
+    template, faces = read_mesh(capture.template_path)
+    check_corresponding([capture.truth_path(f) for f in capture.frames], template.shape[0],
+                        faces, threads=args.threads, progress=log.info, what="ground truth")
+
+
+parser = argparse.ArgumentParser(prog="check_truth", description=__doc__)
+parser.add_argument("--capture-json", required=True, type=Path)
+parser.add_argument("--threads", type=int, default=1, help="files checked in parallel")
+
+if __name__ == "__main__":
+    run(main, parser)
