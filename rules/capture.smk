@@ -47,7 +47,7 @@ checkpoint check_capture:
 
 
 # A track capture's ground truth only scores the track: checked beside the tracking, and
-# before any chunk is scored (truth_checked).
+# before any chunk is scored (truth_checked), into one file the player reads.
 rule check_truth:
     input:
         capture=capture_json(),
@@ -55,7 +55,7 @@ rule check_truth:
             capture_info()["frames"], ("ground_truth",), template=True
         ),
     output:
-        touch(f"{OUT}/ground_truth.checked"),
+        f"{OUT}/ground_truth.h5",
     log:
         f"{LOGS}/check_truth.log",
     benchmark:
@@ -67,4 +67,4 @@ rule check_truth:
     params:
         run=stage("check_truth"),
     shell:
-        "{params.run} --capture-json {input.capture} --threads {threads} 2> {log}"
+        "{params.run} --capture-json {input.capture} --out {output} 2> {log}"

@@ -122,9 +122,9 @@ def capture_json():
 
 
 def truth_checked(wildcards):
-    """The check of a track capture's ground truth, for the jobs that read it."""
+    """A track capture's checked ground truth (check_truth), for the jobs that read it."""
     track_truth = MODE == "track" and capture_info()["ground_truth"]
-    return [f"{OUT}/ground_truth.checked"] if track_truth else []
+    return [f"{OUT}/ground_truth.h5"] if track_truth else []
 
 
 def capture_files(
@@ -210,11 +210,10 @@ def track_sources(wildcards):
 
 
 def player_sources(wildcards):
-    """What player reads: every frame's mesh in correspondence (the error colours), the
-    cameras and, when it embeds them, the images."""
-    kinds = ("meshes", "ground_truth") + (
-        ("images",) if config["player_images"] else ()
-    )
+    """What player reads: every frame's mesh (the error colours; a track capture's ground
+    truth through check_truth's file), the cameras and, when it embeds them, the images.
+    """
+    kinds = ("meshes",) + (("images",) if config["player_images"] else ())
     return capture_files(capture_info()["frames"], kinds, calibration=True)
 
 

@@ -22,7 +22,9 @@ rule player:
         run=stage("player"),
         images="--camera-images" if config["player_images"] else "--no-camera-images",
         weights=config["player_weights"],
+        truth=lambda wildcards, input: f"--truth {input.truth}" if input.truth else "",
     shell:
         "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture}"
         " --animation {input.animation} {params.images} --weights {params.weights}"
+        " {params.truth}"
         " --out {output.html} --stats {output.stats} 2> {log}"

@@ -1,5 +1,6 @@
-"""Check a tracked capture's ground truth: every frame's registered mesh has the template's
-vertex count and triangles, and finite positions.
+"""Check a tracked capture's ground truth and write it as one file (ground_truth.h5):
+every frame's registered mesh has the template's vertex count and triangles, and finite
+positions.
 
 The ground truth only scores the track (the tracker never reads it), so it is checked
 beside the tracking instead of before it, by check_capture: a bad file still stops the
@@ -10,7 +11,8 @@ import argparse
 from pathlib import Path
 
 from cagetrack.capture.folder import load_capture
-from cagetrack.capture.validate import check_corresponding
+from cagetrack.capture.truth_store import write_truth
+from cagetrack.capture.validate import corresponding_meshes
 from cagetrack.cli import log, run
 from cagetrack.errors import InputError
 from cagetrack.io.jsonio import read_json
@@ -23,13 +25,15 @@ def main(args):
         raise InputError(capture.root / "capture.yaml", "has no ground truth to check "
                                                         "(only a track capture has one)")
     template, faces = read_mesh(capture.template_path)
-    check_corresponding([capture.truth_path(f) for f in capture.frames], template.shape[0],
-                        faces, threads=args.threads, progress=log.info, what="ground truth")
+    m = template.shape[0]
+    write_truth(args.out, capture.frames, corresponding_meshes(
+        [capture.truth_path(f) for f in capture.frames], m, faces, progress=log.info,
+        what="ground truth"), m)
 
 
 parser = argparse.ArgumentParser(prog="check_truth", description=__doc__)
 parser.add_argument("--capture-json", required=True, type=Path)
-parser.add_argument("--threads", type=int, default=1, help="files checked in parallel")
+parser.add_argument("--out", required=True, type=Path, help="ground_truth.h5 to write")
 
 if __name__ == "__main__":
     run(main, parser)

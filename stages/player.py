@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from cagetrack.capture.folder import load_capture
+from cagetrack.capture.truth_store import read_truth
 from cagetrack.cli import log, run
 from cagetrack.export.animation import read_animation
 from cagetrack.io.atomic import write_text
@@ -31,8 +32,10 @@ def main(args):
             return read_image(capture.image_path("images", camera, frame),
                               expect_size=sizes[camera])
     m = animation["H"].shape[0]
-    # The error colours need meshes in correspondence: the frames, or the ground truth.
-    truth = (np.stack([capture.read_truth(int(f), expect_vertices=m)
+    # The error colours need meshes in correspondence: the frames, or the ground truth
+    # (from check_truth's file when given: one read instead of parsing every mesh).
+    truth = (read_truth(args.truth, animation["frames"]) if args.truth is not None else
+             np.stack([capture.read_truth(int(f), expect_vertices=m)
                        for f in animation["frames"]]) if capture.truth_key else None)
     html, stats = build_player(animation, k=args.weights, cameras=cameras, image=image,
                                truth=truth, image_width=args.image_width,
@@ -49,6 +52,8 @@ def main(args):
 parser = argparse.ArgumentParser(prog="player", description=__doc__)
 parser.add_argument("--animation", required=True, type=Path, help="cage_animation.h5")
 parser.add_argument("--capture-json", required=True, type=Path)
+parser.add_argument("--truth", type=Path,
+                    help="ground_truth.h5 of check_truth (default: the capture's meshes)")
 parser.add_argument("--out", required=True, type=Path, help="player.html to write")
 parser.add_argument("--stats", required=True, type=Path,
                     help="JSON to write: the page's size and compression error")

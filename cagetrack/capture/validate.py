@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path, PurePosixPath
 
@@ -67,33 +67,47 @@ def check_files_exist(capture: Capture, names: list[str]) -> None:
         raise InputError(capture.root, f"{len(missing)} files are missing: {shown}{more}")
 
 
-def check_corresponding(paths: list[Path], m: int, faces: np.ndarray, *, threads: int = 2,
-                        progress: Callable[[str], None] | None = None,
-                        what: str = "meshes") -> None:
-    """Each file is a mesh with the template's vertex count and triangles, finite.
+def corresponding_mesh(path: Path, m: int, faces: np.ndarray) -> np.ndarray:
+    """A frame's mesh, checked to have the template's vertex count and triangles.
 
     Parameters
     ----------
-    paths : list of Path
-        One mesh per frame (``meshes`` or ``ground_truth``).
+    path : Path
+        The frame's mesh (``meshes`` or ``ground_truth``).
     m : int
         The template's vertex count.
     faces : (f, 3) int array
         The template's triangles.
-    progress : callable(str) or None, keyword-only
-        Receives ``<what>: <k>/<n> checked`` every tenth of the way.
+
+    Returns
+    -------
+    (m, 3) float64, scene units: its positions, finite (:func:`read_mesh` refuses NaN).
     """
+    vertices, frame_faces = read_mesh(path)
+    if vertices.shape[0] != m:
+        raise InputError(path, f"has {vertices.shape[0]} vertices, the template has {m}: "
+                               "frames must be in full correspondence")
+    if not np.array_equal(frame_faces, faces):
+        raise InputError(path, "its triangles differ from the template's: frames must "
+                               "share the template's connectivity")
+    return vertices
 
-    def check(path):
-        vertices, frame_faces = read_mesh(path)   # parses; NaN / inf are refused there
-        if vertices.shape[0] != m:
-            raise InputError(path, f"has {vertices.shape[0]} vertices, the template has {m}: "
-                                   "frames must be in full correspondence")
-        if not np.array_equal(frame_faces, faces):
-            raise InputError(path, "its triangles differ from the template's: frames must "
-                                   "share the template's connectivity")
 
-    _each(check, paths, threads, progress, what)
+def check_corresponding(paths: list[Path], m: int, faces: np.ndarray, *, threads: int = 2,
+                        progress: Callable[[str], None] | None = None) -> None:
+    """Each file is a :func:`corresponding_mesh`; ``progress`` receives ``meshes: <k>/<n>
+    checked`` every tenth of the way."""
+    _each(lambda path: corresponding_mesh(path, m, faces), paths, threads, progress, "meshes")
+
+
+def corresponding_meshes(paths: list[Path], m: int, faces: np.ndarray, *,
+                         progress: Callable[[str], None] | None = None,
+                         what: str = "meshes") -> Iterator[np.ndarray]:
+    """Each file's :func:`corresponding_mesh`, (m, 3) float64, one at a time and in order
+    (a long sequence is never whole in memory); ``progress`` as :func:`check_corresponding`,
+    with ``what`` for ``meshes``."""
+    return _counted((corresponding_mesh(path, m, faces) for path in paths), len(paths),
+                    progress, what)
 
 
 def check_reconstructions(paths: list[Path], read: Callable[[Path], np.ndarray], *,
@@ -135,8 +149,16 @@ def check_cameras_see(cameras: list, template: np.ndarray, path: str | os.PathLi
 def _each(check, paths, threads, progress, what):
     """Run ``check`` on every path (I/O and numpy release the GIL), first error wins in
     frame order, progress every tenth of the way."""
-    step = max(1, len(paths) // 10)
     with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
-        for i, _ in enumerate(pool.map(check, paths), start=1):
-            if progress is not None and (i % step == 0 or i == len(paths)):
-                progress(f"{what}: {i}/{len(paths)} checked")
+        for _ in _counted(pool.map(check, paths), len(paths), progress, what):
+            pass
+
+
+def _counted(results: Iterable, total: int, progress, what) -> Iterator:
+    """``results`` as they come, with ``<what>: <k>/<total> checked`` to ``progress`` every
+    tenth of the way."""
+    step = max(1, total // 10)
+    for i, result in enumerate(results, start=1):
+        if progress is not None and (i % step == 0 or i == total):
+            progress(f"{what}: {i}/{total} checked")
+        yield result
