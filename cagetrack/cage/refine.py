@@ -1,0 +1,207 @@
+"""Move the rest cage's vertices so its coordinates span the sequence better.
+
+The cage's quality is how close the frames come to span(H) (the subspace optimum,
+:func:`~cagetrack.coords.subspace.subspace_projection`). Decimation places the cage
+vertices by surface quadrics, which know nothing of the motion. Here the rest positions
+are moved, by L-BFGS within a box, to lower the subspace residual of mean value
+coordinates (closed form, cheap) of about a thousand template points, the proxy the
+builder already ranks its candidates by. On crane (141 vertices) 8 iterations lowered
+the harmonic subspace optimum from 0.273 % to 0.215 % of the diagonal.
+
+Gradient: with C = H^+ X the least-squares cages and R = X - H C the residual, the
+derivative of ||R||^2 with respect to H is -2 R C^T (variable projection, Golub and
+Pereyra 1973: R is orthogonal to span(H)). Through the normalization h_i = w_i / sum(w)
+it becomes a functional of the unnormalized per-face weights w, which is pulled back to
+the face corners in reverse mode (about five times one evaluation of the weights; forward
+differences, nine perturbed evaluations of every face, cost twice as much).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import minimize
+
+# Below this |sin| a point is taken to lie in a face's plane: the face is skipped (as in
+# cagetrack.coords.mean_value).
+_EPS = 1e-10
+# Corner i's neighbours: the corner after it and the one before it.
+_NXT, _PRV = [1, 2, 0], [2, 0, 1]
+
+
+def _cross(a, b):
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def _corner_weights(x, tri, g=None):
+    """Unnormalized mean value weights of points for triangles, and their pullback.
+
+    Parameters
+    ----------
+    x : (q, 3) float64 array
+        Points, model units, off the triangles' planes.
+    tri : (k, 3, 3) float64 array
+        Triangles (corner, axis), counter-clockwise seen from outside the cage.
+    g : (q, k, 3) float64 array, optional
+        Weights of a linear functional sum(g * w).
+
+    Returns
+    -------
+    w : (q, k, 3) float64
+        Each triangle's contribution to the weight of each of its corners (Ju, Schaefer
+        and Warren 2005, as :func:`cagetrack.coords.mean_value.mean_value_coordinates`
+        before the scatter onto vertices and the normalization). Returned alone without
+        ``g``.
+    pulled : (k, 3, 3) float64
+        With ``g``: d sum(g * w) / d tri, summed over the points (reverse mode,
+        line by line through the forward formulas).
+    """
+    nxt, prv = _NXT, _PRV
+    d = [tri[None, :, :, i] - x[:, None, None, i] for i in range(3)]    # 3 x (q, k, 3)
+    length = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+    u = [di / length for di in d]
+    a, b = [ui[:, :, nxt] for ui in u], [ui[:, :, prv] for ui in u]
+    cr = _cross(a, b)
+    sn = np.sqrt(cr[0] ** 2 + cr[1] ** 2 + cr[2] ** 2)
+    cs = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    theta = np.arctan2(sn, cs)               # angle at x subtended by the opposite edge
+    h = theta.sum(axis=2, keepdims=True) / 2.0
+    st = np.sin(theta)
+    sh, shm, chm = np.sin(h), np.sin(h - theta), np.cos(h - theta)
+    num = 2.0 * sh * shm
+    den = st[:, :, nxt] * st[:, :, prv]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = num / den - 1.0
+        det = u[0][:, :, 0] * cr[0][:, :, 0] + u[1][:, :, 0] * cr[1][:, :, 0] \
+            + u[2][:, :, 0] * cr[2][:, :, 0]
+        sgn = np.sign(det)[..., None]
+        r = np.sqrt(np.clip(1.0 - c * c, 0.0, None))
+        s = sgn * r
+        nm = theta - c[:, :, nxt] * theta[:, :, prv] - c[:, :, prv] * theta[:, :, nxt]
+        dn = length * st[:, :, nxt] * s[:, :, prv]
+        w = nm / dn
+    bad = ((np.abs(s) <= _EPS).any(axis=2, keepdims=True)
+           | ~np.isfinite(w).all(axis=2, keepdims=True))
+    w = np.where(bad, 0.0, w)
+    if g is None:
+        return w
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gnm = np.where(bad, 0.0, g / dn)
+        gdn = -gnm * w
+        glen = gdn * st[:, :, nxt] * s[:, :, prv]
+        # A term f(y[:, :, nxt]) sends its gradient to y's entries [:, :, prv], and back.
+        gst = (gdn * length * s[:, :, prv])[:, :, prv]
+        gs = (gdn * length * st[:, :, nxt])[:, :, nxt]
+        gth = gnm + (-gnm * c[:, :, nxt])[:, :, nxt] + (-gnm * c[:, :, prv])[:, :, prv]
+        gc = (-gnm * theta[:, :, prv])[:, :, prv] + (-gnm * theta[:, :, nxt])[:, :, nxt]
+        gc = gc + np.where(bad, 0.0, gs * sgn * (-c / r))
+        gnum = gc / den
+        gden = -gc * (c + 1.0) / den
+        gst = gst + (gden * st[:, :, prv])[:, :, prv] + (gden * st[:, :, nxt])[:, :, nxt]
+        gh = (gnum * 2.0 * (np.cos(h) * shm + sh * chm)).sum(axis=2, keepdims=True)
+        gth = gth - gnum * 2.0 * sh * chm + gst * np.cos(theta) + gh / 2.0
+        rr = sn ** 2 + cs ** 2
+        gsn = gth * cs / rr
+        gcs = -gth * sn / rr
+        gcr = [np.where(bad, 0.0, gsn * ci / sn) for ci in cr]
+    bx, xa = _cross(b, gcr), _cross(gcr, a)
+    ga = [gcs * b[i] + bx[i] for i in range(3)]
+    gb = [gcs * a[i] + xa[i] for i in range(3)]
+    gu = [ga[i][:, :, prv] + gb[i][:, :, nxt] for i in range(3)]
+    ugu = u[0] * gu[0] + u[1] * gu[1] + u[2] * gu[2]
+    gd = [(gu[i] - u[i] * ugu) / length + glen * u[i] for i in range(3)]
+    return w, np.stack([gdi.sum(axis=0) for gdi in gd], axis=-1)
+
+
+def _objective(flat, cage_f, points, stacked, *, gradient=True, chunk=100):
+    """Subspace residual of mean value coordinates, and its gradient.
+
+    Parameters
+    ----------
+    flat : (3n,) float64 array
+        Cage vertex positions, model units, flattened from (n, 3).
+    cage_f : (k, 3) int64 array
+        Cage triangles.
+    points : (s, 3) float64 array
+        Template points, model units.
+    stacked : (s, 3t) float64 array
+        The points in t frames, frame-major along the columns.
+    gradient : bool, keyword-only
+        Also return the gradient.
+    chunk : int, keyword-only
+        Points per batch (memory about ``chunk * k * 600`` bytes).
+
+    Returns
+    -------
+    value : float
+        Mean over points and frames of the squared distance to the least-squares fit in
+        span(H), model units squared.
+    grad : (3n,) float64
+        d value / d flat (only with ``gradient``).
+    """
+    v = flat.reshape(-1, 3)
+    n, k = v.shape[0], cage_f.shape[0]
+    q = points.shape[0]
+    tri = v[cage_f]
+    base = np.concatenate([_corner_weights(points[s:s + chunk], tri)
+                           for s in range(0, q, chunk)])                # (q, k, 3)
+    w = np.zeros((q, n))
+    np.add.at(w.T, cage_f.ravel(), base.reshape(q, -1).T)
+    total = w.sum(axis=1)
+    hm = w / total[:, None]
+    qm, rm = np.linalg.qr(hm)
+    coef = qm.T @ stacked
+    resid = stacked - qm @ coef
+    scale = 3.0 / stacked.size
+    value = float(np.sum(resid ** 2)) * scale
+    if not gradient:
+        return value
+    grad_h = -2.0 * resid @ np.linalg.solve(rm, coef).T                  # (q, n)
+    # h_i = w_i / W: d(sum_i G_i h_i) / dw_i = (G_i - G . h) / W.
+    gt = (grad_h - np.sum(grad_h * hm, axis=1, keepdims=True)) / total[:, None]
+    pulled = np.zeros((k, 3, 3))
+    for s in range(0, q, chunk):
+        pulled += _corner_weights(points[s:s + chunk], tri, gt[s:s + chunk][:, cage_f])[1]
+    grad = np.zeros((n, 3))
+    np.add.at(grad, cage_f.ravel(), pulled.reshape(-1, 3))
+    return value, grad.ravel() * scale
+
+
+def refine_positions(cage_v: np.ndarray, cage_f: np.ndarray, points: np.ndarray,
+                     motion: np.ndarray, reach: np.ndarray, *,
+                     iterations: int = 8) -> np.ndarray:
+    """Rest cage positions with a lower mean-value subspace residual of the frames.
+
+    Parameters
+    ----------
+    cage_v : (n, 3) float64 array
+        Rest cage, model units; closed and outward (the points inside).
+    cage_f : (k, 3) int64 array
+        Its triangles.
+    points : (s, 3) float64 array
+        Template points, model units.
+    motion : (t, s, 3) float64 array
+        The same points in the frames, model units.
+    reach : (n,) float64 array
+        How far each vertex may move along each axis, model units.
+    iterations : int, keyword-only
+        L-BFGS iterations.
+
+    Returns
+    -------
+    (n, 3) float64 positions, each within ``reach`` of its start (per axis). Clearance
+    and self-intersection are not checked: the caller refits.
+    """
+    stacked = motion.transpose(1, 0, 2).reshape(points.shape[0], -1)
+    # Scale-free problem: unknowns z = (V - V0) / reach within [-1, 1], the residual
+    # relative to the start's (L-BFGS's tolerances are absolute).
+    scale = np.repeat(np.asarray(reach, dtype=np.float64), 3)
+    start = cage_v.ravel()
+    first = _objective(start, cage_f, points, stacked, gradient=False)
+
+    def scaled(z):
+        value, grad = _objective(start + scale * z, cage_f, points, stacked)
+        return value / first, grad * scale / first
+
+    result = minimize(scaled, np.zeros_like(start), jac=True, method="L-BFGS-B",
+                      bounds=[(-1.0, 1.0)] * start.size, options={"maxiter": iterations})
+    return (start + scale * result.x).reshape(-1, 3)

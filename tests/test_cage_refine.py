@@ -1,0 +1,79 @@
+"""Refinement of the rest cage's vertices (cagetrack.cage.refine)."""
+
+import numpy as np
+from conftest import box_cage
+
+from cagetrack.cage.refine import _corner_weights, _objective, refine_positions
+from cagetrack.coords.mean_value import mean_value_coordinates
+from cagetrack.coords.subspace import subspace_projection
+
+
+def _bent_points(seed=0, frames=4):
+    """Points in a 1 x 1 x 3 box and frames bending its upper half about x: (s, 3), (t, s, 3)."""
+    rng = np.random.default_rng(seed)
+    p = rng.uniform([0.1, 0.1, 0.1], [0.9, 0.9, 2.9], size=(300, 3))
+    motion = []
+    for angle in np.linspace(0.1, 0.6, frames):
+        # Smooth in z, so no cage spans it exactly: the residual is not zero.
+        a = angle * np.clip((p[:, 2] - 1.0) / 1.5, 0.0, 1.0) ** 2
+        y, z = p[:, 1] - 0.5, p[:, 2] - 1.0
+        motion.append(np.column_stack([p[:, 0], 0.5 + np.cos(a) * y - np.sin(a) * z,
+                                       1.0 + np.sin(a) * y + np.cos(a) * z]))
+    return p, np.array(motion)
+
+
+def _jittered_box(seed=1):
+    v, f = box_cage([0, 0, 0], [1, 1, 3])
+    v = v + np.random.default_rng(seed).uniform(-0.05, 0.05, v.shape)
+    return v, f
+
+
+def test_corner_weights_scatter_to_mean_value_coordinates():
+    v, f = _jittered_box()
+    p, _ = _bent_points()
+    w = np.zeros((p.shape[0], v.shape[0]))
+    np.add.at(w.T, f.ravel(), _corner_weights(p, v[f]).reshape(p.shape[0], -1).T)
+    np.testing.assert_allclose(w / w.sum(axis=1, keepdims=True),
+                               mean_value_coordinates(p, v, f), atol=1e-12)
+
+
+def test_pullback_matches_finite_differences():
+    v, f = _jittered_box()
+    p, _ = _bent_points()
+    g = np.random.default_rng(2).normal(size=(p.shape[0], f.shape[0], 3))
+    _, pulled = _corner_weights(p, v[f], g)
+    step = 1e-6
+    for face, corner, axis in [(0, 0, 0), (3, 1, 2), (7, 2, 1), (11, 0, 2)]:
+        moved = [v[f].copy(), v[f].copy()]
+        moved[0][face, corner, axis] += step
+        moved[1][face, corner, axis] -= step
+        fd = (np.sum(g * _corner_weights(p, moved[0])) -
+              np.sum(g * _corner_weights(p, moved[1]))) / (2 * step)
+        assert abs(fd - pulled[face, corner, axis]) <= 1e-6 * max(1.0, abs(fd))
+
+
+def test_objective_is_the_subspace_residual_and_its_gradient():
+    v, f = _jittered_box()
+    p, motion = _bent_points()
+    stacked = motion.transpose(1, 0, 2).reshape(p.shape[0], -1)
+    value, grad = _objective(v.ravel(), f, p, stacked)
+    fitted = subspace_projection(mean_value_coordinates(p, v, f), motion)
+    np.testing.assert_allclose(value, np.mean(np.sum((motion - fitted) ** 2, axis=2)),
+                               rtol=1e-10)
+    direction = np.random.default_rng(3).normal(size=grad.shape)
+    step = 1e-6
+    fd = (_objective(v.ravel() + step * direction, f, p, stacked)[0]
+          - _objective(v.ravel() - step * direction, f, p, stacked)[0]) / (2 * step)
+    np.testing.assert_allclose(grad @ direction, fd, rtol=1e-5)
+
+
+def test_refinement_lowers_the_residual_within_reach():
+    v, f = _jittered_box()
+    p, motion = _bent_points()
+    stacked = motion.transpose(1, 0, 2).reshape(p.shape[0], -1)
+    reach = np.full(v.shape[0], 0.2)
+    moved = refine_positions(v, f, p, motion, reach, iterations=5)
+    assert np.all(np.abs(moved - v) <= reach[:, None] + 1e-12)
+    before = _objective(v.ravel(), f, p, stacked, gradient=False)
+    after = _objective(moved.ravel(), f, p, stacked, gradient=False)
+    assert after < 0.8 * before
