@@ -20,6 +20,12 @@ too, or the two sides share cage vertices and move together. Recipe:
    constraints that keep nearby, non-adjacent parts of the cage (vertex-face and
    edge-edge pairs) apart; a step that still makes the cage cross itself is halved for
    the vertices involved.
+4. Given the frames, move the fitted cage's vertices (each within 0.3 of its shortest
+   edge per axis) to lower the subspace residual of the frames, with mean value
+   coordinates of template points as the proxy (:mod:`cagetrack.cage.refine`), then fit
+   the clearance again. Quadrics place the vertices for the surface, not for the
+   motion: on crane (141 vertices) this lowered the harmonic subspace optimum from
+   0.273 % to 0.215 % of the diagonal and the 5 % fit from 0.287 % to 0.223 %.
 
 Given the frames, the cage is made to pass between two parts of the body that are close
 in the reference pose and move apart in the sequence (the legs below the crotch, an arm
@@ -54,9 +60,11 @@ import pymeshlab
 from scipy.spatial import cKDTree
 
 from cagetrack.cage.check import check_cage
-from cagetrack.cage.clearance import _VERTEX_TOLERANCE, _fit_clearance
+from cagetrack.cage.clearance import (_VERTEX_TOLERANCE, _fit_clearance, _guarded,
+                                      _shortest_edges)
 from cagetrack.cage.motion import (checked_sequence, limb_contacts, motion_frames,
                                    motion_nonrigidity, parting_gaps, parting_pairs)
+from cagetrack.cage.refine import refine_positions
 from cagetrack.coords.mean_value import mean_value_coordinates
 from cagetrack.coords.subspace import subspace_projection
 from cagetrack.errors import InputError
@@ -86,6 +94,13 @@ _PARTING_FLOOR = 0.25
 # coordinates of about _SCORE_POINTS template vertices) best fits those frames is kept.
 _EXPONENTS = (0.25, 0.5, 0.75, 1.0)
 _SCORE_POINTS = 2000
+# Then the fitted cage's vertices are moved to lower that residual (on _REFINE_POINTS
+# template vertices; L-BFGS iterations; each vertex at most _REFINE_REACH of its shortest
+# edge per axis, the clearance fit's trust region, so fans do not fold): decimation places
+# them by surface quadrics, which know nothing of the motion.
+_REFINE_POINTS = 1000
+_REFINE_ITERATIONS = 8
+_REFINE_REACH = 0.3
 # Poses a generated cage is built around: the template, or the least touching frame.
 REFERENCES = ("auto", "template")
 
@@ -155,6 +170,8 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
                 vertices, frames)
         try:
             cage_v = _fit_clearance(cage_v, cage_f, vertices, local, clearance)
+            if frames is not None:
+                cage_v = _refined(cage_v, cage_f, vertices, frames, local, clearance)
             report = check_cage(cage_v, cage_f, model_vertices=vertices)
         except InputError as exc:
             failures.append(f"alpha {alpha:g}: {exc.problem}")
@@ -293,6 +310,28 @@ def _best_weighted_decimation(wrap_v, wrap_f, target, residual, vertices, frames
     scores = [_subspace_rms(cage_v, cage_f, vertices[points], motion)
               for cage_v, cage_f in usable]
     return usable[int(np.argmin(scores))]
+
+
+def _refined(cage_v, cage_f, vertices, frames, local, clearance):
+    """The fitted cage with its vertices moved so its coordinates span the frames better.
+
+    :func:`~cagetrack.cage.refine.refine_positions` on about ``_REFINE_POINTS`` evenly
+    spread template vertices, each cage vertex within ``_REFINE_REACH`` of its shortest
+    edge per axis; where the move makes faces cross it is halved for their vertices
+    (:func:`~cagetrack.cage.clearance._guarded`), then the clearance is fitted again.
+    If that fit fails the unrefined cage (n, 3) is returned.
+    """
+    points = np.arange(0, vertices.shape[0], max(1, vertices.shape[0] // _REFINE_POINTS))
+    motion = frames[motion_frames(frames.shape[0])][:, points]
+    reach = _REFINE_REACH * _shortest_edges(cage_v, cage_f)
+    moved = refine_positions(cage_v, cage_f, vertices[points], motion, reach,
+                             iterations=_REFINE_ITERATIONS)
+    step, _ = _guarded(cage_v, cage_f, moved - cage_v)
+    try:
+        return _fit_clearance(cage_v + step, cage_f, vertices, local, clearance)
+    except RuntimeError as exc:
+        log.info("refined cage could not be refitted (%s); keeping the decimated one", exc)
+        return cage_v
 
 
 def _wrap(vertices, faces, alpha, offset):
