@@ -179,3 +179,16 @@ def test_sequence_cage_is_built_around_the_open_pose():
     _, _, index, contacts = build_sequence_cage(folded, f, frames, target_vertices=60,
                                                 reference="template")
     assert index is None and contacts == {}
+
+
+def test_refinement_makes_the_cage_span_the_motion_better(peanut, bent_cage, monkeypatch):
+    # The same build with the refinement's L-BFGS stopped before its first step.
+    from cagetrack.cage import build as cage_build
+    v, f = peanut
+    frames = bend(v, np.linspace(0.0, 0.8, 4))
+    monkeypatch.setattr(cage_build, "_REFINE_ITERATIONS", 0)
+    plain_v, plain_f = build_cage(v, f, target_vertices=60, frames=frames)
+    cage_v, cage_f = bent_cage
+    np.testing.assert_array_equal(plain_f, cage_f)
+    refined = cage_build._subspace_rms(cage_v, cage_f, v, frames)
+    assert refined < 0.8 * cage_build._subspace_rms(plain_v, plain_f, v, frames)

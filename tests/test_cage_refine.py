@@ -3,7 +3,8 @@
 import numpy as np
 from conftest import box_cage
 
-from cagetrack.cage.refine import _corner_weights, _objective, refine_positions
+from cagetrack.cage.refine import (_corner_weights, _objective, edge_folds, face_angles,
+                                   refine_positions, shape_guarded)
 from cagetrack.coords.mean_value import mean_value_coordinates
 from cagetrack.coords.subspace import subspace_projection
 
@@ -77,3 +78,27 @@ def test_refinement_lowers_the_residual_within_reach():
     before = _objective(v.ravel(), f, p, stacked, gradient=False)
     after = _objective(moved.ravel(), f, p, stacked, gradient=False)
     assert after < 0.8 * before
+
+
+def test_shape_guard_stops_slivers_and_folds_but_keeps_harmless_moves():
+    v, f = box_cage([0, 0, 0], [1, 1, 1])
+    floor = face_angles(v, f).min()
+    # Pulling a corner almost onto the opposite corner of a face makes a sliver there.
+    corner = int(np.argmin(v.sum(axis=1)))
+    far = int(np.argmax(v.sum(axis=1)))
+    step = np.zeros_like(v)
+    step[corner] = 0.9 * (v[far] - v[corner])
+    guarded = shape_guarded(v, f, step)
+    assert face_angles(v + guarded, f).min() >= floor - 1e-12
+    assert edge_folds(v + guarded, f)[0].max() <= edge_folds(v, f)[0].max() + 1e-12
+    assert np.linalg.norm(guarded[corner]) < np.linalg.norm(step[corner])
+    # Scaling the cage changes no angle: the step is kept whole.
+    np.testing.assert_array_equal(shape_guarded(v, f, 0.1 * v), 0.1 * v)
+
+
+def test_edge_folds_of_a_box():
+    v, f = box_cage([0, 0, 0], [1, 2, 3])
+    folds, pairs = edge_folds(v, f)
+    assert folds.size == 18 and pairs.shape == (18, 2)
+    # 12 box edges at right angles, 6 face diagonals flat.
+    np.testing.assert_allclose(np.sort(folds), [0.0] * 6 + [np.pi / 2] * 12, atol=1e-12)

@@ -21,11 +21,12 @@ too, or the two sides share cage vertices and move together. Recipe:
    edge-edge pairs) apart; a step that still makes the cage cross itself is halved for
    the vertices involved.
 4. Given the frames, move the fitted cage's vertices (each within 0.3 of its shortest
-   edge per axis) to lower the subspace residual of the frames, with mean value
-   coordinates of template points as the proxy (:mod:`cagetrack.cage.refine`), then fit
-   the clearance again. Quadrics place the vertices for the surface, not for the
-   motion: on crane (141 vertices) this lowered the harmonic subspace optimum from
-   0.273 % to 0.215 % of the diagonal and the 5 % fit from 0.287 % to 0.223 %.
+   edge per axis, and no sliver or crease worse than the decimated cage's worst) to lower
+   the subspace residual of the frames, with mean value coordinates of template points
+   as the proxy (:mod:`cagetrack.cage.refine`), then fit the clearance again. Quadrics
+   place the vertices for the surface, not for the motion: on crane (141 vertices) this
+   lowered the harmonic subspace optimum from 0.273 % to 0.216 % of the diagonal and the
+   workflow's fit from 0.287 % to 0.223 %.
 
 Given the frames, the cage is made to pass between two parts of the body that are close
 in the reference pose and move apart in the sequence (the legs below the crotch, an arm
@@ -64,7 +65,7 @@ from cagetrack.cage.clearance import (_VERTEX_TOLERANCE, _fit_clearance, _guarde
                                       _shortest_edges)
 from cagetrack.cage.motion import (checked_sequence, limb_contacts, motion_frames,
                                    motion_nonrigidity, parting_gaps, parting_pairs)
-from cagetrack.cage.refine import refine_positions
+from cagetrack.cage.refine import refine_positions, shape_guarded
 from cagetrack.coords.mean_value import mean_value_coordinates
 from cagetrack.coords.subspace import subspace_projection
 from cagetrack.errors import InputError
@@ -170,8 +171,6 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
                 vertices, frames)
         try:
             cage_v = _fit_clearance(cage_v, cage_f, vertices, local, clearance)
-            if frames is not None:
-                cage_v = _refined(cage_v, cage_f, vertices, frames, local, clearance)
             report = check_cage(cage_v, cage_f, model_vertices=vertices)
         except InputError as exc:
             failures.append(f"alpha {alpha:g}: {exc.problem}")
@@ -179,7 +178,9 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
             failures.append(f"alpha {alpha:g}: {exc}")
         else:
             if abs(report["vertices"] - target_vertices) <= _VERTEX_TOLERANCE * target_vertices:
-                return cage_v, cage_f
+                # Refined only once valid: a wrap ball that fails costs no refinement.
+                return (cage_v if frames is None else
+                        _refined(cage_v, cage_f, vertices, frames, local, clearance)), cage_f
             failures.append(f"alpha {alpha:g}: {report['vertices']} vertices")
         if alpha != _ALPHAS[-1]:
             log.info("cage with wrap ball %g of the diagonal failed (%s); trying a larger "
@@ -317,21 +318,33 @@ def _refined(cage_v, cage_f, vertices, frames, local, clearance):
 
     :func:`~cagetrack.cage.refine.refine_positions` on about ``_REFINE_POINTS`` evenly
     spread template vertices, each cage vertex within ``_REFINE_REACH`` of its shortest
-    edge per axis; where the move makes faces cross it is halved for their vertices
-    (:func:`~cagetrack.cage.clearance._guarded`), then the clearance is fitted again.
-    If that fit fails the unrefined cage (n, 3) is returned.
+    edge per axis; where the move makes the worst triangle or crease worse
+    (:func:`~cagetrack.cage.refine.shape_guarded`) or faces cross
+    (:func:`~cagetrack.cage.clearance._guarded`) it is halved for their vertices, then
+    the clearance is fitted again.
+
+    Returns the (n, 3) positions; the fitted cage's if that fit or
+    :func:`~cagetrack.cage.check.check_cage` fails.
     """
     points = np.arange(0, vertices.shape[0], max(1, vertices.shape[0] // _REFINE_POINTS))
     motion = frames[motion_frames(frames.shape[0])][:, points]
     reach = _REFINE_REACH * _shortest_edges(cage_v, cage_f)
     moved = refine_positions(cage_v, cage_f, vertices[points], motion, reach,
                              iterations=_REFINE_ITERATIONS)
-    step, _ = _guarded(cage_v, cage_f, moved - cage_v)
+    # Slivers and sharp creases made the tet boundary invert when snapped onto the cage
+    # (in one of 13 benchmark runs at 141 on crane, all three attempts): no triangle or
+    # crease may end up worse than the decimated cage's worst.
+    step, _ = _guarded(cage_v, cage_f, shape_guarded(cage_v, cage_f, moved - cage_v))
     try:
-        return _fit_clearance(cage_v + step, cage_f, vertices, local, clearance)
-    except RuntimeError as exc:
-        log.info("refined cage could not be refitted (%s); keeping the decimated one", exc)
+        refined = _fit_clearance(cage_v + step, cage_f, vertices, local, clearance)
+        check_cage(refined, cage_f, model_vertices=vertices)
+    except InputError as exc:
+        log.info("refined cage is not valid (%s); keeping the fitted one", exc.problem)
         return cage_v
+    except RuntimeError as exc:
+        log.info("refined cage could not be refitted (%s); keeping the fitted one", exc)
+        return cage_v
+    return refined
 
 
 def _wrap(vertices, faces, alpha, offset):

@@ -205,3 +205,69 @@ def refine_positions(cage_v: np.ndarray, cage_f: np.ndarray, points: np.ndarray,
     result = minimize(scaled, np.zeros_like(start), jac=True, method="L-BFGS-B",
                       bounds=[(-1.0, 1.0)] * start.size, options={"maxiter": iterations})
     return (start + scale * result.x).reshape(-1, 3)
+
+
+def face_angles(cage_v: np.ndarray, cage_f: np.ndarray) -> np.ndarray:
+    """Smallest corner angle of each triangle, (k,) float64 radians."""
+    tri = cage_v[cage_f]
+    angles = []
+    for i in range(3):
+        p, q = tri[:, _NXT[i]] - tri[:, i], tri[:, _PRV[i]] - tri[:, i]
+        angles.append(np.arctan2(np.linalg.norm(np.cross(p, q), axis=1),
+                                 np.sum(p * q, axis=1)))
+    return np.min(angles, axis=0)
+
+
+def edge_folds(cage_v: np.ndarray, cage_f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Angle between the normals of the two faces at each edge of a closed mesh.
+
+    Returns (e,) float64 radians (0 flat, pi folded flat onto itself) and the (e, 2)
+    int64 faces at each edge.
+    """
+    tri = cage_v[cage_f]
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    edges = np.sort(np.stack([cage_f, np.roll(cage_f, -1, axis=1)], axis=2).reshape(-1, 2),
+                    axis=1)
+    order = np.lexsort((edges[:, 1], edges[:, 0]))
+    pairs = (order // 3).reshape(-1, 2)           # a closed mesh: two half-edges an edge
+    cos = np.sum(normals[pairs[:, 0]] * normals[pairs[:, 1]], axis=1)
+    return np.arccos(np.clip(cos, -1.0, 1.0)), pairs
+
+
+def shape_guarded(cage_v: np.ndarray, cage_f: np.ndarray, step: np.ndarray, *,
+                  halvings: int = 6) -> np.ndarray:
+    """The step, halved where it makes the cage's worst triangle or crease worse.
+
+    Parameters
+    ----------
+    cage_v : (n, 3) float64 array
+        Cage before the step, model units.
+    cage_f : (k, 3) int64 array
+        Closed triangles.
+    step : (n, 3) float64 array
+        Proposed move, model units.
+    halvings : int, keyword-only
+        Halvings before the step is dropped at the vertices still involved.
+
+    Returns
+    -------
+    (n, 3) float64: the step, halved (``halvings`` times, then zero) at the vertices of
+    triangles whose smallest angle falls below the cage's smallest before the step, and
+    of face pairs whose normals turn further apart than the cage's sharpest crease
+    before it. Slivers and sharp creases are where snapping the tet mesh onto the cage
+    inverts tets; the cage as decimated is the reference, so no threshold is set here.
+    """
+    floor = float(face_angles(cage_v, cage_f).min())
+    ceiling = float(edge_folds(cage_v, cage_f)[0].max())
+    step = step.copy()
+    for attempt in range(halvings + 1):
+        moved = cage_v + step
+        folds, pairs = edge_folds(moved, cage_f)
+        bad = np.zeros(cage_f.shape[0], dtype=bool)
+        bad[face_angles(moved, cage_f) < floor] = True
+        bad[pairs[folds > ceiling].ravel()] = True
+        if not bad.any():
+            break
+        step[np.unique(cage_f[bad])] *= 0.5 if attempt < halvings else 0.0
+    return step
