@@ -25,8 +25,8 @@ too, or the two sides share cage vertices and move together. Recipe:
    the subspace residual of the frames, with mean value coordinates of template points
    as the proxy (:mod:`cagetrack.cage.refine`), then fit the clearance again. Quadrics
    place the vertices for the surface, not for the motion: on crane (141 vertices) this
-   lowered the harmonic subspace optimum from 0.273 % to 0.216 % of the diagonal and the
-   workflow's fit from 0.287 % to 0.223 %.
+   lowered the harmonic subspace optimum from 0.273 % to 0.218 % of the diagonal and the
+   workflow's fit from 0.287 % to 0.227 % (docs/benchmarks.md, issue 14).
 
 Given the frames, the cage is made to pass between two parts of the body that are close
 in the reference pose and move apart in the sequence (the legs below the crotch, an arm
