@@ -21,16 +21,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
-# Below this |sin| a point is taken to lie in a face's plane: the face is skipped (as in
-# cagetrack.coords.mean_value).
-_EPS = 1e-10
-# Corner i's neighbours: the corner after it and the one before it.
-_NXT, _PRV = [1, 2, 0], [2, 0, 1]
-
-
-def _cross(a, b):
-    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-
+from cagetrack.coords.mean_value import NXT, PRV, cross3, face_terms
 
 def _corner_weights(x, tri, g=None):
     """Unnormalized mean value weights of points for triangles, and their pullback.
@@ -47,69 +38,46 @@ def _corner_weights(x, tri, g=None):
     Returns
     -------
     w : (q, k, 3) float64
-        Each triangle's contribution to the weight of each of its corners (Ju, Schaefer
-        and Warren 2005, as :func:`cagetrack.coords.mean_value.mean_value_coordinates`
-        before the scatter onto vertices and the normalization). Returned alone without
-        ``g``.
+        Each triangle's contribution to the weight of each of its corners
+        (:func:`cagetrack.coords.mean_value.face_terms`). Returned alone without ``g``.
     pulled : (k, 3, 3) float64
         With ``g``: d sum(g * w) / d tri, summed over the points (reverse mode,
-        line by line through the forward formulas).
+        line by line back through the forward formulas).
     """
-    nxt, prv = _NXT, _PRV
-    d = [tri[None, :, :, i] - x[:, None, None, i] for i in range(3)]    # 3 x (q, k, 3)
-    length = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
-    u = [di / length for di in d]
-    a, b = [ui[:, :, nxt] for ui in u], [ui[:, :, prv] for ui in u]
-    cr = _cross(a, b)
-    sn = np.sqrt(cr[0] ** 2 + cr[1] ** 2 + cr[2] ** 2)
-    cs = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-    theta = np.arctan2(sn, cs)               # angle at x subtended by the opposite edge
-    h = theta.sum(axis=2, keepdims=True) / 2.0
-    st = np.sin(theta)
-    sh, shm, chm = np.sin(h), np.sin(h - theta), np.cos(h - theta)
-    num = 2.0 * sh * shm
+    t = face_terms(x, tri)
+    if g is None:
+        return t.w
+    nxt, prv = NXT, PRV
+    theta, c, st, sgn = t.theta, t.c, t.sin_t, t.sign
+    sh, shm, chm = np.sin(t.half), np.sin(t.half - theta), np.cos(t.half - theta)
     den = st[:, :, nxt] * st[:, :, prv]
     with np.errstate(divide="ignore", invalid="ignore"):
-        c = num / den - 1.0
-        det = u[0][:, :, 0] * cr[0][:, :, 0] + u[1][:, :, 0] * cr[1][:, :, 0] \
-            + u[2][:, :, 0] * cr[2][:, :, 0]
-        sgn = np.sign(det)[..., None]
-        r = np.sqrt(np.clip(1.0 - c * c, 0.0, None))
-        s = sgn * r
-        nm = theta - c[:, :, nxt] * theta[:, :, prv] - c[:, :, prv] * theta[:, :, nxt]
-        dn = length * st[:, :, nxt] * s[:, :, prv]
-        w = nm / dn
-    bad = ((np.abs(s) <= _EPS).any(axis=2, keepdims=True)
-           | ~np.isfinite(w).all(axis=2, keepdims=True))
-    w = np.where(bad, 0.0, w)
-    if g is None:
-        return w
-    with np.errstate(divide="ignore", invalid="ignore"):
-        gnm = np.where(bad, 0.0, g / dn)
-        gdn = -gnm * w
-        glen = gdn * st[:, :, nxt] * s[:, :, prv]
+        gnm = np.where(t.skip, 0.0, g / t.denominator)
+        gdn = -gnm * t.w
+        glen = gdn * st[:, :, nxt] * t.s[:, :, prv]
         # A term f(y[:, :, nxt]) sends its gradient to y's entries [:, :, prv], and back.
-        gst = (gdn * length * s[:, :, prv])[:, :, prv]
-        gs = (gdn * length * st[:, :, nxt])[:, :, nxt]
+        gst = (gdn * t.length * t.s[:, :, prv])[:, :, prv]
+        gs = (gdn * t.length * st[:, :, nxt])[:, :, nxt]
         gth = gnm + (-gnm * c[:, :, nxt])[:, :, nxt] + (-gnm * c[:, :, prv])[:, :, prv]
         gc = (-gnm * theta[:, :, prv])[:, :, prv] + (-gnm * theta[:, :, nxt])[:, :, nxt]
-        gc = gc + np.where(bad, 0.0, gs * sgn * (-c / r))
+        gc = gc + np.where(t.skip, 0.0, gs * sgn * (-c / t.root))
         gnum = gc / den
         gden = -gc * (c + 1.0) / den
         gst = gst + (gden * st[:, :, prv])[:, :, prv] + (gden * st[:, :, nxt])[:, :, nxt]
-        gh = (gnum * 2.0 * (np.cos(h) * shm + sh * chm)).sum(axis=2, keepdims=True)
+        gh = (gnum * 2.0 * (np.cos(t.half) * shm + sh * chm)).sum(axis=2, keepdims=True)
         gth = gth - gnum * 2.0 * sh * chm + gst * np.cos(theta) + gh / 2.0
-        rr = sn ** 2 + cs ** 2
-        gsn = gth * cs / rr
-        gcs = -gth * sn / rr
-        gcr = [np.where(bad, 0.0, gsn * ci / sn) for ci in cr]
-    bx, xa = _cross(b, gcr), _cross(gcr, a)
+        rr = t.sin_edge ** 2 + t.cos_edge ** 2
+        gsn = gth * t.cos_edge / rr
+        gcs = -gth * t.sin_edge / rr
+        gcr = [np.where(t.skip, 0.0, gsn * ci / t.sin_edge) for ci in t.cross]
+    a, b, u = t.a, t.b, t.u
+    bx, xa = cross3(b, gcr), cross3(gcr, a)
     ga = [gcs * b[i] + bx[i] for i in range(3)]
     gb = [gcs * a[i] + xa[i] for i in range(3)]
     gu = [ga[i][:, :, prv] + gb[i][:, :, nxt] for i in range(3)]
     ugu = u[0] * gu[0] + u[1] * gu[1] + u[2] * gu[2]
-    gd = [(gu[i] - u[i] * ugu) / length + glen * u[i] for i in range(3)]
-    return w, np.stack([gdi.sum(axis=0) for gdi in gd], axis=-1)
+    gd = [(gu[i] - u[i] * ugu) / t.length + glen * u[i] for i in range(3)]
+    return t.w, np.stack([gdi.sum(axis=0) for gdi in gd], axis=-1)
 
 
 def _objective(flat, cage_f, points, stacked, *, gradient=True, chunk=100):
@@ -212,7 +180,7 @@ def face_angles(cage_v: np.ndarray, cage_f: np.ndarray) -> np.ndarray:
     tri = cage_v[cage_f]
     angles = []
     for i in range(3):
-        p, q = tri[:, _NXT[i]] - tri[:, i], tri[:, _PRV[i]] - tri[:, i]
+        p, q = tri[:, NXT[i]] - tri[:, i], tri[:, PRV[i]] - tri[:, i]
         angles.append(np.arctan2(np.linalg.norm(np.cross(p, q), axis=1),
                                  np.sum(p * q, axis=1)))
     return np.min(angles, axis=0)

@@ -8,6 +8,8 @@ care which they get.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -47,50 +49,109 @@ def mean_value_coordinates(points: np.ndarray, cage_vertices: np.ndarray,
     return out
 
 
-def _chunk(x: np.ndarray, v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    q, n = x.shape[0], v.shape[0]
+@dataclass(frozen=True)
+class FaceTerms:
+    """One evaluation of the mean value formulas, per point, face and corner.
+
+    Every array is (q, k, 3) float64 (point, face, corner) unless said otherwise; the
+    lists hold the x, y, z components. Kept whole because the reverse-mode gradient of
+    :mod:`cagetrack.cage.refine` runs back through them.
+    """
+
+    length: np.ndarray            # distance from the point to the corner, model units
+    u: list                       # unit vectors from the point to the corners
+    a: list                       # u at the next corner
+    b: list                       # u at the previous corner
+    cross: list                   # a x b
+    sin_edge: np.ndarray          # |a x b|
+    cos_edge: np.ndarray          # a . b
+    theta: np.ndarray             # angle at the point subtended by the opposite edge
+    half: np.ndarray              # (q, k, 1): half the sum of the face's three thetas
+    sin_t: np.ndarray             # sin(theta)
+    c: np.ndarray
+    sign: np.ndarray              # (q, k, 1): side of the face's plane the point is on
+    root: np.ndarray              # sqrt(1 - c^2)
+    s: np.ndarray                 # sign * root
+    denominator: np.ndarray       # of w
+    w: np.ndarray                 # the face's unnormalized weight of each corner
+    skip: np.ndarray              # (q, k, 1) bool: point in the face's plane (w is 0)
+
+
+NXT, PRV = [1, 2, 0], [2, 0, 1]   # corner i's neighbours: the one after it, the one before
+
+
+def cross3(a: list, b: list) -> list:
+    """a x b of two vectors given as lists of their x, y, z component arrays."""
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+
+
+def face_terms(x: np.ndarray, tri: np.ndarray) -> FaceTerms:
+    """Each triangle's unnormalized mean value weights of its corners, for each point.
+
+    Parameters
+    ----------
+    x : (q, 3) float64 array, model units
+    tri : (k, 3, 3) float64 array (face, corner, axis)
+        Triangles, counter-clockwise seen from outside the cage.
+
+    Returns
+    -------
+    FaceTerms; ``w`` summed onto the cage vertices and normalized are the coordinates.
+    Points on a face or a corner give non-finite or meaningless entries there (the
+    caller handles them).
+    """
+    nxt, prv = NXT, PRV
     # Per-component arrays: explicit dot and cross products on (q, k, 3) blocks are
     # several times faster than np.cross / np.linalg.det on stacked 3-vectors.
-    d = [v[None, :, i] - x[:, None, i] for i in range(3)]          # 3 × (q, n)
-    dist = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
-    at_vertex = dist < _EPS
-    safe = np.where(at_vertex, 1.0, dist)
-    u = [(di / safe)[:, f] for di in d]                              # 3 × (q, k, 3)
-    df = dist[:, f]                                                  # (q, k, 3)
-    nxt, prv = [1, 2, 0], [2, 0, 1]
-    a, b = [ui[:, :, nxt] for ui in u], [ui[:, :, prv] for ui in u]
-    cross = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    # Angle at x subtended by the edge opposite each corner; atan2 stays accurate near
-    # pi, where the paper's 2 arcsin(l / 2) loses half the digits (x on a face).
-    theta = np.arctan2(np.sqrt(cross[0] ** 2 + cross[1] ** 2 + cross[2] ** 2),
-                       a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
-    h = theta.sum(axis=2) / 2.0                                      # (q, k)
-    sin_t = np.sin(theta)
+    d = [tri[None, :, :, i] - x[:, None, None, i] for i in range(3)]
+    length = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
     with np.errstate(divide="ignore", invalid="ignore"):
-        c = (2.0 * np.sin(h)[..., None] * np.sin(h[..., None] - theta)
-             / (sin_t[:, :, nxt] * sin_t[:, :, prv])) - 1.0
-    # det[u1, u2, u3] = u1 . (u2 x u3), and u2 x u3 is the cross product at corner 0.
-    det = u[0][:, :, 0] * cross[0][:, :, 0] + u[1][:, :, 0] * cross[1][:, :, 0] \
-        + u[2][:, :, 0] * cross[2][:, :, 0]
-    s = np.sign(det)[..., None] * np.sqrt(np.clip(1.0 - c * c, 0.0, None))
-    on_face = np.pi - h < _EPS                                       # x inside the triangle
-    planar = (np.abs(s) <= _EPS).any(axis=2) & ~on_face              # x in its plane, outside
-    with np.errstate(divide="ignore", invalid="ignore"):
-        w = ((theta - c[:, :, nxt] * theta[:, :, prv] - c[:, :, prv] * theta[:, :, nxt])
-             / (df * sin_t[:, :, nxt] * s[:, :, prv]))
-    w[planar | on_face] = 0.0
-    w = np.nan_to_num(w, nan=0.0, posinf=0.0, neginf=0.0)
+        u = [di / length for di in d]
+        a, b = [ui[:, :, nxt] for ui in u], [ui[:, :, prv] for ui in u]
+        cross = cross3(a, b)
+        sin_edge = np.sqrt(cross[0] ** 2 + cross[1] ** 2 + cross[2] ** 2)
+        cos_edge = a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+        # atan2 stays accurate near pi, where the paper's 2 arcsin(l / 2) loses half the
+        # digits (x on a face).
+        theta = np.arctan2(sin_edge, cos_edge)
+        half = theta.sum(axis=2, keepdims=True) / 2.0
+        sin_t = np.sin(theta)
+        c = 2.0 * np.sin(half) * np.sin(half - theta) / (sin_t[:, :, nxt] * sin_t[:, :, prv]) - 1.0
+        # det[u1, u2, u3] = u1 . (u2 x u3), and u2 x u3 is the cross product at corner 0.
+        det = u[0][:, :, 0] * cross[0][:, :, 0] + u[1][:, :, 0] * cross[1][:, :, 0] \
+            + u[2][:, :, 0] * cross[2][:, :, 0]
+        sign = np.sign(det)[..., None]
+        root = np.sqrt(np.clip(1.0 - c * c, 0.0, None))
+        s = sign * root
+        denominator = length * sin_t[:, :, nxt] * s[:, :, prv]
+        w = (theta - c[:, :, nxt] * theta[:, :, prv] - c[:, :, prv] * theta[:, :, nxt]) \
+            / denominator
+    skip = ((np.abs(s) <= _EPS).any(axis=2, keepdims=True)
+            | ~np.isfinite(w).all(axis=2, keepdims=True))
+    return FaceTerms(length, u, a, b, cross, sin_edge, cos_edge, theta, half, sin_t, c,
+                     sign, root, s, denominator, np.where(skip, 0.0, w), skip)
+
+
+def _chunk(x: np.ndarray, v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    q, n = x.shape[0], v.shape[0]
+    t = face_terms(x, v[f])
+    on_face = np.pi - t.half[..., 0] < _EPS                           # x inside the triangle
+    at_corner = t.length < _EPS
     corners_to_vertices = sp.csr_matrix((np.ones(f.size), (np.arange(f.size), f.ravel())),
                                         shape=(f.size, n))
-    weights = np.asarray((corners_to_vertices.T @ w.reshape(q, -1).T).T)  # scatter, summed
+    weights = np.asarray((corners_to_vertices.T @ t.w.reshape(q, -1).T).T)  # scatter, summed
     # Degenerate positions: on a cage face (barycentric there) or on a cage vertex.
     face_hit = on_face.any(axis=1)
     if face_hit.any():
         rows = np.flatnonzero(face_hit)
         tri = on_face[rows].argmax(axis=1)
-        bary = sin_t[rows, tri] * df[rows, tri][:, prv] * df[rows, tri][:, nxt]
+        length = t.length[rows, tri]
+        bary = t.sin_t[rows, tri] * length[:, PRV] * length[:, NXT]
         weights[rows] = 0.0
         np.add.at(weights, (rows[:, None], f[tri]), bary)
-    vertex_hit = at_vertex.any(axis=1)
-    weights[vertex_hit] = at_vertex[vertex_hit].astype(float)
+    vertex_hit = np.flatnonzero(at_corner.any(axis=(1, 2)))
+    if vertex_hit.size:
+        corner = at_corner[vertex_hit].reshape(vertex_hit.size, -1).argmax(axis=1)
+        weights[vertex_hit] = 0.0
+        weights[vertex_hit, f.ravel()[corner]] = 1.0
     return weights / weights.sum(axis=1, keepdims=True)
