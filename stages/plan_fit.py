@@ -8,8 +8,8 @@ import numpy as np
 from cagetrack.capture.folder import load_capture
 from cagetrack.capture.frames import evenly_spaced
 from cagetrack.cli import log, number_or_auto, run
-from cagetrack.fit.constraints import (PER_CAGE_VERTEX, STRATEGIES, read_constraint_list,
-                                      select_constraints)
+from cagetrack.fit.constraints import PER_CAGE_VERTEX, read_constraint_list, select_constraints
+from cagetrack.fit.placement import STRATEGIES, adaptive_constraints
 from cagetrack.fit.robust import LOSSES
 from cagetrack.fit.solver import CageFitter, FitOptions, write_solver
 from cagetrack.fit.weight import CANDIDATES, choose_weight
@@ -21,28 +21,37 @@ from cagetrack.settings import default
 def main(args):
     rig = read_rig(args.rig)
     m = rig.weights.shape[0]
-    if args.constraints_file:
-        constraints = read_constraint_list(args.constraints_file, m)
-        strategy, fraction = "explicit", constraints.size / m
-    else:
-        # At least PER_CAGE_VERTEX per cage vertex: a large cage is otherwise left to the
-        # prior between the constraints.
-        constraints = select_constraints(rig.template_vertices, fraction=args.constraint_fraction,
-                                         seed=args.seed, strategy=args.constraint_strategy,
-                                         minimum=PER_CAGE_VERTEX * rig.cage_vertices.shape[0])
-        strategy, fraction = args.constraint_strategy, constraints.size / m
     options = FitOptions(rotations=args.rotations, loss=args.loss,
                          huber_threshold=args.huber_threshold, iterations=args.fit_iterations,
                          temporal_weight=args.temporal_weight)
-    params = {"constraint_fraction": fraction, "constraints": int(constraints.size),
-              "seed": args.seed, "strategy": strategy}
-    if args.laplacian_weight == "auto":
+    adaptive = args.constraint_strategy == "adaptive" and not args.constraints_file
+    if args.laplacian_weight == "auto" or adaptive:
         if args.capture_json is None:
-            parser.error("--laplacian-weight auto needs --capture-json")
-        info = read_json(args.capture_json)
-        capture = load_capture(info["root"])
+            parser.error("--laplacian-weight auto and --constraint-strategy adaptive need "
+                         "--capture-json")
+        capture = load_capture(read_json(args.capture_json)["root"])
         frames = evenly_spaced(capture.frames, args.calibration_frames)
         whole = np.stack([capture.read_frame(f, expect_vertices=m) for f in frames])
+    # At least PER_CAGE_VERTEX per cage vertex: a large cage is otherwise left to the
+    # prior between the constraints.
+    minimum = PER_CAGE_VERTEX * rig.cage_vertices.shape[0]
+    if args.constraints_file:
+        constraints = read_constraint_list(args.constraints_file, m)
+        strategy = "explicit"
+    elif adaptive:
+        fixed = None if args.laplacian_weight == "auto" else args.laplacian_weight
+        constraints = adaptive_constraints(rig, whole, fraction=args.constraint_fraction,
+                                           seed=args.seed, minimum=minimum, weight=fixed,
+                                           options=options)
+        strategy = "adaptive"
+    else:
+        constraints = select_constraints(rig.template_vertices, fraction=args.constraint_fraction,
+                                         seed=args.seed, strategy=args.constraint_strategy,
+                                         minimum=minimum)
+        strategy = args.constraint_strategy
+    params = {"constraint_fraction": constraints.size / m, "constraints": int(constraints.size),
+              "seed": args.seed, "strategy": strategy}
+    if args.laplacian_weight == "auto":
         # The frames are whole meshes: score each weight on the vertices the fit does not
         # see (leave-one-out favours smoothing); leave-one-out only when all are constrained.
         choice = "heldout" if constraints.size < m else "loo"

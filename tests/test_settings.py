@@ -12,7 +12,7 @@ from cagetrack import settings
 from cagetrack.cage.build import REFERENCES
 from cagetrack.coords.harmonic import SOLVERS
 from cagetrack.export.animation import SEQUENCE_FORMATS
-from cagetrack.fit.constraints import STRATEGIES
+from cagetrack.fit.placement import STRATEGIES
 from cagetrack.fit.robust import LOSSES
 from cagetrack.rig.build import COORDINATES
 

@@ -9,6 +9,9 @@ Two strategies and explicit lists:
   5 % of the all-vertex optimum (random: 16 %) and halves the spread between seeds; at
   1 % it halves the error.
 - an explicit index list from a file (:func:`read_constraint_list`).
+
+The ``"adaptive"`` strategy, which also needs the fit and calibration frames, is in
+:mod:`cagetrack.fit.placement`.
 """
 
 from __future__ import annotations

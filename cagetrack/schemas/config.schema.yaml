@@ -57,9 +57,9 @@ properties:
     maximum: 1
     default: 0.05
   constraint_strategy:
-    description: "How the constrained vertices are chosen: random (uniformly, the paper's choice) or even (spread evenly over the template's surface)."
-    enum: [random, even]
-    default: even
+    description: "How the constrained vertices are chosen: random (uniformly, the paper's choice), even (spread evenly over the template's surface), or adaptive (nine tenths even, the rest where the fit of the calibration frames is worst)."
+    enum: [random, even, adaptive]
+    default: adaptive
   fit_rotations:
     description: Rotate each cage vertex's rest differential coordinate by its one-ring's rotation in the current fit (one refinement pass per frame).
     type: boolean

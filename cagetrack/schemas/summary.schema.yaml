@@ -44,7 +44,7 @@ properties:
   laplacian_weight: {type: number, minimum: 0, description: Scale-free weight of the cage Laplacian term.}
   laplacian_weight_effective: {type: [number, "null"], minimum: 0, description: "The weight actually used, laplacian_weight times ||H_S||^2 / ||L||^2."}
   weight_choice: {enum: [fixed, heldout, loo], description: "How laplacian_weight was set: fixed by the configuration, heldout (the least RMS error of the unconstrained vertices of calibration frames) or loo (leave-one-out of the constraints on calibration frames, when every vertex is constrained)."}
-  constraint_strategy: {enum: [random, even, explicit], description: How the constrained vertices were chosen.}
+  constraint_strategy: {enum: [random, even, adaptive, explicit], description: How the constrained vertices were chosen.}
   fit_options: {type: object, description: "The fit's options: rotations, loss, huber_threshold, iterations, temporal_weight."}
   seed: {type: integer, description: Seed of the constraint choice.}
   rms_error: {type: [number, "null"], minimum: 0, description: "RMS vertex error over all vertices and frames, scene units."}

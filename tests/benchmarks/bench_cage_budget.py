@@ -12,13 +12,14 @@ coordinates (cholespy), then
 
 - the subspace optimum: every frame projected by least squares onto span(H), all
   vertices, no regularization (``sub_*``);
-- the fit the workflow makes: 5 % of the vertices constrained (even coverage), rotations,
-  the Laplacian weight with the least RMS error of the unconstrained vertices of 8 evenly
-  spaced frames (``fit_*``, ``weight``, ``constraints``); and the same with max(5 %, 3 n)
-  vertices constrained (``fit3n_*``, ``weight3n``; n cage vertices: as many constrained
-  coordinates as the cage has unknowns, three times over), what the workflow does; and the
-  latter with the weight chosen by leave-one-out of the constraints, the choice before
-  issue 14 (``fit3n_loo_*``);
+- the fit: 5 % of the vertices constrained (even coverage), rotations, the Laplacian
+  weight with the least RMS error of the unconstrained vertices of 8 evenly spaced frames
+  (``fit_*``, ``weight``, ``constraints``); and the same with max(5 %, 3 n) vertices
+  constrained (``fit3n_*``, ``weight3n``; n cage vertices: as many constrained
+  coordinates as the cage has unknowns, three times over), the workflow's fit with even
+  constraints; and the latter with the weight chosen by leave-one-out of the constraints,
+  the choice before issue 14 (``fit3n_loo_*``); and the constraints placed as the workflow
+  places them by default, ``constraint_strategy: adaptive`` (``fitad_*``, ``weightad``);
 
 RMS in % of the template's bounding-box diagonal, max in cm (scene units are metres),
 with where the max is: frame, vertex and its height as a fraction of the template's
@@ -83,6 +84,7 @@ def run_one(spec: dict) -> dict:
     from cagetrack.coords.subspace import subspace_projection
     from cagetrack.coords.tetmesh import tetrahedralize_cage
     from cagetrack.fit.constraints import select_constraints
+    from cagetrack.fit.placement import adaptive_constraints
     from cagetrack.fit.solver import FitOptions
     from cagetrack.fit.weight import choose_weight
     from cagetrack.geom.mesh import bbox_diagonal
@@ -111,9 +113,14 @@ def run_one(spec: dict) -> dict:
     calibration = evenly_spaced(range(seq.shape[0]), 8)
     per_cage_vertex = max(0.05, 3 * cv.shape[0] / model.shape[0])
     for suffix, fraction, heldout in (("", 0.05, True), ("3n", per_cage_vertex, True),
-                                      ("3n_loo", per_cage_vertex, False)):
-        constraints = select_constraints(model, fraction=fraction, seed=spec["seed"],
-                                         strategy="even")
+                                      ("3n_loo", per_cage_vertex, False),
+                                      ("ad", per_cage_vertex, True)):
+        if suffix == "ad":
+            constraints = adaptive_constraints(rig, seq[calibration], fraction=fraction,
+                                               seed=spec["seed"], options=FitOptions())
+        else:
+            constraints = select_constraints(model, fraction=fraction, seed=spec["seed"],
+                                             strategy="even")
         fitter, weight, _ = choose_weight(rig, constraints, seq[calibration][:, constraints],
                                           options=FitOptions(),
                                           frames=seq[calibration] if heldout else None)
@@ -159,7 +166,8 @@ def main():
                        "cage_s", "bridged", "sub_rms_pct", "sub_max_cm", "sub_where", "constraints",
                        "weight", "fit_rms_pct", "fit_max_cm", "fit_where", "constraints3n",
                        "weight3n", "fit3n_rms_pct", "fit3n_max_cm", "fit3n_where",
-                       "weight3n_loo", "fit3n_loo_rms_pct", "fit3n_loo_max_cm"]))
+                       "weight3n_loo", "fit3n_loo_rms_pct", "fit3n_loo_max_cm",
+                       "weightad", "fitad_rms_pct", "fitad_max_cm", "fitad_where"]))
 
 
 if __name__ == "__main__":
