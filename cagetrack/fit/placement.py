@@ -7,8 +7,9 @@ happens to land near it moved the 141-vertex fit's max between 4.8 and 5.8 cm wi
 seed. Here most constraints cover the template evenly and the rest go, a few at a time,
 to the vertices whose held-out error in whole calibration frames is largest, each batch
 spread at least the even constraints' covering radius apart (the worst vertices of one
-round are neighbours of each other). On crane at 141 vertices, a tenth of the budget
-placed so brought the max from 4.9-5.6 to 3.8-4.3 cm over four seeds at a 3 % higher RMS.
+round are neighbours of each other). On crane at 141 cage vertices, a tenth of the
+budget placed so brought the max from 4.97-5.42 to 3.73-4.54 cm over four seeds (a fresh
+cage each) for a 1-4 % higher RMS (docs/benchmarks.md).
 """
 
 from __future__ import annotations
