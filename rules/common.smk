@@ -158,8 +158,11 @@ def cage_sources(wildcards):
 
 def calibration_sources(wildcards):
     """What plan_fit reads: the frames the automatic Laplacian weight is chosen on, and
-    the adaptive constraints placed on."""
-    if config["laplacian_weight"] != "auto" and config["constraint_strategy"] != "adaptive":
+    the adaptive constraints are placed on."""
+    if (
+        config["laplacian_weight"] != "auto"
+        and config["constraint_strategy"] != "adaptive"
+    ):
         return capture_files()
     frames = evenly_spaced(
         capture_info()["frames"], config["weight_calibration_frames"]
