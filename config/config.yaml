@@ -12,7 +12,7 @@ tet_stop_energy: 10         # fTetWild's tet quality target (larger: faster, wor
 coordinates: harmonic       # generalized barycentric coordinates: harmonic, mean_value
 solver: cholespy            # sparse factorization of the harmonic solve
 constraint_fraction: 0.05   # share of template vertices constrained (the paper's Fig. 7)
-constraint_strategy: adaptive # random (the paper), even coverage, or adaptive (even, a tenth where the fit is worst)
+constraint_strategy: adaptive # random (the paper), even, or adaptive: a tenth where the fit is worst
 fit_rotations: true         # rotate each cage vertex's differential coordinate per frame
 fit_loss: l2                # l2 (the paper) or huber (robust to outlier constraints)
 laplacian_weight: auto      # scale-free weight of the cage Laplacian term of eq. 3, or auto

@@ -5,7 +5,7 @@ import pytest
 from test_fit_weight_heldout import bent_frames
 
 from cagetrack.coords.deform import deform
-from cagetrack.fit.constraints import farthest_points, select_constraints
+from cagetrack.fit.constraints import even_order, select_constraints
 from cagetrack.fit.placement import WORST_SHARE, _spread, adaptive_constraints
 from cagetrack.fit.solver import FitOptions
 from cagetrack.fit.weight import choose_weight
@@ -40,9 +40,8 @@ def test_adaptive_keeps_the_even_prefix_and_the_count(small_rig):
     s = adaptive_constraints(small_rig, frames, fraction=0.2, seed=4, options=PAPER)
     even = select_constraints(small_rig.template_vertices, fraction=0.2, seed=4)
     assert s.size == even.size and np.all(np.diff(s) > 0) and s.dtype == np.int64
-    first = int(np.random.default_rng(4).integers(m))
-    prefix = farthest_points(small_rig.template_vertices,
-                             even.size - round(WORST_SHARE * even.size), first=first)
+    prefix = even_order(small_rig.template_vertices,
+                        even.size - round(WORST_SHARE * even.size), seed=4)
     assert np.isin(prefix, s).all()
     # All constrained: nothing is left to place.
     np.testing.assert_array_equal(
@@ -76,4 +75,3 @@ def test_spread_skips_neighbours_of_the_ones_taken():
     np.testing.assert_array_equal(_spread(v, np.arange(5), 3, radius=0.5), [0, 2, 4])
     # Too few far apart: the best of the others fill the count.
     np.testing.assert_array_equal(_spread(v, np.array([0, 1, 3]), 2, radius=0.5), [0, 1])
-

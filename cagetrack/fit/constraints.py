@@ -84,10 +84,20 @@ def select_constraints(vertices: np.ndarray, *, fraction: float, seed: int,
     count = constraint_count(m, fraction, minimum)
     if count == m:
         return np.arange(m, dtype=np.int64)
-    rng = np.random.default_rng(seed)
     if strategy == "random":
+        rng = np.random.default_rng(seed)
         return np.sort(rng.choice(m, size=count, replace=False)).astype(np.int64)
-    return np.sort(farthest_points(v, count, first=int(rng.integers(m))))
+    return np.sort(even_order(v, count, seed=seed))
+
+
+def even_order(vertices: np.ndarray, count: int, *, seed: int) -> np.ndarray:
+    """``"even"``'s ``count`` vertices (m, 3) in the order chosen, from ``seed``'s first.
+
+    Farthest-point sampling (:func:`farthest_points`) whose first sample is the seed's
+    first draw; every prefix of the order is an even sampling too. (count,) int64.
+    """
+    first = int(np.random.default_rng(seed).integers(len(vertices)))
+    return farthest_points(vertices, count, first=first)
 
 
 def farthest_points(points: np.ndarray, count: int, *, first: int) -> np.ndarray:

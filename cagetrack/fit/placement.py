@@ -19,7 +19,7 @@ from scipy.spatial import cKDTree
 
 from cagetrack.coords.deform import frames_product
 from cagetrack.fit import constraints
-from cagetrack.fit.constraints import constraint_count, farthest_points
+from cagetrack.fit.constraints import constraint_count, even_order
 from cagetrack.fit.solver import CageFitter, FitOptions
 from cagetrack.fit.weight import choose_weight
 
@@ -61,8 +61,7 @@ def adaptive_constraints(rig, frames: np.ndarray, *, fraction: float, seed: int,
         raise ValueError(f"frames must be (F, {m}, 3), got {v.shape}")
     count = constraint_count(m, fraction, minimum)
     extra = int(round(WORST_SHARE * count)) if count < m else 0
-    first = int(np.random.default_rng(seed).integers(m))
-    chosen = farthest_points(vertices, count - extra, first=first)
+    chosen = even_order(vertices, count - extra, seed=seed)
     if extra == 0:
         return np.sort(chosen)
     # Farther than this from every constraint no vertex is: new ones closer to each other
