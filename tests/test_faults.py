@@ -140,11 +140,17 @@ def killed_early(tmp_path_factory, capture):
     of the atomic writers exists beside the tets or the rig), then resumed.
 
     Its outputs downstream of the rig were made by uninterrupted jobs, so it is also the
-    reference the runs killed later are compared with.
+    reference the runs killed later are compared with. On a loaded machine the write can
+    end between being seen and the kill (once in four CI runs on 2026-12-19): then it is made
+    again, up to three times, so the tests below see a kill that did land in a write.
     """
-    workdir = tmp_path_factory.mktemp("early")
-    seconds = kill_when(workdir, capture, lambda: writing_tets_or_rig(workdir), poll=0.002)
-    left = temporaries(workdir)
+    for _ in range(3):
+        workdir = tmp_path_factory.mktemp("early")
+        seconds = kill_when(workdir, capture, lambda: writing_tets_or_rig(workdir),
+                            poll=0.002)
+        left = temporaries(workdir)
+        if left or seconds is None:
+            break
     locked = resume(workdir, capture)
     return {"workdir": workdir, "seconds": seconds, "left_after_kill": left, "locked": locked}
 
