@@ -32,6 +32,7 @@ from pykdtree.kdtree import KDTree
 from cagetrack.geom.curvature import max_principal_curvature
 from cagetrack.geom.mesh import unique_edges
 from cagetrack.track.correspondences import geman_mcclure
+from cagetrack.track.nearest import NearestCache
 from cagetrack.track.system import Pull, plane_pull
 
 
@@ -64,6 +65,8 @@ class Contours:
         ``plane_normal · x + plane_offset`` is a point's signed distance to the plane.
     tree : pykdtree.kdtree.KDTree
         Of ``points``, each camera's in its own tile.
+    spacing : float, scene units
+        Of the contour points along the outlines, at the subject's depth (0: unknown).
     """
 
     projections: np.ndarray
@@ -74,11 +77,14 @@ class Contours:
     plane_normals: np.ndarray
     plane_offsets: np.ndarray
     tree: KDTree
+    spacing: float = 0.0
 
     @classmethod
-    def build(cls, outlines: list[tuple[np.ndarray, np.ndarray]], cameras: list) -> "Contours":
-        """From each camera's ``(points, normals)`` (:func:`outline`); cameras without
-        contour points are left out."""
+    def build(cls, outlines: list[tuple[np.ndarray, np.ndarray]], cameras: list, *,
+              spacing: float = 0.0) -> "Contours":
+        """From each camera's ``(points, normals)`` (:func:`outline`), outlined every
+        ``spacing`` scene units at the subject's depth; cameras without contour points
+        are left out."""
         seen = [k for k, (p, _) in enumerate(outlines) if len(p)]
         outlines, cameras = [outlines[k] for k in seen], [cameras[k] for k in seen]
         projections = np.stack([c.P for c in cameras])
@@ -91,7 +97,7 @@ class Contours:
         return cls(projections=projections, centers=np.stack([c.center for c in cameras]),
                    points=points, normals=normals, view=view,
                    plane_normals=plane[:, :3] / norm[:, None], plane_offsets=plane[:, 3] / norm,
-                   tree=KDTree(_tiled(points, view)))
+                   tree=KDTree(_tiled(points, view)), spacing=float(spacing))
 
     def seen(self, points: np.ndarray, normals: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -121,7 +127,9 @@ class Contours:
 
 def _tiled(uv: np.ndarray, view: np.ndarray) -> np.ndarray:
     """Pixels (r, 2) of cameras ``view`` (r,) moved to each camera's tile."""
-    return uv + (_TILE * view)[:, None] * (1.0, 0.0)
+    out = np.array(uv, dtype=np.float64)
+    out[:, 0] += _TILE * view
+    return out
 
 
 def outline(mask: np.ndarray, camera, *, spacing: float) -> tuple[np.ndarray, np.ndarray]:
@@ -255,14 +263,13 @@ def contour_views(masks: list[np.ndarray], cameras: list, *, reference: np.ndarr
     -------
     Contours, or None without cameras or contour points.
     """
-    outlines = []
+    outlines, spacing = [], 0.5 * sample_spacing
     for mask, camera in zip(masks, cameras):
         depth = float(np.median(camera.depth(reference)))
-        outlines.append(outline(mask, camera,
-                                spacing=0.5 * sample_spacing * camera.K[0, 0] / depth))
+        outlines.append(outline(mask, camera, spacing=spacing * camera.K[0, 0] / depth))
     if not outlines or not sum(len(p) for p, _ in outlines):
         return None
-    return Contours.build(outlines, cameras)
+    return Contours.build(outlines, cameras, spacing=spacing)
 
 
 def _inside(mask: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -293,7 +300,8 @@ class ContourMatches:
 
 def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, *,
                    gate: float, scale: float, rim_cosine: float, min_cosine: float,
-                   weight: float, insets: RimInsets | None = None) -> ContourMatches:
+                   weight: float, insets: RimInsets | None = None,
+                   nearest: NearestCache | None = None) -> ContourMatches:
     """Two-way matches between the samples' rims and the observed contours.
 
     Parameters
@@ -315,6 +323,10 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
     insets : RimInsets or None, keyword-only
         Where the samples belong relative to the outline (None: on it): a rim sample is
         held that far inside, in both directions.
+    nearest : NearestCache or None, keyword-only
+        Of ``contours.tree``, one slot per camera and sample (``view * s + sample``): the
+        rim -> contour neighbours, kept from earlier iterations where a sample barely
+        moved (None: all found now).
 
     Returns
     -------
@@ -322,32 +334,38 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
     """
     s, views = points.shape[0], len(contours.projections)
     uv_all, direction, cos = contours.seen(points, normals)
-    view, sample = np.nonzero(np.abs(cos) < rim_cosine)                       # rim pairs
-    uv = uv_all[view, sample]
-    inset = np.zeros(len(sample)) if insets is None else \
-        insets.inset(sample, np.abs(cos[view, sample]))
+    # Rim pairs as slots view * s + sample; np.take for the gathers, a quarter of the time
+    # of fancy indexing.
+    rim = np.flatnonzero(np.abs(cos) < rim_cosine)
+    view, sample = np.divmod(rim, s)
+    uv = _tiled(np.take(uv_all.reshape(-1, 2), rim, axis=0), view)
+    x = np.take(points, sample, axis=0)
+    inset = np.zeros(len(rim)) if insets is None else \
+        insets.inset(sample, np.abs(np.take(cos, rim)))
     # The rim's image normal: where its 3-D normal points on the image.
-    m = direction[view, sample]
-    m /= np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-300)
+    m = np.take(direction.reshape(-1, 2), rim, axis=0)
+    m /= np.maximum(np.sqrt(np.einsum("ij,ij->i", m, m)), 1e-300)[:, None]
     share = weight * s / (2.0 * views)
     everyone = np.arange(len(contours.points))
     # Rim -> contour: each rim sample's nearest contour point in its camera; contour ->
     # rim: each contour point's nearest rim sample in its camera. As (rim pair, point).
-    pairs = [(np.arange(len(sample)),
-              contours.tree.query(_tiled(uv, view))[1].astype(np.intp))]
+    if nearest is None:
+        nearest = NearestCache(contours.tree, views * s)
+    pairs = [(np.arange(len(rim)), nearest.query(rim, uv, x))]
     unpaired = len(everyone)                    # contour points without a rim sample
-    if len(sample):
-        near = KDTree(_tiled(uv, view)).query(
-            _tiled(contours.points, contours.view))[1].astype(np.intp)
-        same = view[near] == contours.view      # a camera without rim samples has none
+    if len(rim):
+        near = KDTree(uv).query(_tiled(contours.points, contours.view))[1].astype(np.intp)
+        same = np.take(view, near) == contours.view  # a camera without rim samples has none
         pairs.append((near[same], everyone[same]))
         unpaired -= int(same.sum())
     rows, cut = [], [np.full(unpaired, gate)]
     for k, (at, contour) in enumerate(pairs):
-        signed = np.einsum("ij,ij->i", contours.plane_normals[contour], points[sample[at]]) \
-            + contours.plane_offsets[contour] + inset[at]
-        ok = (np.abs(signed) <= gate) & (np.einsum("ij,ij->i", m[at],
-                                                   contours.normals[contour]) >= min_cosine)
+        plane = np.take(contours.plane_normals, contour, axis=0)
+        signed = np.einsum("ij,ij->i", plane, np.take(x, at, axis=0)) \
+            + np.take(contours.plane_offsets, contour) + np.take(inset, at)
+        ok = (np.abs(signed) <= gate) & (np.einsum(
+            "ij,ij->i", np.take(m, at, axis=0),
+            np.take(contours.normals, contour, axis=0)) >= min_cosine)
         cut.append(np.where(ok, np.abs(signed), gate))
         if k == 0:
             # A rim sample inside the outline may be a rim the body hides (a leg's inner
@@ -355,10 +373,10 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
             cut[-1][signed <= 0] = 0.0
             ok &= signed > 0
         # Each direction of each camera shares the same total weight.
-        cam = view[at]
+        cam = np.take(view, at)
         count = np.bincount(cam, minlength=views)
-        w = geman_mcclure(signed, scale) * share / np.maximum(count[cam], 1)
-        rows.append((sample[at][ok], contours.plane_normals[contour][ok], -signed[ok], w[ok]))
+        w = geman_mcclure(signed, scale) * share / np.maximum(np.take(count, cam), 1)
+        rows.append((np.take(sample, at)[ok], plane[ok], -signed[ok], w[ok]))
     pull = plane_pull(s, *(np.concatenate(parts) for parts in zip(*rows)))
     return ContourMatches(pull=pull,
                           residual=float(np.sqrt(np.mean(np.square(np.concatenate(cut))))))

@@ -30,6 +30,7 @@ from pykdtree.kdtree import KDTree
 from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.track.contours import Contours, RimInsets, match_contours
 from cagetrack.track.correspondences import match
+from cagetrack.track.nearest import NearestCache
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
 from cagetrack.track.system import CageSystem, Pull
 
@@ -312,13 +313,20 @@ class Tracker:
             Iterations added to the first level.
         """
         opts = self.options
-        cloud = None
+        s = self.surface.samples.size
+        cloud = rims = None
         if points is not None:
             tree = KDTree(np.ascontiguousarray(points, dtype=np.float64))
             rng = np.random.default_rng(opts.seed)
             pick = (rng.choice(points.shape[0], opts.data_samples, replace=False)
                     if points.shape[0] > opts.data_samples else np.arange(points.shape[0]))
             cloud = (tree, points[pick], None if normals is None else normals[pick])
+        if contours is not None:
+            # A rim sample keeps its contour point across the frame's iterations while it
+            # moved less than a quarter of the contour points' spacing
+            # (cagetrack.track.nearest).
+            rims = (contours, NearestCache(contours.tree, len(contours.projections) * s,
+                                           tol=0.25 * contours.spacing))
         cage = np.asarray(start, dtype=np.float64).copy()
         shape = self._shape()
         for k, level in enumerate(opts.levels):
@@ -328,7 +336,7 @@ class Tracker:
                 x, nrm = self.surface.evaluate(cage)
                 if moved is not None and np.abs(x - moved).max() < opts.converged * gate:
                     break                     # the last step moved no sample noticeably
-                pull, _ = self._terms(x, nrm, cloud, contours, gate)
+                pull, _ = self._terms(x, nrm, cloud, rims, gate)
                 if factor is None or i % opts.refactor == 0:
                     factor = self.system.factor(pull, prior_weight=level.prior_weight,
                                                 rows=opts.factor_samples)
@@ -337,12 +345,11 @@ class Tracker:
         # The frame's residual for loss detection at the coarsest gate: a frame lost by
         # more than the finest gate still counts by how far it is.
         x, nrm = self.surface.evaluate(cage)
-        _, residual = self._terms(x, nrm, cloud, contours,
-                                  opts.levels[0].gate * self.diagonal)
+        _, residual = self._terms(x, nrm, cloud, rims, opts.levels[0].gate * self.diagonal)
         return FrameResult(cage=cage, residual=residual)
 
-    def _terms(self, x: np.ndarray, nrm: np.ndarray, cloud, contours: Contours | None,
-               gate: float) -> tuple[Pull, float]:
+    def _terms(self, x: np.ndarray, nrm: np.ndarray, cloud, rims, gate: float
+               ) -> tuple[Pull, float]:
         """The data terms at the samples ``x`` (s, 3) with normals ``nrm`` at one gate,
         and their residual: the RMS of the cloud's and the silhouettes' residuals."""
         opts = self.options
@@ -354,11 +361,13 @@ class Tracker:
                           min_cosine=opts.min_normal_cosine, balance=opts.balance)
             terms.append(found.pull(x, nrm, point_weight=opts.point_weight))
             residuals.append(found.residual)
-        if contours is not None:
+        if rims is not None:
+            contours, nearest = rims
             seen = match_contours(contours, x, nrm, gate=gate, scale=opts.scale_factor * gate,
                                   rim_cosine=opts.rim_cosine,
                                   min_cosine=opts.min_normal_cosine,
-                                  weight=opts.silhouette_weight, insets=self.insets)
+                                  weight=opts.silhouette_weight, insets=self.insets,
+                                  nearest=nearest)
             terms.append(seen.pull)
             residuals.append(seen.residual)
         return sum(terms[1:], terms[0]), float(np.sqrt(np.mean(np.square(residuals))))
