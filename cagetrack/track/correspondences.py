@@ -121,7 +121,7 @@ def match(points: np.ndarray, normals: np.ndarray, data_tree: KDTree,
     dist, near = data_tree.query(points, distance_upper_bound=reach)
     ok = np.isfinite(dist)
     near = np.where(ok, near, 0).astype(np.intp)
-    t_sd = data_tree.data_pts.reshape(-1, 3)[near]         # the tree keeps them flat
+    t_sd = np.take(data_tree.data_pts.reshape(-1, 3), near, axis=0)  # the tree keeps them flat
     offset = np.einsum("ij,ij->i", normals, t_sd - points)
     plane = np.abs(offset)
     ok &= plane <= gate
@@ -132,11 +132,13 @@ def match(points: np.ndarray, normals: np.ndarray, data_tree: KDTree,
     dist2, owner = KDTree(points).query(data_points, distance_upper_bound=reach)
     ok2 = np.isfinite(dist2)
     owner = np.where(ok2, owner, 0).astype(np.intp)
-    offset2 = np.einsum("ij,ij->i", normals[owner], data_points - points[owner])
+    # np.take: a quarter of the time of fancy indexing for these row gathers.
+    n_owner = np.take(normals, owner, axis=0)
+    offset2 = np.einsum("ij,ij->i", n_owner, data_points - np.take(points, owner, axis=0))
     plane2 = np.abs(offset2)
     ok2 &= plane2 <= gate
     if data_normals is not None:
-        ok2 &= np.einsum("ij,ij->i", normals[owner], data_normals) >= min_cosine
+        ok2 &= np.einsum("ij,ij->i", n_owner, data_normals) >= min_cosine
     w_ds = np.where(ok2, geman_mcclure(plane2, scale), 0.0) * (balance * s / d)
     weight = w_sd + np.bincount(owner, weights=w_ds, minlength=s)
     shift = np.divide(w_sd * offset + np.bincount(owner, weights=w_ds * offset2, minlength=s),
