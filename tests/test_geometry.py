@@ -2,6 +2,7 @@ import numpy as np
 
 from cagetrack.geom.mesh import (
     bbox_diagonal,
+    is_closed_oriented,
     locate_in_tets,
     mesh_volume,
     tet_signed_volumes,
@@ -65,3 +66,16 @@ def test_locate_in_tets_finds_points_no_candidate_contains():
     assert (tet != nearest).sum() > 100
     assert outside.max() == 0.0 and bary.min() >= 0.0
     np.testing.assert_allclose(np.einsum("qc,qcd->qd", bary, v[tets[tet]]), q, atol=1e-12)
+
+
+def test_closed_oriented_surfaces():
+    from cagetrack.coords.tetmesh import boundary_faces
+    faces = boundary_faces(CUBE_T)              # the cube's 12 outward triangles
+    assert is_closed_oriented(faces)
+    assert is_closed_oriented(faces[:, ::-1])   # inside out is still consistent
+    assert not is_closed_oriented(faces[1:])    # a hole
+    flipped = faces.copy()
+    flipped[0] = flipped[0, ::-1]               # one face against its neighbours
+    assert not is_closed_oriented(flipped)
+    assert not is_closed_oriented(np.vstack([faces, faces]))   # every edge used twice
+    assert not is_closed_oriented(np.zeros((0, 3), int))

@@ -125,6 +125,40 @@ def test_sphere_projects_to_a_disc():
     assert got.sum() == pytest.approx(np.pi * radius ** 2, rel=0.03)
 
 
+def perspective(vertices, yaw, pitch, distance=6.0, focal=90.0):
+    """Pixels of points (n, 3) seen from ``distance`` along a rotated axis, all in front."""
+    cy, sy, cp, sp = np.cos(yaw), np.sin(yaw), np.cos(pitch), np.sin(pitch)
+    rotation = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]]) @ \
+        np.array([[1, 0, 0], [0, cp, -sp], [0, sp, cp]])
+    x = vertices @ rotation.T + [0.0, 0.0, distance]
+    assert (x[:, 2] > 0).all()
+    return focal * x[:, :2] / x[:, 2:] + [W / 2, H / 2]
+
+
+@pytest.mark.parametrize("yaw, pitch", [(0.0, 0.0), (0.7, 0.3), (2.1, -1.0), (4.0, 1.3)])
+def test_a_closed_surface_needs_one_orientation_of_its_triangles(yaw, pitch):
+    """Half the triangles draw the same silhouette of a closed surface: a bumpy sphere
+    (folds overlap in projection) and a second one through it (the two intersect)."""
+    v, f = icosphere(3)
+    bumpy = v * (1.0 + 0.35 * np.sin(3 * v[:, :1]) * np.cos(2 * v[:, 1:2]))
+    vertices = np.vstack([bumpy, 0.6 * v + [0.9, 0.2, 0.0]])
+    faces = np.vstack([f, f + len(v)])
+    uv = perspective(vertices, yaw, pitch)
+    every = rasterize_silhouette(uv, faces, width=W, height=H)
+    assert every.sum() > 300
+    np.testing.assert_array_equal(
+        rasterize_silhouette(uv, faces, width=W, height=H, closed=True), every)
+    np.testing.assert_array_equal(
+        rasterize_silhouette(uv, faces[:, ::-1], width=W, height=H, closed=True), every)
+    # An open surface (a cap of the bumpy sphere) is not drawn whole by one orientation:
+    # the flag is the caller's promise.
+    cap = f[bumpy[f].mean(axis=1)[:, 2] > 0.3]
+    whole = rasterize_silhouette(uv, cap, width=W, height=H)
+    assert any(not np.array_equal(
+        rasterize_silhouette(uv, side, width=W, height=H, closed=True), whole)
+        for side in (cap, cap[:, ::-1]))
+
+
 def test_off_screen_and_huge_triangles():
     far = [[[-500.0, -500.0], [-400.0, -500.0], [-450.0, -400.0]]]
     assert not rasterize_silhouette(*as_mesh(far), width=W, height=H).any()

@@ -54,6 +54,20 @@ def unique_edges(faces: np.ndarray) -> np.ndarray:
     return np.stack(np.divmod(np.unique(np.minimum(a, b) * n + np.maximum(a, b)), n), axis=1)
 
 
+def is_closed_oriented(faces: np.ndarray) -> bool:
+    """Whether triangles (f, 3) int form a closed, consistently oriented surface: every
+    directed edge is used once, and so is its reverse (the surface has no boundary, and
+    the two faces of every edge traverse it in opposite directions)."""
+    f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    if not f.size:
+        return False
+    a, b = f.ravel(), f[:, [1, 2, 0]].ravel()
+    n = int(f.max()) + 1
+    edges = np.sort(a * n + b)
+    return bool(np.all(edges[1:] != edges[:-1])
+                and np.array_equal(edges, np.sort(b * n + a)))
+
+
 def bbox_diagonal(vertices: np.ndarray) -> float:
     """Length of the axis-aligned bounding-box diagonal of (n, 3) points, scene units."""
     v = np.asarray(vertices, dtype=np.float64)

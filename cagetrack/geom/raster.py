@@ -26,8 +26,13 @@ _AMBIENT = 0.25  # shade of faces lit edge-on, so no face renders black
 
 
 def rasterize_silhouette(uv: np.ndarray, faces: np.ndarray, *, width: int,
-                         height: int) -> np.ndarray:
+                         height: int, closed: bool = False) -> np.ndarray:
     """Union of the projected triangles.
+
+    Of a closed surface seen from outside, the triangles of either projected orientation
+    alone cover it all: every ray into the surface crosses it inwards and outwards (its
+    winding number goes up and back down). With ``closed``, only those of one
+    orientation are drawn, half the work for the same silhouette.
 
     Parameters
     ----------
@@ -38,6 +43,10 @@ def rasterize_silhouette(uv: np.ndarray, faces: np.ndarray, *, width: int,
         Vertex indices of each triangle; winding does not matter.
     width, height : int
         Image size in pixels.
+    closed : bool, keyword-only
+        The faces make a closed, consistently oriented surface
+        (:func:`cagetrack.geom.mesh.is_closed_oriented`) that lies entirely in front of
+        the camera (so the camera is outside it).
 
     Returns
     -------
@@ -51,6 +60,10 @@ def rasterize_silhouette(uv: np.ndarray, faces: np.ndarray, *, width: int,
     """
     uv, faces = _checked(uv, faces, width, height)
     _check_finite(uv, faces)
+    if closed:
+        a, b, c = (uv[faces[:, k]] for k in range(3))
+        (ux, uy), (vx, vy) = (b - a).T, (c - a).T
+        faces = faces[ux * vy - uy * vx >= 0.0]        # edge-on ones too: no gap
     mask = np.zeros(height * width, dtype=bool)
     for _, start, length in _spans(uv, faces, width, height):
         mask[_expand(start, length)] = True

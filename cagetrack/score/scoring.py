@@ -16,6 +16,7 @@ import numpy as np
 from cagetrack.capture.folder import Capture
 from cagetrack.capture.silhouettes import extract_silhouette
 from cagetrack.errors import InputError
+from cagetrack.geom.mesh import is_closed_oriented
 from cagetrack.geom.raster import rasterize_silhouette
 from cagetrack.io.images import read_image, read_mask
 from cagetrack.score.metrics import shape_errors
@@ -85,7 +86,8 @@ def _read_mask_fast(path, size: tuple[int, int]) -> np.ndarray:
     return read_mask(path, expect_size=size)
 
 
-def render_silhouette(vertices: np.ndarray, faces: np.ndarray, camera) -> np.ndarray:
+def render_silhouette(vertices: np.ndarray, faces: np.ndarray, camera, *,
+                      closed: bool = False) -> np.ndarray:
     """The mesh's silhouette in ``camera``, exactly rasterized.
 
     Triangles with a corner at or behind the camera's plane are left out (they would
@@ -96,6 +98,11 @@ def render_silhouette(vertices: np.ndarray, faces: np.ndarray, camera) -> np.nda
     vertices : (m, 3) float64, scene units
     faces : (f, 3) int
     camera : cagetrack.capture.cameras.Camera
+    closed : bool, keyword-only
+        The faces make a closed, consistently oriented surface
+        (:func:`cagetrack.geom.mesh.is_closed_oriented`): with every corner in front of
+        the camera, half the triangles draw it
+        (:func:`cagetrack.geom.raster.rasterize_silhouette`).
 
     Returns
     -------
@@ -106,10 +113,11 @@ def render_silhouette(vertices: np.ndarray, faces: np.ndarray, camera) -> np.nda
     if faces.ndim != 2 or faces.shape[1] != 3:
         raise ValueError(f"faces must be (f, 3), got {faces.shape}")
     in_front = (camera.depth(vertices) > 0.0)[faces].all(axis=1)
-    if not in_front.all():  # the usual case needs no copy of the faces
+    whole = in_front.all()
+    if not whole:  # the usual case needs no copy of the faces
         faces = faces[in_front]
     return rasterize_silhouette(camera.project(vertices), faces, width=camera.width,
-                                height=camera.height)
+                                height=camera.height, closed=closed and whole)
 
 
 def compare_silhouettes(observed: np.ndarray, rendered: np.ndarray) -> dict:
@@ -209,12 +217,13 @@ def score_frames(capture: Capture, cameras: list, frames: list[int], regenerated
     else:
         vertex_errors = True
     errors = shape_errors(regenerated, truth, faces)  # checks the shapes of both
+    closed = is_closed_oriented(faces)
     frame_rows, camera_rows = [], []
     for k, frame in enumerate(frames):
         view_errors = []
         for cam in cameras:
             observed = read_observed(capture, cam, frame)
-            rendered = render_silhouette(regenerated[k], faces, cam)
+            rendered = render_silhouette(regenerated[k], faces, cam, closed=closed)
             if observed.any():
                 scores = compare_silhouettes(observed, rendered)
                 view_errors.append(scores["silhouette_overlap_error"])
