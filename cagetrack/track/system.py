@@ -63,6 +63,18 @@ class CageSystem:
         self._h32 = None                                               # see factor
         self.delta = np.asarray(delta, dtype=np.float64)
         self.rings = OneRings(rest, faces)
+        # Every cage edge once from each end (the one-ring it belongs to): rows c_j - c_k
+        # of the edge prior (see :meth:`factor`'s ``edge_weight``), ``tail`` the k.
+        undirected = self.rings.edges
+        self.tail = np.concatenate([undirected[:, 0], undirected[:, 1]])
+        head = np.concatenate([undirected[:, 1], undirected[:, 0]])
+        rows = np.tile(np.arange(len(head)), 2)
+        self.edge_op = sp.csr_matrix((np.repeat([1.0, -1.0], len(head)),
+                                      (rows, np.concatenate([head, self.tail]))),
+                                     shape=(len(head), self.h.shape[1]))
+        self.edge_normal = (self.edge_op.T @ self.edge_op).toarray()
+        self.rest_edges = self.edge_op @ np.asarray(rest, dtype=np.float64)
+        self._per_edge = effective_weight(np.ones((1, 1)), self.edge_op, 1.0)
 
     def intrinsic(self, cage: np.ndarray) -> np.ndarray:
         """Differential coordinates of ``cage`` rotated back to the rest pose, (n, 3).
@@ -73,8 +85,14 @@ class CageSystem:
         rotations = self.rings.rotations(cage[None])[0]
         return np.einsum("nji,nj->ni", rotations, self.laplacian @ cage)
 
-    def factor(self, pull: "Pull", *, prior_weight: float, rows: int | None = None
-               ) -> "Factor":
+    def intrinsic_edges(self, cage: np.ndarray) -> np.ndarray:
+        """Every directed cage edge ``c_j - c_k`` rotated back to the rest pose by its
+        tail's one-ring rotation ``R_k^T``, (2e, 3): :attr:`rest_edges` for the rest cage."""
+        rotations = self.rings.rotations(cage[None])[0]
+        return np.einsum("eji,ej->ei", rotations[self.tail], self.edge_op @ cage)
+
+    def factor(self, pull: "Pull", *, prior_weight: float, rows: int | None = None,
+               edge_weight: float = 0.0) -> "Factor":
         """Factor the normal matrix for the data terms' metrics.
 
         Parameters
@@ -87,6 +105,13 @@ class CageSystem:
             Build the data part from the first ``rows`` samples only, weighted up by
             ``s / rows``: the factor only preconditions the steps, and when the samples
             are in farthest-point order their first ones are an even subsample.
+        edge_weight : float, keyword-only
+            Weight of the edge prior ``||D c - R(c) e||²`` (D the directed edges, ``e``
+            their kept intrinsic vectors, :meth:`intrinsic_edges`) relative to the
+            Laplacian's, >= 0, scaled the same way (by ``|D|_F²`` instead of ``|L|_F²``).
+            The Laplacian keeps only the sum of a one-ring's edges, so neighbouring
+            one-rings may turn apart about a limb's axis (a twist, which silhouettes do not
+            see) at little cost; every edge held in its one-ring's frame resists that shear.
         """
         n, s = self.h.shape[1], self.h.shape[0]
         used = s if rows is None else min(rows, s)
@@ -116,10 +141,15 @@ class CageSystem:
         # leave a motion undetermined (silhouettes that fix no translation along some
         # axis, the prior's null space) the step is zero instead of undefined.
         system[np.diag_indices(3 * n)] += 1e-6 * np.trace(system) / (3 * n)
-        return Factor(la.cho_factor(system), lam)
+        mu = edge_weight * lam * self._per_edge / self._per_weight
+        if mu:
+            for k in range(3):
+                system[k * n:(k + 1) * n, k * n:(k + 1) * n] += mu * self.edge_normal
+        return Factor(la.cho_factor(system), lam, mu)
 
     def step(self, cage: np.ndarray, factor: "Factor", pull: "Pull", *,
-             shape: np.ndarray | None = None) -> np.ndarray:
+             shape: np.ndarray | None = None, edges: np.ndarray | None = None
+             ) -> np.ndarray:
         """One Gauss-Newton step from ``cage``: ``c + N^-1 g``.
 
         ``g`` is the energy's exact descent direction at ``cage`` for these data terms
@@ -138,6 +168,9 @@ class CageSystem:
         shape : (n, 3) float array or None, keyword-only
             Intrinsic differential coordinates the prior keeps (:meth:`intrinsic`, e.g.
             of the previous frame); the rest ``delta`` by default.
+        edges : (2e, 3) float array or None, keyword-only
+            Intrinsic edge vectors the edge prior keeps (:meth:`intrinsic_edges`), if the
+            factor has one; the rest edges by default.
 
         Returns
         -------
@@ -145,9 +178,16 @@ class CageSystem:
         """
         n = self.h.shape[1]
         kept = self.delta if shape is None else shape
-        prior = self.laplacian.T @ (self.rings.rotate(kept, cage[None])[0]
-                                    - self.laplacian @ cage)
-        g = self.h.T @ pull.force + factor.prior_weight * prior                # (n, 3)
+        if factor.edge_weight:
+            rotations = self.rings.rotations(cage[None])[0]
+            target = np.einsum("nij,nj->ni", rotations, kept)
+            along = np.einsum("eij,ej->ei", rotations[self.tail],
+                              self.rest_edges if edges is None else edges)
+            rigid = factor.edge_weight * (self.edge_op.T @ (along - self.edge_op @ cage))
+        else:
+            target, rigid = self.rings.rotate(kept, cage[None])[0], 0.0
+        prior = self.laplacian.T @ (target - self.laplacian @ cage)
+        g = self.h.T @ pull.force + factor.prior_weight * prior + rigid          # (n, 3)
         delta = la.cho_solve(factor.cholesky, g.T.reshape(-1))
         return cage + delta.reshape(3, n).T
 
@@ -232,7 +272,10 @@ class Factor:
         ``scipy.linalg.cho_factor`` of the (3n × 3n) matrix, coordinate-major unknowns.
     prior_weight : float
         The effective (scaled) Laplacian weight it was built with.
+    edge_weight : float
+        The effective edge prior's weight (0: none).
     """
 
     cholesky: tuple
     prior_weight: float
+    edge_weight: float = 0.0

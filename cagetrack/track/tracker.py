@@ -118,6 +118,19 @@ class TrackOptions:
         Weight of the silhouette terms (:func:`cagetrack.track.contours.match_contours`)
         in units of one sample's plane term: 1 gives them half the weight of a cloud's
         two directions, >= 0.
+    edge_prior : float
+        Weight of the edge prior against the Laplacian's at every level, in frames
+        without a cloud, >= 0 (:meth:`cagetrack.track.system.CageSystem.factor`): every
+        cage edge kept in its one-ring's frame, as the Laplacian keeps the one-ring's sum,
+        blended between rest and previous frame by ``temporal_shape``. The Laplacian lets
+        a limb's one-rings turn apart about its axis (a twist: the shears of the edges to
+        the next and the previous ring cancel in the sum), which silhouettes do not see;
+        the edges resist it (crane from silhouettes alone, 175 frames, 3 perturbed runs:
+        1.61 % RMS, worst frame 2.46-2.52 % without, 1.47 % at 0.5, 1.44-1.45 % (worst
+        2.3 %) at 1, 1.57 % at 3; doubling the Laplacian's weights instead, 1.57-1.58 %).
+        With a cloud, which fixes the surface along its normals wherever it was seen, it
+        only stiffens the fit (crane from points, and from points with silhouettes:
+        0.93 % RMS without, 1.02-1.04 % at 1), so frames with a cloud go without it.
     rim_cosine : float
         A sample is on a camera's rim where its normal's cosine with the viewing ray is
         below this, in (0, 1]. A wide band keeps rim samples on every part's outline in
@@ -161,6 +174,7 @@ class TrackOptions:
     refactor: int = 3
     converged: float = 0.05
     silhouette_weight: float = 1.0
+    edge_prior: float = 1.0
     rim_cosine: float = 0.7
     retry_factor: float = 1.25
     loss_factor: float = 3.0
@@ -197,6 +211,8 @@ class TrackOptions:
             raise ValueError(f"converged must be >= 0, got {self.converged}")
         if not self.silhouette_weight >= 0:
             raise ValueError(f"silhouette_weight must be >= 0, got {self.silhouette_weight}")
+        if not self.edge_prior >= 0:
+            raise ValueError(f"edge_prior must be >= 0, got {self.edge_prior}")
         if not 0 < self.rim_cosine <= 1:
             raise ValueError(f"rim_cosine must be in (0, 1], got {self.rim_cosine}")
         if not self.loss_factor > 1:
@@ -294,6 +310,15 @@ class Tracker:
         last = self.system.intrinsic(self.history[-1])
         return (1.0 - beta) * self.system.delta + beta * last
 
+    def _edges(self) -> np.ndarray:
+        """Intrinsic edge vectors the edge prior keeps this frame, (2e, 3), as
+        :meth:`_shape` blends."""
+        beta = self.options.temporal_shape
+        if not self.history or beta == 0:
+            return self.system.rest_edges
+        last = self.system.intrinsic_edges(self.history[-1])
+        return (1.0 - beta) * self.system.rest_edges + beta * last
+
     def register(self, start: np.ndarray, points: np.ndarray | None,
                  normals: np.ndarray | None, contours: Contours | None = None, *,
                  extra_coarse: int = 0) -> FrameResult:
@@ -321,6 +346,9 @@ class Tracker:
             cloud = (tree, points[pick], None if normals is None else normals[pick])
         cage = np.asarray(start, dtype=np.float64).copy()
         shape = self._shape()
+        # The edge prior where no cloud fixes a twist (see TrackOptions.edge_prior).
+        edge_weight = opts.edge_prior if cloud is None else 0.0
+        edges = self._edges() if edge_weight else None
         for k, level in enumerate(opts.levels):
             gate = level.gate * self.diagonal
             factor = moved = None
@@ -331,8 +359,9 @@ class Tracker:
                 pull, _ = self._terms(x, nrm, cloud, contours, gate)
                 if factor is None or i % opts.refactor == 0:
                     factor = self.system.factor(pull, prior_weight=level.prior_weight,
-                                                rows=opts.factor_samples)
-                cage = self.system.step(cage, factor, pull, shape=shape)
+                                                rows=opts.factor_samples,
+                                                edge_weight=edge_weight)
+                cage = self.system.step(cage, factor, pull, shape=shape, edges=edges)
                 moved = x
         # The frame's residual for loss detection at the coarsest gate: a frame lost by
         # more than the finest gate still counts by how far it is.
