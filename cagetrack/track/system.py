@@ -100,18 +100,18 @@ class CageSystem:
         pull : Pull
             The samples' data terms.
         prior_weight : float, keyword-only
-            Scale-free Laplacian weight, > 0 (scaled by the plane terms' weights).
+            Scale-free Laplacian weight, >= 0 (scaled by the plane terms' weights).
         rows : int or None, keyword-only
             Build the data part from the first ``rows`` samples only, weighted up by
             ``s / rows``: the factor only preconditions the steps, and when the samples
             are in farthest-point order their first ones are an even subsample.
         edge_weight : float, keyword-only
             Weight of the edge prior ``||D c - R(c) e||²`` (D the directed edges, ``e``
-            their kept intrinsic vectors, :meth:`intrinsic_edges`) relative to the
-            Laplacian's, >= 0, scaled the same way (by ``|D|_F²`` instead of ``|L|_F²``).
-            The Laplacian keeps only the sum of a one-ring's edges, so neighbouring
-            one-rings may turn apart about a limb's axis (a twist, which silhouettes do not
-            see) at little cost; every edge held in its one-ring's frame resists that shear.
+            their kept intrinsic vectors, :meth:`intrinsic_edges`), scale-free, >= 0,
+            scaled as the Laplacian's (by ``|D|_F²`` instead of ``|L|_F²``). The Laplacian
+            keeps only the sum of a one-ring's edges, so neighbouring one-rings may turn
+            apart about a limb's axis (a twist, which silhouettes do not see) at little
+            cost; every edge held in its one-ring's frame resists that shear.
         """
         n, s = self.h.shape[1], self.h.shape[0]
         used = s if rows is None else min(rows, s)
@@ -124,6 +124,7 @@ class CageSystem:
         weighted = float(self._row_norms[:used] @ pull.scale[:used]) or \
             float(self._row_norms[:used].sum())
         lam = prior_weight * scale * weighted * self._per_weight
+        mu = edge_weight * scale * weighted * self._per_edge
         # float32 for the large products: the factor only preconditions the steps, whose
         # gradients are float64.
         upper = [(k, m) for k in range(3) for m in range(k, 3)]
@@ -137,14 +138,12 @@ class CageSystem:
             system[m * n:(m + 1) * n, k * n:(k + 1) * n] = block.T
         for k in range(3):
             system[k * n:(k + 1) * n, k * n:(k + 1) * n] += lam * self.lap_normal
+            if mu:
+                system[k * n:(k + 1) * n, k * n:(k + 1) * n] += mu * self.edge_normal
         # A Levenberg-Marquardt ridge, a millionth of the mean diagonal: where the terms
         # leave a motion undetermined (silhouettes that fix no translation along some
         # axis, the prior's null space) the step is zero instead of undefined.
         system[np.diag_indices(3 * n)] += 1e-6 * np.trace(system) / (3 * n)
-        mu = edge_weight * lam * self._per_edge / self._per_weight
-        if mu:
-            for k in range(3):
-                system[k * n:(k + 1) * n, k * n:(k + 1) * n] += mu * self.edge_normal
         return Factor(la.cho_factor(system), lam, mu)
 
     def step(self, cage: np.ndarray, factor: "Factor", pull: "Pull", *,

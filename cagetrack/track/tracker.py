@@ -119,18 +119,23 @@ class TrackOptions:
         in units of one sample's plane term: 1 gives them half the weight of a cloud's
         two directions, >= 0.
     edge_prior : float
-        Weight of the edge prior against the Laplacian's at every level, in frames
-        without a cloud, >= 0 (:meth:`cagetrack.track.system.CageSystem.factor`): every
-        cage edge kept in its one-ring's frame, as the Laplacian keeps the one-ring's sum,
-        blended between rest and previous frame by ``temporal_shape``. The Laplacian lets
-        a limb's one-rings turn apart about its axis (a twist: the shears of the edges to
-        the next and the previous ring cancel in the sum), which silhouettes do not see;
-        the edges resist it (crane from silhouettes alone, 175 frames, 3 perturbed runs:
-        1.61 % RMS, worst frame 2.46-2.52 % without, 1.47 % at 0.5, 1.44-1.45 % (worst
-        2.3 %) at 1, 1.57 % at 3; doubling the Laplacian's weights instead, 1.57-1.58 %).
-        With a cloud, which fixes the surface along its normals wherever it was seen, it
-        only stiffens the fit (crane from points, and from points with silhouettes:
-        0.93 % RMS without, 1.02-1.04 % at 1), so frames with a cloud go without it.
+        Share of every level's prior weight that goes, in frames without a cloud, to the
+        edge prior instead of the Laplacian, in [0, 1]
+        (:meth:`cagetrack.track.system.CageSystem.factor`): every cage edge kept in its
+        one-ring's frame, where the Laplacian keeps the one-ring's sum, blended between
+        rest and previous frame by ``temporal_shape`` as the Laplacian's. The Laplacian
+        lets a limb's one-rings turn apart about its axis (a twist: the shears of the
+        edges to the next and the previous ring cancel in the sum), which silhouettes do
+        not see; the edges resist it (crane from silhouettes alone, 175 frames, 3
+        perturbed runs: 1.61 % RMS, worst frame 2.46-2.52 % with the Laplacian alone;
+        1.44-1.45 % (worst 2.3 %) with the edges at the levels' weights added to the
+        Laplacian, 1.43 % with the Laplacian halved, 1.41 % (worst 2.24-2.28 %) with it
+        at a tenth, a hundredth or none (1); the edges alone at half the levels' weights
+        1.42-1.43 %, at twice 1.45 %; doubling the Laplacian instead, 1.57-1.58 %). With a cloud, which fixes
+        the surface along its normals wherever it was seen, the edges only stiffen the
+        fit (crane from points, and from points with silhouettes: 0.93 % RMS with the
+        Laplacian alone, 1.02-1.04 % with the edges added), so frames with a cloud keep
+        the Laplacian alone.
     rim_cosine : float
         A sample is on a camera's rim where its normal's cosine with the viewing ray is
         below this, in (0, 1]. A wide band keeps rim samples on every part's outline in
@@ -211,8 +216,8 @@ class TrackOptions:
             raise ValueError(f"converged must be >= 0, got {self.converged}")
         if not self.silhouette_weight >= 0:
             raise ValueError(f"silhouette_weight must be >= 0, got {self.silhouette_weight}")
-        if not self.edge_prior >= 0:
-            raise ValueError(f"edge_prior must be >= 0, got {self.edge_prior}")
+        if not 0 <= self.edge_prior <= 1:
+            raise ValueError(f"edge_prior must be in [0, 1], got {self.edge_prior}")
         if not 0 < self.rim_cosine <= 1:
             raise ValueError(f"rim_cosine must be in (0, 1], got {self.rim_cosine}")
         if not self.loss_factor > 1:
@@ -347,8 +352,8 @@ class Tracker:
         cage = np.asarray(start, dtype=np.float64).copy()
         shape = self._shape()
         # The edge prior where no cloud fixes a twist (see TrackOptions.edge_prior).
-        edge_weight = opts.edge_prior if cloud is None else 0.0
-        edges = self._edges() if edge_weight else None
+        edge_share = opts.edge_prior if cloud is None else 0.0
+        edges = self._edges() if edge_share else None
         for k, level in enumerate(opts.levels):
             gate = level.gate * self.diagonal
             factor = moved = None
@@ -358,9 +363,9 @@ class Tracker:
                     break                     # the last step moved no sample noticeably
                 pull, _ = self._terms(x, nrm, cloud, contours, gate)
                 if factor is None or i % opts.refactor == 0:
-                    factor = self.system.factor(pull, prior_weight=level.prior_weight,
-                                                rows=opts.factor_samples,
-                                                edge_weight=edge_weight)
+                    factor = self.system.factor(
+                        pull, prior_weight=(1.0 - edge_share) * level.prior_weight,
+                        rows=opts.factor_samples, edge_weight=edge_share * level.prior_weight)
                 cage = self.system.step(cage, factor, pull, shape=shape, edges=edges)
                 moved = x
         # The frame's residual for loss detection at the coarsest gate: a frame lost by
