@@ -119,6 +119,24 @@ class TrackOptions:
         Weight of the silhouette terms (:func:`cagetrack.track.contours.match_contours`)
         in units of one sample's plane term: 1 gives them half the weight of a cloud's
         two directions, >= 0.
+    edge_prior : float
+        Share of every level's prior weight that goes, in frames without a cloud, to the
+        edge prior instead of the Laplacian, in [0, 1]
+        (:meth:`cagetrack.track.system.CageSystem.factor`): every cage edge kept in its
+        one-ring's frame, where the Laplacian keeps the one-ring's sum, blended between
+        rest and previous frame by ``temporal_shape`` as the Laplacian's. The Laplacian
+        lets a limb's one-rings turn apart about its axis (a twist: the shears of the
+        edges to the next and the previous ring cancel in the sum), which silhouettes do
+        not see; the edges resist it (crane from silhouettes alone, 175 frames, 3
+        perturbed runs: 1.61 % RMS, worst frame 2.46-2.52 % with the Laplacian alone;
+        1.44-1.45 % (worst 2.3 %) with the edges at the levels' weights added to the
+        Laplacian, 1.43 % with the Laplacian halved, 1.41 % (worst 2.24-2.28 %) with it
+        at a tenth, a hundredth or none (1); the edges alone at half the levels' weights
+        1.42-1.43 %, at twice 1.45 %; doubling the Laplacian instead, 1.57-1.58 %). With a cloud, which fixes
+        the surface along its normals wherever it was seen, the edges only stiffen the
+        fit (crane from points, and from points with silhouettes: 0.93 % RMS with the
+        Laplacian alone, 1.02-1.04 % with the edges added), so frames with a cloud keep
+        the Laplacian alone.
     rim_cosine : float
         A sample is on a camera's rim where its normal's cosine with the viewing ray is
         below this, in (0, 1]. A wide band keeps rim samples on every part's outline in
@@ -162,6 +180,7 @@ class TrackOptions:
     refactor: int = 3
     converged: float = 0.05
     silhouette_weight: float = 1.0
+    edge_prior: float = 1.0
     rim_cosine: float = 0.7
     retry_factor: float = 1.25
     loss_factor: float = 3.0
@@ -198,6 +217,8 @@ class TrackOptions:
             raise ValueError(f"converged must be >= 0, got {self.converged}")
         if not self.silhouette_weight >= 0:
             raise ValueError(f"silhouette_weight must be >= 0, got {self.silhouette_weight}")
+        if not 0 <= self.edge_prior <= 1:
+            raise ValueError(f"edge_prior must be in [0, 1], got {self.edge_prior}")
         if not 0 < self.rim_cosine <= 1:
             raise ValueError(f"rim_cosine must be in (0, 1], got {self.rim_cosine}")
         if not self.loss_factor > 1:
@@ -295,6 +316,15 @@ class Tracker:
         last = self.system.intrinsic(self.history[-1])
         return (1.0 - beta) * self.system.delta + beta * last
 
+    def _edges(self) -> np.ndarray:
+        """Intrinsic edge vectors the edge prior keeps this frame, (2e, 3), as
+        :meth:`_shape` blends."""
+        beta = self.options.temporal_shape
+        if not self.history or beta == 0:
+            return self.system.rest_edges
+        last = self.system.intrinsic_edges(self.history[-1])
+        return (1.0 - beta) * self.system.rest_edges + beta * last
+
     def register(self, start: np.ndarray, points: np.ndarray | None,
                  normals: np.ndarray | None, contours: Contours | None = None, *,
                  extra_coarse: int = 0) -> FrameResult:
@@ -329,6 +359,9 @@ class Tracker:
                                            tol=0.25 * contours.spacing))
         cage = np.asarray(start, dtype=np.float64).copy()
         shape = self._shape()
+        # The edge prior where no cloud fixes a twist (see TrackOptions.edge_prior).
+        edge_share = opts.edge_prior if cloud is None else 0.0
+        edges = self._edges() if edge_share else None
         for k, level in enumerate(opts.levels):
             gate = level.gate * self.diagonal
             factor = moved = None
@@ -338,9 +371,10 @@ class Tracker:
                     break                     # the last step moved no sample noticeably
                 pull, _ = self._terms(x, nrm, cloud, rims, gate)
                 if factor is None or i % opts.refactor == 0:
-                    factor = self.system.factor(pull, prior_weight=level.prior_weight,
-                                                rows=opts.factor_samples)
-                cage = self.system.step(cage, factor, pull, shape=shape)
+                    factor = self.system.factor(
+                        pull, prior_weight=(1.0 - edge_share) * level.prior_weight,
+                        rows=opts.factor_samples, edge_weight=edge_share * level.prior_weight)
+                cage = self.system.step(cage, factor, pull, shape=shape, edges=edges)
                 moved = x
         # The frame's residual for loss detection at the coarsest gate: a frame lost by
         # more than the finest gate still counts by how far it is.
