@@ -132,11 +132,11 @@ class TrackOptions:
         1.44-1.45 % (worst 2.3 %) with the edges at the levels' weights added to the
         Laplacian, 1.43 % with the Laplacian halved, 1.41 % (worst 2.24-2.28 %) with it
         at a tenth, a hundredth or none (1); the edges alone at half the levels' weights
-        1.42-1.43 %, at twice 1.45 %; doubling the Laplacian instead, 1.57-1.58 %). With a cloud, which fixes
-        the surface along its normals wherever it was seen, the edges only stiffen the
-        fit (crane from points, and from points with silhouettes: 0.93 % RMS with the
-        Laplacian alone, 1.02-1.04 % with the edges added), so frames with a cloud keep
-        the Laplacian alone.
+        1.42-1.43 %, at twice 1.45 %; doubling the Laplacian instead, 1.57-1.58 %). With a
+        cloud, which fixes the surface along its normals wherever it was seen, the edges
+        only stiffen the fit (crane from points, and from points with silhouettes: 0.93 %
+        RMS with the Laplacian alone, 1.02-1.04 % with the edges added), so frames with a
+        cloud keep the Laplacian alone.
     rim_cosine : float
         A sample is on a camera's rim where its normal's cosine with the viewing ray is
         below this, in (0, 1]. A wide band keeps rim samples on every part's outline in
