@@ -29,10 +29,11 @@ rule track:
         shape=config["track_temporal_shape"],
         loss=config["track_loss_factor"],
         silhouettes=config["track_silhouette_weight"],
+        edges=config["track_edge_prior"],
         velocity="--velocity" if config["track_velocity"] else "--no-velocity",
     shell:
         "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture} --rig {input.rig}"
         " --frames {params.frames} {params.previous} --samples {params.samples}"
         " --temporal-shape {params.shape} --loss-factor {params.loss} {params.velocity}"
-        " --silhouette-weight {params.silhouettes}"
+        " --silhouette-weight {params.silhouettes} --edge-prior {params.edges}"
         " --out {output} 2> {log}"

@@ -47,7 +47,8 @@ def main(args):
         options = TrackOptions(samples=args.samples, data_samples=args.data_samples,
                                temporal_shape=shape,
                                loss_factor=args.loss_factor, velocity=args.velocity,
-                               silhouette_weight=args.silhouette_weight)
+                               silhouette_weight=args.silhouette_weight,
+                               edge_prior=args.edge_prior)
     except ValueError as exc:
         parser.error(str(exc))
     rig = read_rig(args.rig)
@@ -119,6 +120,10 @@ parser.add_argument("--loss-factor", type=float, default=_defaults.loss_factor,
 parser.add_argument("--silhouette-weight", type=float, default=_defaults.silhouette_weight,
                     help="weight of the silhouette terms against the reconstruction's, 0: "
                          "reconstructions only (default %(default)s)")
+parser.add_argument("--edge-prior", type=float, default=_defaults.edge_prior,
+                    help="in frames without a reconstruction, share of the prior's weight on "
+                         "the cage's edges rather than its Laplacian, 0-1 (default "
+                         "%(default)s)")
 parser.add_argument("--velocity", action=argparse.BooleanOptionalAction,
                     default=_defaults.velocity,
                     help="start each frame from a constant-velocity prediction")

@@ -7,10 +7,11 @@ from scipy.spatial import cKDTree
 from cagetrack.geom.mesh import bbox_diagonal, vertex_normals
 from cagetrack.score.scoring import render_silhouette
 from cagetrack.synth.cameras import ring_cameras
+from cagetrack.synth.points import PointCloudOptions, point_cloud
 from cagetrack.track.contours import (Contours, RimInsets, contour_views, match_contours,
                                       outline)
 from cagetrack.track.surface import farthest_point_subsample
-from cagetrack.track.tracker import Tracker
+from cagetrack.track.tracker import Tracker, TrackOptions
 from conftest import rigid_cages, surface_rms
 
 
@@ -178,6 +179,31 @@ def test_tracks_from_silhouettes_alone_and_recovers_from_a_garbage_frame(small_r
     if garbage is not None:
         assert results[garbage].lost and not results[garbage].reliable
         assert not any(r.lost for k, r in enumerate(results) if k != garbage)
+
+
+def test_the_edge_prior_serves_frames_without_a_cloud_only(small_rig):
+    # From silhouettes alone the prior's weight moves to the cage's edges
+    # (TrackOptions.edge_prior): the cages differ, both tracks hold. With a cloud the
+    # Laplacian keeps it all: the same cages, bit for bit.
+    cameras = ring(small_rig)
+    truth = small_rig.weights @ rigid_cages(small_rig, 4)
+    rng = np.random.default_rng(0)
+    cloud = [point_cloud(v, small_rig.template_faces, PointCloudOptions(points=3000), rng)[:2]
+             for v in truth]
+
+    def cages(share, with_cloud):
+        tracker = Tracker(small_rig, TrackOptions(edge_prior=share))
+        tracker.start([])
+        views = [views_of(small_rig, v, cameras, tracker.spacing) for v in truth]
+        data = cloud if with_cloud else [(None, None)] * len(truth)
+        return [tracker.track(p, n, c).cage for (p, n), c in zip(data, views)]
+
+    alone, edges = cages(0.0, False), cages(1.0, False)
+    assert max(np.abs(a - b).max() for a, b in zip(alone, edges)) > 1e-6
+    for tracked in (alone, edges):
+        assert max(surface_rms(small_rig, c, v) for c, v in zip(tracked, truth)) < 0.01
+    for a, b in zip(cages(0.0, True), cages(1.0, True)):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_a_frame_needs_something_to_track_from(small_rig):

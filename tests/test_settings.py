@@ -46,6 +46,7 @@ STAGE_ARGUMENTS = [
     ("track", "samples", "track_samples"),
     ("track", "temporal_shape", "track_temporal_shape"),
     ("track", "loss_factor", "track_loss_factor"),
+    ("track", "edge_prior", "track_edge_prior"),
     ("track", "velocity", "track_velocity"),
 ]
 

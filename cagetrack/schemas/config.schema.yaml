@@ -162,6 +162,12 @@ properties:
     type: number
     minimum: 0
     default: 1.0
+  track_edge_prior:
+    description: "Track mode, frames without a reconstruction: share of the cage prior's weight on every cage edge kept in its one-ring's frame, the rest on the rotation-aware Laplacian, 0 to 1. The Laplacian lets a limb's one-rings turn apart about its axis (a twist, which silhouettes do not see); the edges resist it. Frames with a reconstruction keep the Laplacian alone."
+    type: number
+    minimum: 0
+    maximum: 1
+    default: 1.0
   track_velocity:
     description: "Track mode: start every frame from a constant-velocity prediction of the cage (false: from the previous frame's cage)."
     type: boolean
