@@ -308,22 +308,14 @@ class Tracker:
             return 2.0 * last - self.history[-2]
         return last.copy()
 
-    def _shape(self) -> np.ndarray:
-        """Intrinsic differential coordinates the prior keeps this frame, (n, 3)."""
+    def _kept(self, rest: np.ndarray, intrinsic) -> np.ndarray:
+        """What the prior keeps this frame: ``rest`` (the rest cage's differential
+        coordinates, (n, 3), or edges, (2e, 3)) blended by ``temporal_shape`` with the same
+        of the last cage, rotated back to the rest pose (``intrinsic(cage)``)."""
         beta = self.options.temporal_shape
         if not self.history or beta == 0:
-            return self.system.delta
-        last = self.system.intrinsic(self.history[-1])
-        return (1.0 - beta) * self.system.delta + beta * last
-
-    def _edges(self) -> np.ndarray:
-        """Intrinsic edge vectors the edge prior keeps this frame, (2e, 3), as
-        :meth:`_shape` blends."""
-        beta = self.options.temporal_shape
-        if not self.history or beta == 0:
-            return self.system.rest_edges
-        last = self.system.intrinsic_edges(self.history[-1])
-        return (1.0 - beta) * self.system.rest_edges + beta * last
+            return rest
+        return (1.0 - beta) * rest + beta * intrinsic(self.history[-1])
 
     def register(self, start: np.ndarray, points: np.ndarray | None,
                  normals: np.ndarray | None, contours: Contours | None = None, *,
@@ -358,10 +350,11 @@ class Tracker:
             rims = (contours, NearestCache(contours.tree, len(contours.projections) * s,
                                            tol=0.25 * contours.spacing))
         cage = np.asarray(start, dtype=np.float64).copy()
-        shape = self._shape()
+        shape = self._kept(self.system.delta, self.system.intrinsic)
         # The edge prior where no cloud fixes a twist (see TrackOptions.edge_prior).
         edge_share = opts.edge_prior if cloud is None else 0.0
-        edges = self._edges() if edge_share else None
+        edges = (self._kept(self.system.rest_edges, self.system.intrinsic_edges)
+                 if edge_share else None)
         for k, level in enumerate(opts.levels):
             gate = level.gate * self.diagonal
             factor = moved = None
