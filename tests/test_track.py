@@ -173,10 +173,11 @@ def test_a_lost_frame_is_tracked_again_even_below_the_retry_factor(small_rig):
     assert not results[2].reliable             # 1.25 is still past 1.2
 
 
-def test_one_step_with_fresh_factor_solves_the_normal_equations(small_rig):
+@pytest.mark.parametrize("edge_weight", [0.0, 1.0])
+def test_one_step_with_fresh_factor_solves_the_normal_equations(small_rig, edge_weight):
     # With the factor built for the step's own weights and normals, one step lands on
     # the minimizer of the energy with normals and rotations frozen: its gradient there
-    # vanishes (up to the float32 of the factor's product).
+    # vanishes (up to the float32 of the factor's product), with the edge prior or not.
     surface = TrackedSurface(small_rig.weights, small_rig.template_vertices,
                              small_rig.template_faces,
                              np.arange(small_rig.weights.shape[0]))
@@ -193,42 +194,8 @@ def test_one_step_with_fresh_factor_solves_the_normal_equations(small_rig):
                       point_target=point_t, explained=1.0, residual=0.0)
     a = 0.3
     pull = matches.pull(x, nrm, point_weight=a)
-    factor = system.factor(pull, prior_weight=0.5)
-    kept = system.rings.rotate(small_rig.delta, cage[None])[0]
-
-    def gradient(c):
-        r = target - surface.h @ c
-        pull = (weight * np.einsum("ij,ij->i", nrm, r))[:, None] * nrm
-        pull += (a * point_w)[:, None] * (point_t - surface.h @ c)
-        lap = small_rig.laplacian
-        return surface.h.T @ pull + factor.prior_weight * (lap.T @ (kept - lap @ c))
-
-    new = system.step(cage, factor, pull)
-    assert np.abs(gradient(new)).max() < 1e-4 * np.abs(gradient(cage)).max()
-
-
-def test_edge_prior_step_solves_its_normal_equations_and_keeps_a_rotated_rest(small_rig):
-    # The edge prior's intrinsic edges are the rest edges for the rest cage turned as a
-    # whole; a step with a fresh factor lands where the gradient with the edge term (its
-    # rotations frozen) vanishes.
-    surface = TrackedSurface(small_rig.weights, small_rig.template_vertices,
-                             small_rig.template_faces,
-                             np.arange(small_rig.weights.shape[0]))
-    system = CageSystem(surface.h, small_rig.laplacian, small_rig.cage_vertices,
-                        small_rig.cage_faces, small_rig.delta)
-    turn = Rotation.from_rotvec([0.3, -0.5, 0.2]).as_matrix()
-    np.testing.assert_allclose(system.intrinsic_edges(small_rig.cage_vertices @ turn.T + 1.0),
-                               system.rest_edges, atol=1e-9)
-    rng = np.random.default_rng(3)
-    cage = small_rig.cage_vertices + rng.normal(scale=0.01, size=small_rig.cage_vertices.shape)
-    x, nrm = surface.evaluate(cage)
-    target = x + rng.normal(scale=0.02, size=x.shape)
-    weight = rng.uniform(0.2, 1.0, size=len(x))
-    matches = Matches(plane_weight=weight, plane_target=target, point_weight=np.zeros(len(x)),
-                      point_target=x, explained=1.0, residual=0.0)
-    pull = matches.pull(x, nrm, point_weight=0.0)
-    factor = system.factor(pull, prior_weight=0.5, edge_weight=1.0)
-    assert factor.edge_weight > 0
+    factor = system.factor(pull, prior_weight=0.5, edge_weight=edge_weight)
+    assert (factor.edge_weight > 0) == (edge_weight > 0)
     rotations = system.rings.rotations(cage[None])[0]
     kept = np.einsum("nij,nj->ni", rotations, small_rig.delta)
     along = np.einsum("eij,ej->ei", rotations[system.tail], system.rest_edges)
@@ -236,12 +203,26 @@ def test_edge_prior_step_solves_its_normal_equations_and_keeps_a_rotated_rest(sm
     def gradient(c):
         r = target - surface.h @ c
         pull = (weight * np.einsum("ij,ij->i", nrm, r))[:, None] * nrm
+        pull += (a * point_w)[:, None] * (point_t - surface.h @ c)
         lap, d = small_rig.laplacian, system.edge_op
         return (surface.h.T @ pull + factor.prior_weight * (lap.T @ (kept - lap @ c))
                 + factor.edge_weight * (d.T @ (along - d @ c)))
 
     new = system.step(cage, factor, pull)
     assert np.abs(gradient(new)).max() < 1e-4 * np.abs(gradient(cage)).max()
+
+
+def test_the_edges_of_a_turned_rest_cage_are_its_rest_edges(small_rig):
+    # The edge prior's intrinsic edges, each rotated back by its one-ring's rotation.
+    surface = TrackedSurface(small_rig.weights, small_rig.template_vertices,
+                             small_rig.template_faces, np.arange(10))
+    system = CageSystem(surface.h, small_rig.laplacian, small_rig.cage_vertices,
+                        small_rig.cage_faces, small_rig.delta)
+    turn = Rotation.from_rotvec([0.3, -0.5, 0.2]).as_matrix()
+    np.testing.assert_allclose(system.intrinsic_edges(small_rig.cage_vertices @ turn.T + 1.0),
+                               system.rest_edges, atol=1e-9)
+    bent = small_rig.cage_vertices + 0.05 * np.sin(small_rig.cage_vertices[:, ::-1])
+    assert np.abs(system.intrinsic_edges(bent) - system.rest_edges).max() > 1e-3
 
 
 def test_farthest_point_order_spreads_every_prefix():
