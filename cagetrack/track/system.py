@@ -177,16 +177,17 @@ class CageSystem:
         """
         n = self.h.shape[1]
         kept = self.delta if shape is None else shape
+        g = self.h.T @ pull.force                                              # (n, 3)
+        # Each prior only where it has a weight: from silhouettes alone the edges carry it.
+        rotations = self.rings.rotations(cage[None])[0] if factor.edge_weight else None
+        if factor.prior_weight:
+            target = (self.rings.rotate(kept, cage[None])[0] if rotations is None
+                      else np.einsum("nij,nj->ni", rotations, kept))
+            g += factor.prior_weight * (self.laplacian.T @ (target - self.laplacian @ cage))
         if factor.edge_weight:
-            rotations = self.rings.rotations(cage[None])[0]
-            target = np.einsum("nij,nj->ni", rotations, kept)
             along = np.einsum("eij,ej->ei", rotations[self.tail],
                               self.rest_edges if edges is None else edges)
-            rigid = factor.edge_weight * (self.edge_op.T @ (along - self.edge_op @ cage))
-        else:
-            target, rigid = self.rings.rotate(kept, cage[None])[0], 0.0
-        prior = self.laplacian.T @ (target - self.laplacian @ cage)
-        g = self.h.T @ pull.force + factor.prior_weight * prior + rigid          # (n, 3)
+            g += factor.edge_weight * (self.edge_op.T @ (along - self.edge_op @ cage))
         delta = la.cho_solve(factor.cholesky, g.T.reshape(-1))
         return cage + delta.reshape(3, n).T
 
