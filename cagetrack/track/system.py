@@ -28,7 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg as la
+from scipy.linalg import lapack
 import scipy.sparse as sp
 
 from cagetrack.fit.solver import effective_weight
@@ -129,8 +129,14 @@ class CageSystem:
         # gradients are float64.
         upper = [(k, m) for k in range(3) for m in range(k, 3)]
         metric = scale * np.stack([pull.metric[:used, k, m] for k, m in upper], axis=1)
+        # Only the rows with a data term add to the blocks (from silhouettes, the samples
+        # off every camera's rim have none: a fifth of them on crane).
+        live = np.flatnonzero(metric.any(axis=1))
+        if live.size < used:
+            h, metric = np.take(h, live, axis=0), np.take(metric, live, axis=0)
         # All six blocks H^T diag(M_km) H in one matrix product: (n, 6n).
-        blocks = h.T @ (h[:, None, :] * metric.astype(np.float32)[:, :, None]).reshape(used, -1)
+        blocks = h.T @ (h[:, None, :] * metric.astype(np.float32)[:, :, None]).reshape(
+            len(h), -1)
         system = np.empty((3 * n, 3 * n))
         for b, (k, m) in enumerate(upper):
             block = blocks[:, b * n:(b + 1) * n]
@@ -144,7 +150,13 @@ class CageSystem:
         # leave a motion undetermined (silhouettes that fix no translation along some
         # axis, the prior's null space) the step is zero instead of undefined.
         system[np.diag_indices(3 * n)] += 1e-6 * np.trace(system) / (3 * n)
-        return Factor(la.cho_factor(system), lam, mu)
+        # LAPACK directly: scipy's wrappers check the finite system again, a tenth of the
+        # factor's and solve's time.
+        upper_factor, info = lapack.dpotrf(system, lower=False, clean=False, overwrite_a=True)
+        if info:
+            raise np.linalg.LinAlgError(f"the tracker's normal matrix is not positive "
+                                        f"definite (LAPACK dpotrf info {info})")
+        return Factor(upper_factor, lam, mu)
 
     def step(self, cage: np.ndarray, factor: "Factor", pull: "Pull", *,
              shape: np.ndarray | None = None, edges: np.ndarray | None = None
@@ -188,7 +200,7 @@ class CageSystem:
             along = np.einsum("eij,ej->ei", rotations[self.tail],
                               self.rest_edges if edges is None else edges)
             g += factor.edge_weight * (self.edge_op.T @ (along - self.edge_op @ cage))
-        delta = la.cho_solve(factor.cholesky, g.T.reshape(-1))
+        delta, _ = lapack.dpotrs(factor.cholesky, g.T.reshape(-1), lower=False)
         return cage + delta.reshape(3, n).T
 
 
@@ -268,14 +280,15 @@ class Factor:
 
     Attributes
     ----------
-    cholesky : tuple
-        ``scipy.linalg.cho_factor`` of the (3n × 3n) matrix, coordinate-major unknowns.
+    cholesky : (3n, 3n) float64
+        The upper Cholesky factor of the (3n × 3n) matrix (LAPACK ``dpotrf``; the strict
+        lower triangle is left over), coordinate-major unknowns.
     prior_weight : float
         The effective (scaled) Laplacian weight it was built with.
     edge_weight : float
         The effective edge prior's weight (0: none).
     """
 
-    cholesky: tuple
+    cholesky: np.ndarray
     prior_weight: float
     edge_weight: float = 0.0
