@@ -114,6 +114,24 @@ def test_the_silhouettes_of_the_truth_hold_it(small_rig):
     assert (found.pull.scale > 0).sum() > 0.1 * len(x)
 
 
+def test_the_silhouettes_residual_has_its_own_gate(small_rig):
+    # Rims off by a few gates: the pull at the narrow gate ignores the residual's gate,
+    # and the residual is that of a match at the wider gate.
+    cameras = ring(small_rig)
+    tracker = Tracker(small_rig)
+    views = views_of(small_rig, small_rig.template_vertices, cameras, tracker.spacing)
+    x, nrm = tracker.surface.evaluate(small_rig.cage_vertices)
+    x = x * 1.05 + 0.01 * tracker.diagonal
+    gate = 0.01 * tracker.diagonal
+    args = dict(scale=0.5 * gate, rim_cosine=0.5, min_cosine=0.5, weight=1.0)
+    narrow = match_contours(views, x, nrm, gate=gate, **args)
+    split = match_contours(views, x, nrm, gate=gate, residual_gate=8 * gate, **args)
+    wide = match_contours(views, x, nrm, gate=8 * gate, **args)
+    for name in ("metric", "force", "scale"):
+        np.testing.assert_array_equal(getattr(split.pull, name), getattr(narrow.pull, name))
+    assert split.residual == wide.residual > 1.5 * narrow.residual
+
+
 def fine_sphere(radius):
     import pymeshlab
     ms = pymeshlab.MeshSet()

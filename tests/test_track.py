@@ -262,6 +262,25 @@ def test_matches_gate_by_distance_and_normal():
     assert m.explained == 0.5
 
 
+def test_the_residual_has_its_own_gate_and_the_pull_does_not_see_it():
+    # A cloud with matches at every distance: the pull at a narrow gate is the same with
+    # a wider residual gate, and the residual is that of a match at the wider gate.
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-1, 1, (200, 3))
+    nrm = rng.standard_normal((200, 3))
+    nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
+    data = pts + rng.uniform(0.0, 0.4, (200, 1)) * nrm + 0.05 * rng.standard_normal((200, 3))
+    args = dict(scale=0.05, spacing=0.05, min_cosine=0.5)
+    narrow = match(pts, nrm, KDTree(data), data, nrm, gate=0.1, **args)
+    split = match(pts, nrm, KDTree(data), data, nrm, gate=0.1, residual_gate=0.3, **args)
+    wide = match(pts, nrm, KDTree(data), data, nrm, gate=0.3, **args)
+    pulls = [m.pull(pts, nrm, point_weight=0.1) for m in (split, narrow)]
+    for name in ("metric", "force", "scale"):
+        np.testing.assert_array_equal(*(getattr(p, name) for p in pulls))
+    assert (pulls[0].scale > 0).sum() < 0.5 * len(pts)        # the narrow gate cuts most
+    assert split.residual == wide.residual > 1.5 * narrow.residual
+
+
 def test_options_are_checked():
     with pytest.raises(ValueError):
         TrackOptions(point_weight=-1.0)

@@ -296,8 +296,8 @@ class ContourMatches:
     pull : Pull
     residual : float
         RMS distance of both directions' pairs to their planes, each truncated at the
-        gate (a rim sample outside the outline or a contour point without a pair counts
-        the gate; a rim sample inside it, zero), scene units.
+        residual gate (a rim sample outside the outline or a contour point without a pair
+        counts the gate; a rim sample inside it, zero), scene units.
     """
 
     pull: Pull
@@ -307,7 +307,8 @@ class ContourMatches:
 def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, *,
                    gate: float, scale: float, rim_cosine: float, min_cosine: float,
                    weight: float, insets: RimInsets | None = None,
-                   nearest: NearestCache | None = None) -> ContourMatches:
+                   nearest: NearestCache | None = None,
+                   residual_gate: float | None = None) -> ContourMatches:
     """Two-way matches between the samples' rims and the observed contours.
 
     Parameters
@@ -333,6 +334,8 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
         Of ``contours.tree``, one slot per camera and sample (``view * s + sample``): the
         rim -> contour neighbours, kept from earlier iterations where a sample barely
         moved (None: all found now).
+    residual_gate : float or None, keyword-only
+        The gate of the residual, scene units (None: ``gate``).
 
     Returns
     -------
@@ -364,15 +367,16 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
         same = np.take(view, near) == contours.view  # a camera without rim samples has none
         pairs.append((near[same], everyone[same]))
         unpaired -= int(same.sum())
-    rows, cut = [], [np.full(unpaired, gate)]
+    rgate = gate if residual_gate is None else residual_gate
+    rows, cut = [], [np.full(unpaired, rgate)]
     for k, (at, contour) in enumerate(pairs):
         plane = np.take(contours.plane_normals, contour, axis=0)
         signed = np.einsum("ij,ij->i", plane, np.take(x, at, axis=0)) \
             + np.take(contours.plane_offsets, contour) + np.take(inset, at)
-        ok = (np.abs(signed) <= gate) & (np.einsum(
-            "ij,ij->i", np.take(m, at, axis=0),
-            np.take(contours.normals, contour, axis=0)) >= min_cosine)
-        cut.append(np.where(ok, np.abs(signed), gate))
+        agree = np.einsum("ij,ij->i", np.take(m, at, axis=0),
+                          np.take(contours.normals, contour, axis=0)) >= min_cosine
+        ok = agree & (np.abs(signed) <= gate)
+        cut.append(np.where(agree & (np.abs(signed) <= rgate), np.abs(signed), rgate))
         if k == 0:
             # A rim sample inside the outline may be a rim the body hides (a leg's inner
             # side): only those outside it are certainly wrong.

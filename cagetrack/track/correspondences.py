@@ -47,7 +47,7 @@ class Matches:
         cloud the surface accounts for.
     residual : float
         RMS of the distances along the normal of both directions, each truncated at the
-        gate (the two directions' mean squares averaged), scene units.
+        residual gate (the two directions' mean squares averaged), scene units.
     """
 
     plane_weight: np.ndarray
@@ -80,7 +80,8 @@ def geman_mcclure(distance: np.ndarray, scale: float) -> np.ndarray:
 
 def match(points: np.ndarray, normals: np.ndarray, data_tree: KDTree,
           data_points: np.ndarray, data_normals: np.ndarray | None, *, gate: float,
-          scale: float, spacing: float, min_cosine: float, balance: float = 1.0) -> Matches:
+          scale: float, spacing: float, min_cosine: float, balance: float = 1.0,
+          residual_gate: float | None = None) -> Matches:
     """Two-way nearest-point matches between the samples and the data.
 
     Distances are measured along the sample's normal (point-to-plane): the samples are
@@ -110,41 +111,46 @@ def match(points: np.ndarray, normals: np.ndarray, data_tree: KDTree,
     balance : float, keyword-only
         Weight of the data -> surface direction against the other; each direction's
         weights are normalized by its number of points, so 1 makes them equal.
+    residual_gate : float or None, keyword-only
+        The gate of the residual, scene units (None: ``gate``); pairs are found out to
+        the larger of the two gates, and only the residual sees those beyond ``gate``.
 
     Returns
     -------
     Matches
     """
     s, d = points.shape[0], data_points.shape[0]
-    reach = gate + spacing
+    rgate = gate if residual_gate is None else residual_gate
     # Surface -> data.
-    dist, near = data_tree.query(points, distance_upper_bound=reach)
-    ok = np.isfinite(dist)
-    near = np.where(ok, near, 0).astype(np.intp)
+    dist, near = data_tree.query(points, distance_upper_bound=max(gate, rgate) + spacing)
+    found = np.isfinite(dist)
+    near = np.where(found, near, 0).astype(np.intp)
     t_sd = np.take(data_tree.data_pts.reshape(-1, 3), near, axis=0)  # the tree keeps them flat
     offset = np.einsum("ij,ij->i", normals, t_sd - points)
     plane = np.abs(offset)
-    ok &= plane <= gate
     if data_normals is not None and data_tree.n == d:
-        ok &= np.einsum("ij,ij->i", normals, data_normals[near]) >= min_cosine
+        found &= np.einsum("ij,ij->i", normals, data_normals[near]) >= min_cosine
+    ok = found & (dist <= gate + spacing) & (plane <= gate)
     w_sd = np.where(ok, geman_mcclure(plane, scale), 0.0)
     # Data -> surface, summed per sample.
-    dist2, owner = KDTree(points).query(data_points, distance_upper_bound=reach)
-    ok2 = np.isfinite(dist2)
-    owner = np.where(ok2, owner, 0).astype(np.intp)
+    dist2, owner = KDTree(points).query(data_points,
+                                        distance_upper_bound=max(gate, rgate) + spacing)
+    found2 = np.isfinite(dist2)
+    owner = np.where(found2, owner, 0).astype(np.intp)
     # np.take: a quarter of the time of fancy indexing for these row gathers.
     n_owner = np.take(normals, owner, axis=0)
     offset2 = np.einsum("ij,ij->i", n_owner, data_points - np.take(points, owner, axis=0))
     plane2 = np.abs(offset2)
-    ok2 &= plane2 <= gate
     if data_normals is not None:
-        ok2 &= np.einsum("ij,ij->i", n_owner, data_normals) >= min_cosine
+        found2 &= np.einsum("ij,ij->i", n_owner, data_normals) >= min_cosine
+    ok2 = found2 & (dist2 <= gate + spacing) & (plane2 <= gate)
     w_ds = np.where(ok2, geman_mcclure(plane2, scale), 0.0) * (balance * s / d)
     weight = w_sd + np.bincount(owner, weights=w_ds, minlength=s)
     shift = np.divide(w_sd * offset + np.bincount(owner, weights=w_ds * offset2, minlength=s),
                       weight, out=np.zeros(s), where=weight > 0)
     # Truncated at the gate, so unexplained data and unmatched samples count fully.
-    cut = np.where(ok, plane, gate), np.where(ok2, plane2, gate)
+    cut = [np.where(f & (p <= rgate) & (dd <= rgate + spacing), p, rgate)
+           for f, p, dd in ((found, plane, dist), (found2, plane2, dist2))]
     residual = np.sqrt(0.5 * (np.mean(cut[0] ** 2) + np.mean(cut[1] ** 2)))
     return Matches(plane_weight=weight, plane_target=points + shift[:, None] * normals,
                    point_weight=w_sd, point_target=t_sd, explained=float(ok2.mean()),

@@ -241,10 +241,10 @@ class FrameResult:
     ----------
     cage : (n, 3) float64, scene units
     residual : float
-        Truncated RMS distance of the final matches to their planes at the first level's
-        gate, scene units: the cloud's (:attr:`cagetrack.track.correspondences.Matches.residual`)
-        and the silhouettes' (:attr:`cagetrack.track.contours.ContourMatches.residual`)
-        combined as an RMS.
+        Truncated RMS distance of the last matches (those of the frame's last step) to
+        their planes at the first level's gate, scene units: the cloud's
+        (:attr:`cagetrack.track.correspondences.Matches.residual`) and the silhouettes'
+        (:attr:`cagetrack.track.contours.ContourMatches.residual`) combined as an RMS.
     lost : bool
         Whether the first attempt's residual jumped past ``loss_factor``.
     retried : bool
@@ -362,30 +362,33 @@ class Tracker:
                 x, nrm = self.surface.evaluate(cage)
                 if moved is not None and np.abs(x - moved).max() < opts.converged * gate:
                     break                     # the last step moved no sample noticeably
-                pull, _ = self._terms(x, nrm, cloud, rims, gate)
+                pull, residual = self._terms(x, nrm, cloud, rims, gate)
                 if factor is None or i % opts.refactor == 0:
                     factor = self.system.factor(
                         pull, prior_weight=(1.0 - edge_share) * level.prior_weight,
                         rows=opts.factor_samples, edge_weight=edge_share * level.prior_weight)
                 cage = self.system.step(cage, factor, pull, shape=shape, edges=edges)
                 moved = x
-        # The frame's residual for loss detection at the coarsest gate: a frame lost by
-        # more than the finest gate still counts by how far it is.
-        x, nrm = self.surface.evaluate(cage)
-        _, residual = self._terms(x, nrm, cloud, rims, opts.levels[0].gate * self.diagonal)
+        # The last step's residual: the finest level's steps are small (it ended
+        # converged, or after steps within its gate), so it is the frame's to well within
+        # the loss test's margins, at no further matching.
         return FrameResult(cage=cage, residual=residual)
 
     def _terms(self, x: np.ndarray, nrm: np.ndarray, cloud, rims, gate: float
                ) -> tuple[Pull, float]:
         """The data terms at the samples ``x`` (s, 3) with normals ``nrm`` at one gate,
-        and their residual: the RMS of the cloud's and the silhouettes' residuals."""
+        and their residual at the first level's gate (a frame lost by more than the finest
+        gate still counts by how far it is): the RMS of the cloud's and the silhouettes'
+        residuals."""
         opts = self.options
+        coarse = opts.levels[0].gate * self.diagonal
         terms, residuals = [], []
         if cloud is not None:
             tree, sub_p, sub_n = cloud
             found = match(x, nrm, tree, sub_p, sub_n, gate=gate,
                           scale=opts.scale_factor * gate, spacing=self.spacing,
-                          min_cosine=opts.min_normal_cosine, balance=opts.balance)
+                          min_cosine=opts.min_normal_cosine, balance=opts.balance,
+                          residual_gate=coarse)
             terms.append(found.pull(x, nrm, point_weight=opts.point_weight))
             residuals.append(found.residual)
         if rims is not None:
@@ -394,7 +397,7 @@ class Tracker:
                                   rim_cosine=opts.rim_cosine,
                                   min_cosine=opts.min_normal_cosine,
                                   weight=opts.silhouette_weight, insets=self.insets,
-                                  nearest=nearest)
+                                  nearest=nearest, residual_gate=coarse)
             terms.append(seen.pull)
             residuals.append(seen.residual)
         return sum(terms[1:], terms[0]), float(np.sqrt(np.mean(np.square(residuals))))
