@@ -355,20 +355,22 @@ class Tracker:
         edge_share = opts.edge_prior if cloud is None else 0.0
         edges = (self._kept(self.system.rest_edges, self.system.intrinsic_edges)
                  if edge_share else None)
+        x = None                              # the samples at ``cage``, once evaluated
         for k, level in enumerate(opts.levels):
             gate = level.gate * self.diagonal
             factor = moved = None
             for i in range(level.iterations + (extra_coarse if k == 0 else 0)):
-                x, nrm = self.surface.evaluate(cage)
+                if x is None:
+                    x, nrm = self.surface.evaluate(cage)
                 if moved is not None and np.abs(x - moved).max() < opts.converged * gate:
-                    break                     # the last step moved no sample noticeably
+                    break              # no sample moved noticeably (x serves the next level)
                 pull, residual = self._terms(x, nrm, cloud, rims, gate)
                 if factor is None or i % opts.refactor == 0:
                     factor = self.system.factor(
                         pull, prior_weight=(1.0 - edge_share) * level.prior_weight,
                         rows=opts.factor_samples, edge_weight=edge_share * level.prior_weight)
                 cage = self.system.step(cage, factor, pull, shape=shape, edges=edges)
-                moved = x
+                moved, x = x, None
         # The last step's residual: the finest level's steps are small (it ended
         # converged, or after steps within its gate), so it is the frame's to well within
         # the loss test's margins, at no further matching.
