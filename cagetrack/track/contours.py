@@ -355,38 +355,40 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
     m = np.take(direction.reshape(-1, 2), rim, axis=0)
     m /= np.maximum(np.sqrt(np.einsum("ij,ij->i", m, m)), 1e-300)[:, None]
     share = weight * s / (2.0 * views)
+    rgate = gate if residual_gate is None else residual_gate
     everyone = np.arange(len(contours.points))
     # Rim -> contour: each rim sample's nearest contour point in its camera; contour ->
     # rim: each contour point's nearest rim sample in its camera. As (rim pair, point).
     if nearest is None:
         nearest = NearestCache(contours.tree, views * s)
-    pairs = [(np.arange(len(rim)), nearest.query(rim, uv, x))]
+    at, contour = np.arange(len(rim)), nearest.query(rim, uv, x)
+    forward = len(rim)                          # the first pairs are rim -> contour
     unpaired = len(everyone)                    # contour points without a rim sample
     if len(rim):
         near = KDTree(uv).query(_tiled(contours.points, contours.view))[1].astype(np.intp)
         same = np.take(view, near) == contours.view  # a camera without rim samples has none
-        pairs.append((near[same], everyone[same]))
+        at = np.concatenate([at, near[same]])
+        contour = np.concatenate([contour, everyone[same]])
         unpaired -= int(same.sum())
-    rgate = gate if residual_gate is None else residual_gate
-    rows, cut = [], [np.full(unpaired, rgate)]
-    for k, (at, contour) in enumerate(pairs):
-        plane = np.take(contours.plane_normals, contour, axis=0)
-        signed = np.einsum("ij,ij->i", plane, np.take(x, at, axis=0)) \
-            + np.take(contours.plane_offsets, contour) + np.take(inset, at)
-        agree = np.einsum("ij,ij->i", np.take(m, at, axis=0),
-                          np.take(contours.normals, contour, axis=0)) >= min_cosine
-        ok = agree & (np.abs(signed) <= gate)
-        cut.append(np.where(agree & (np.abs(signed) <= rgate), np.abs(signed), rgate))
-        if k == 0:
-            # A rim sample inside the outline may be a rim the body hides (a leg's inner
-            # side): only those outside it are certainly wrong.
-            cut[-1][signed <= 0] = 0.0
-            ok &= signed > 0
-        # Each direction of each camera shares the same total weight.
-        cam = np.take(view, at)
-        count = np.bincount(cam, minlength=views)
-        w = geman_mcclure(signed, scale) * share / np.maximum(np.take(count, cam), 1)
-        rows.append((np.take(sample, at)[ok], plane[ok], -signed[ok], w[ok]))
-    pull = plane_pull(s, *(np.concatenate(parts) for parts in zip(*rows)))
-    return ContourMatches(pull=pull,
-                          residual=float(np.sqrt(np.mean(np.square(np.concatenate(cut))))))
+    # Both directions at once.
+    plane = np.take(contours.plane_normals, contour, axis=0)
+    signed = np.einsum("ij,ij->i", plane, np.take(x, at, axis=0)) \
+        + np.take(contours.plane_offsets, contour) + np.take(inset, at)
+    distance = np.abs(signed)
+    agree = np.einsum("ij,ij->i", np.take(m, at, axis=0),
+                      np.take(contours.normals, contour, axis=0)) >= min_cosine
+    # A rim sample inside the outline may be a rim the body hides (a leg's inner side):
+    # only those outside it are certainly wrong.
+    hidden = np.zeros(len(at), dtype=bool)
+    hidden[:forward] = signed[:forward] <= 0
+    ok = agree & (distance <= gate) & ~hidden
+    cut = np.where(agree & (distance <= rgate), distance, rgate)
+    cut[hidden] = 0.0
+    # Each direction of each camera shares the same total weight.
+    group = np.take(view, at)
+    group[forward:] += views
+    count = np.bincount(group, minlength=2 * views)
+    w = geman_mcclure(signed, scale) * share / np.maximum(np.take(count, group), 1)
+    pull = plane_pull(s, np.take(sample, at)[ok], plane[ok], -signed[ok], w[ok])
+    squares = float(np.dot(cut, cut)) + unpaired * rgate ** 2
+    return ContourMatches(pull=pull, residual=float(np.sqrt(squares / (len(cut) + unpaired))))
