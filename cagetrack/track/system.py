@@ -28,11 +28,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lapack
 import scipy.sparse as sp
+from scipy.linalg import lapack
 
 from cagetrack.fit.solver import effective_weight
 from cagetrack.geom.rotations import OneRings
+
+# The upper triangle of a 3 × 3 symmetric matrix, row by row.
+_UPPER = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
 
 
 class CageSystem:
@@ -127,8 +130,7 @@ class CageSystem:
         lam = prior_weight * scale * weighted * self._per_weight
         mu = edge_weight * scale * weighted * self._per_edge
         # float32 for the large products: the factor only preconditions the steps.
-        upper = [(k, m) for k in range(3) for m in range(k, 3)]
-        metric = scale * np.stack([pull.metric[:used, k, m] for k, m in upper], axis=1)
+        metric = scale * np.stack([pull.metric[:used, k, m] for k, m in _UPPER], axis=1)
         # Only the rows with a data term add to the blocks (from silhouettes, the samples
         # off every camera's rim have none: a fifth of them on crane).
         live = np.flatnonzero(metric.any(axis=1))
@@ -138,7 +140,7 @@ class CageSystem:
         blocks = h.T @ (h[:, None, :] * metric.astype(np.float32)[:, :, None]).reshape(
             len(h), -1)
         system = np.empty((3 * n, 3 * n))
-        for b, (k, m) in enumerate(upper):
+        for b, (k, m) in enumerate(_UPPER):
             block = blocks[:, b * n:(b + 1) * n]
             system[k * n:(k + 1) * n, m * n:(m + 1) * n] = block
             system[m * n:(m + 1) * n, k * n:(k + 1) * n] = block.T
@@ -249,10 +251,13 @@ def plane_pull(count: int, sample: np.ndarray, normal: np.ndarray, offset: np.nd
     -------
     Pull
     """
-    outer = (weight[:, None, None] * normal[:, :, None] * normal[:, None, :]).reshape(-1, 9)
+    # The metric's six distinct entries, mirrored: three bincounts fewer.
+    wn = weight[:, None] * normal
+    metric = np.empty((count, 3, 3))
+    for k, m in _UPPER:
+        metric[:, k, m] = np.bincount(sample, weights=wn[:, k] * normal[:, m], minlength=count)
+        metric[:, m, k] = metric[:, k, m]
     force = (weight * offset)[:, None] * normal
-    metric = np.stack([np.bincount(sample, weights=outer[:, k], minlength=count)
-                       for k in range(9)], axis=1).reshape(count, 3, 3)
     return Pull(metric=metric,
                 force=np.stack([np.bincount(sample, weights=force[:, k], minlength=count)
                                 for k in range(3)], axis=1),
