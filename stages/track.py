@@ -16,16 +16,15 @@ import numpy as np
 from cagetrack.cage.store import read_cages, write_cages
 from cagetrack.capture.folder import load_capture
 from cagetrack.capture.frames import parse_frames
+from cagetrack.capture.masks import read_observed
+from cagetrack.capture.observations import read_observation
 from cagetrack.cli import log, number_or_auto, run
 from cagetrack.errors import InputError
 from cagetrack.io.ahead import read_ahead
 from cagetrack.io.jsonio import read_json
 from cagetrack.rig.store import read_rig
-from cagetrack.capture.observations import read_observation
-from cagetrack.score.scoring import read_observed
 from cagetrack.track.contours import contour_views
 from cagetrack.track.tracker import Tracker, TrackOptions, auto_temporal_shape
-
 
 
 def main(args):

@@ -19,11 +19,10 @@ from cagetrack.score.overlays import (
     parse_overlay_name,
     view_overlays,
 )
+from cagetrack.capture.masks import _read_mask_fast, read_observed
 from cagetrack.score.scoring import (
-    _read_mask_fast,
     compare_silhouettes,
     draw_view,
-    read_observed,
     render_silhouette,
     score_frames,
 )

@@ -25,10 +25,9 @@ from cagetrack.geom.raster import rasterize_silhouette
 from cagetrack.io.images import read_mask
 from cagetrack.io.meshio import read_mesh
 from cagetrack.score.overlap import overlap_error
+from cagetrack.capture.masks import _read_mask_fast, read_observed
 from cagetrack.score.scoring import (
-    _read_mask_fast,
     compare_silhouettes,
-    read_observed,
     render_silhouette,
     score_frames,
 )

@@ -36,11 +36,11 @@ from bench_track import frame_errors  # noqa: E402
 from benchtable import table  # noqa: E402
 
 from cagetrack.capture.folder import load_capture  # noqa: E402
+from cagetrack.capture.masks import read_observed  # noqa: E402
 from cagetrack.capture.observations import read_observation  # noqa: E402
 from cagetrack.geom.distance import surface_distance as distance_to  # noqa: E402
 from cagetrack.geom.mesh import bbox_diagonal, mesh_volume  # noqa: E402
 from cagetrack.rig.store import read_rig  # noqa: E402
-from cagetrack.score.scoring import read_observed  # noqa: E402
 from cagetrack.track.contours import contour_views  # noqa: E402
 from cagetrack.track.tracker import Tracker, TrackOptions, auto_temporal_shape  # noqa: E402
 
