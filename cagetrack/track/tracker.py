@@ -350,9 +350,11 @@ class Tracker:
             rims = (contours, NearestCache(contours.tree, len(contours.projections) * s,
                                            tol=0.25 * contours.spacing))
         cage = np.asarray(start, dtype=np.float64).copy()
-        shape = self._kept(self.system.delta, self.system.intrinsic)
-        # The edge prior where no cloud fixes a twist (see TrackOptions.edge_prior).
+        # The edge prior where no cloud fixes a twist (see TrackOptions.edge_prior); what
+        # each prior keeps, only if it has a share of the weight.
         edge_share = opts.edge_prior if cloud is None else 0.0
+        shape = (self._kept(self.system.delta, self.system.intrinsic)
+                 if edge_share < 1 else None)
         edges = (self._kept(self.system.rest_edges, self.system.intrinsic_edges)
                  if edge_share else None)
         x = None                              # the samples at ``cage``, once evaluated
