@@ -7,6 +7,7 @@ import pytest
 
 from cagetrack.capture.cameras import Camera
 from cagetrack.capture.folder import load_capture
+from cagetrack.capture.masks import _read_mask_fast, read_observed
 from cagetrack.errors import InputError
 from cagetrack.io.images import read_mask, write_image
 from cagetrack.io.meshio import read_mesh
@@ -19,7 +20,6 @@ from cagetrack.score.overlays import (
     parse_overlay_name,
     view_overlays,
 )
-from cagetrack.capture.masks import _read_mask_fast, read_observed
 from cagetrack.score.scoring import (
     compare_silhouettes,
     draw_view,

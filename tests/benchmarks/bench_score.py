@@ -21,11 +21,11 @@ from pathlib import Path
 import numpy as np
 
 from cagetrack.capture.folder import load_capture
+from cagetrack.capture.masks import _read_mask_fast, read_observed
 from cagetrack.geom.raster import rasterize_silhouette
 from cagetrack.io.images import read_mask
 from cagetrack.io.meshio import read_mesh
 from cagetrack.score.overlap import overlap_error
-from cagetrack.capture.masks import _read_mask_fast, read_observed
 from cagetrack.score.scoring import (
     compare_silhouettes,
     render_silhouette,
