@@ -67,19 +67,19 @@ def main(args):
     cameras = capture.load_cameras() if silhouettes else []
 
     def observe(frame):
-        points = normals = None
+        cloud = None
         if capture.has("reconstructions"):
-            points, normals = read_observation(capture.reconstruction_path(frame))
+            cloud = tracker.cloud(*read_observation(capture.reconstruction_path(frame)))
         contours = contour_views([read_observed(capture, c, frame) for c in cameras],
                                  cameras, reference=rig.template_vertices,
                                  sample_spacing=tracker.spacing)
-        if points is None and contours is None:
+        if cloud is None and contours is None:
             raise InputError(manifest, f"frame {frame}: no silhouette has a contour inside "
                                        "its image, and there is no reconstruction")
-        return points, normals, contours
+        return cloud, contours
 
-    for frame, (points, normals, contours) in zip(frames, read_ahead(observe, frames)):
-        result = tracker.track(points, normals, contours)
+    for frame, (cloud, contours) in zip(frames, read_ahead(observe, frames)):
+        result = tracker.track(cloud, contours)
         tracked.append(result.cage)
         residuals.append(result.residual)
         lost.append(result.lost)

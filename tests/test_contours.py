@@ -214,7 +214,8 @@ def test_the_edge_prior_serves_frames_without_a_cloud_only(small_rig):
         tracker.start([])
         views = [views_of(small_rig, v, cameras, tracker.spacing) for v in truth]
         data = cloud if with_cloud else [(None, None)] * len(truth)
-        return [tracker.track(p, n, c).cage for (p, n), c in zip(data, views)]
+        return [tracker.track(None if p is None else tracker.cloud(p, n), c).cage
+                for (p, n), c in zip(data, views)]
 
     alone, edges = cages(0.0, False), cages(1.0, False)
     assert max(np.abs(a - b).max() for a, b in zip(alone, edges)) > 1e-6

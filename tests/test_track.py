@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pykdtree.kdtree import KDTree
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
@@ -24,7 +23,7 @@ from cagetrack.rig.store import write_rig
 from cagetrack.synth.capture import default_capture
 from cagetrack.synth.figures import bend, capsule
 from cagetrack.synth.points import PointCloudOptions, point_cloud, sample_surface
-from cagetrack.track.correspondences import Matches, match
+from cagetrack.track.correspondences import Cloud, Matches, match
 from cagetrack.capture.observations import read_observation
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
 from cagetrack.track.system import CageSystem
@@ -54,7 +53,7 @@ def clouds(rig, frames, options, seed=0):
 def track(rig, data, options=TrackOptions()):
     tracker = Tracker(rig, options)
     tracker.start([])
-    return tracker, [tracker.track(p, n) for p, n in data]
+    return tracker, [tracker.track(tracker.cloud(p, n)) for p, n in data]
 
 
 # --- the tracker ------------------------------------------------------------------------
@@ -135,7 +134,7 @@ def scripted(rig, options, residuals):
     tracker.start([])
     script, calls = iter(residuals), []
 
-    def register(start, points, normals, contours, *, extra_coarse=0):
+    def register(start, cloud, contours, *, extra_coarse=0):
         calls.append((start.copy(), extra_coarse))
         return FrameResult(cage=start + 0.01 * len(calls),
                            residual=0.01 * tracker.diagonal * next(script))
@@ -151,8 +150,8 @@ def test_a_frame_whose_residual_rises_is_tracked_again_and_the_better_kept(small
     tracker, calls = scripted(small_rig, TrackOptions(retry_factor=1.5, loss_factor=3.0),
                               [1, 1, 1, 1, 2.0, 1.2, 1.4, 4.0, 3.5, 1])
     unit = 0.01 * tracker.diagonal
-    points = np.zeros((1, 3))
-    results = [tracker.track(points) for _ in range(8)]
+    cloud = tracker.cloud(np.zeros((1, 3)))
+    results = [tracker.track(cloud) for _ in range(8)]
     r = results[4]                            # 2.0 -> retried from the last cage: 1.2
     assert r.retried and not r.lost and r.reliable and r.residual == 1.2 * unit
     last = results[3].cage
@@ -168,7 +167,7 @@ def test_a_frame_whose_residual_rises_is_tracked_again_and_the_better_kept(small
 def test_a_lost_frame_is_tracked_again_even_below_the_retry_factor(small_rig):
     tracker, calls = scripted(small_rig, TrackOptions(retry_factor=1.5, loss_factor=1.2),
                               [1, 1, 1.3, 1.25])
-    results = [tracker.track(np.zeros((1, 3))) for _ in range(3)]
+    results = [tracker.track(tracker.cloud(np.zeros((1, 3)))) for _ in range(3)]
     assert len(calls) == 4 and results[2].retried and results[2].lost
     assert not results[2].reliable             # 1.25 is still past 1.2
 
@@ -251,15 +250,49 @@ def test_matches_gate_by_distance_and_normal():
     nrm = np.array([[0.0, 0, 1], [0.0, 0, 1]])
     data = np.array([[0.0, 0, 0.01], [1.0, 0, 0.5]])       # the second too far
     data_n = np.array([[0.0, 0, 1], [0.0, 0, 1]])
-    m = match(pts, nrm, KDTree(data), data, data_n, gate=0.1, scale=0.05, spacing=0.0,
-              min_cosine=0.5)
+    m = match(pts, nrm, Cloud.build(data, data_n, samples=2), gate=0.1, scale=0.05,
+              spacing=0.0, min_cosine=0.5)
     assert m.plane_weight[0] > 0 and m.plane_weight[1] == 0 and m.point_weight[1] == 0
     np.testing.assert_allclose(m.point_target[0], data[0])
     np.testing.assert_allclose(m.plane_target[0], data[0])      # on the normal here
-    flipped = match(pts, nrm, KDTree(data), data, -data_n, gate=0.1, scale=0.05,
+    flipped = match(pts, nrm, Cloud.build(data, -data_n, samples=2), gate=0.1, scale=0.05,
                     spacing=0.0, min_cosine=0.5)
     assert (flipped.plane_weight == 0).all()
     assert m.explained == 0.5
+
+
+def test_a_cloud_subsamples_its_points_with_their_normals():
+    rng = np.random.default_rng(4)
+    points = rng.uniform(-1, 1, (500, 3))
+    normals = points / np.linalg.norm(points, axis=1, keepdims=True)
+    cloud = Cloud.build(points, normals, samples=100, seed=2)
+    assert cloud.points.shape == (100, 3) and cloud.tree.n == 500
+    rows = cKDTree(points).query(cloud.points)[1]
+    assert len(set(rows)) == 100
+    np.testing.assert_array_equal(points[rows], cloud.points)
+    np.testing.assert_array_equal(normals[rows], cloud.normals)
+    np.testing.assert_array_equal(Cloud.build(points, normals, samples=100, seed=2).points,
+                                  cloud.points)
+    # In the order of a k-d tree's leaves: consecutive points are close.
+    step = np.linalg.norm(np.diff(cloud.points, axis=0), axis=1)
+    shuffled = np.linalg.norm(np.diff(points[rng.permutation(rows)], axis=0), axis=1)
+    assert np.median(step) < 0.7 * np.median(shuffled)
+    whole = Cloud.build(points, None, samples=1000)
+    assert len(whole.points) == 500 and whole.normals is None and whole.tree_normals is None
+
+
+def test_samples_are_gated_by_the_normals_of_the_whole_cloud():
+    # A subsample of one point leaves out a sample's nearest point at least: its normal
+    # still gates the sample's pair (the surface -> data pairs give the point weights).
+    pts = np.array([[0.0, 0, 0], [1.0, 0, 0]])
+    nrm = np.array([[0.0, 0, 1], [0.0, 0, 1]])
+    data = np.concatenate([pts + [0, 0, 0.01], [[0.5, 0, 3.0]]])
+    facing = np.array([[0.0, 0, -1], [0.0, 0, -1], [0.0, 0, 1]])
+    args = dict(gate=0.1, scale=0.05, spacing=0.0, min_cosine=0.5)
+    for normals, matched in ((facing, False), (-facing, True)):
+        cloud = Cloud.build(data, normals, samples=1)
+        assert len(cloud.points) == 1
+        assert ((match(pts, nrm, cloud, **args).point_weight > 0) == matched).all()
 
 
 def test_the_residual_has_its_own_gate_and_the_pull_does_not_see_it():
@@ -271,9 +304,10 @@ def test_the_residual_has_its_own_gate_and_the_pull_does_not_see_it():
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
     data = pts + rng.uniform(0.0, 0.4, (200, 1)) * nrm + 0.05 * rng.standard_normal((200, 3))
     args = dict(scale=0.05, spacing=0.05, min_cosine=0.5)
-    narrow = match(pts, nrm, KDTree(data), data, nrm, gate=0.1, **args)
-    split = match(pts, nrm, KDTree(data), data, nrm, gate=0.1, residual_gate=0.3, **args)
-    wide = match(pts, nrm, KDTree(data), data, nrm, gate=0.3, **args)
+    cloud = Cloud.build(data, nrm, samples=len(data))
+    narrow = match(pts, nrm, cloud, gate=0.1, **args)
+    split = match(pts, nrm, cloud, gate=0.1, residual_gate=0.3, **args)
+    wide = match(pts, nrm, cloud, gate=0.3, **args)
     pulls = [m.pull(pts, nrm, point_weight=0.1) for m in (split, narrow)]
     for name in ("metric", "force", "scale"):
         np.testing.assert_array_equal(*(getattr(p, name) for p in pulls))

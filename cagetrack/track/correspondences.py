@@ -23,8 +23,51 @@ from dataclasses import dataclass
 
 import numpy as np
 from pykdtree.kdtree import KDTree
+from scipy.spatial import cKDTree
 
 from cagetrack.track.system import Pull, plane_pull, point_pull
+
+
+@dataclass(frozen=True)
+class Cloud:
+    """One frame's reconstruction, ready to be matched (:func:`match`).
+
+    Made where the frame is read (:meth:`build`): its k-d tree is most of a frame's
+    set-up, and it does not depend on the tracking.
+
+    Attributes
+    ----------
+    tree : pykdtree.kdtree.KDTree
+        Of every point (surface -> data matches).
+    tree_normals : (p, 3) float64 or None
+        The unit normals of every point, if the reconstruction has them.
+    points : (d, 3) float64, scene units
+        The points matched data -> surface: a fixed random subsample, in the order of a
+        k-d tree's leaves. Queries in that order are near one another, so the samples' tree
+        stays in the cache (crane, 2500 points: 0.85 of the query's time in random order).
+    normals : (d, 3) float64 or None
+        Their unit normals, if the reconstruction has them.
+    """
+
+    tree: KDTree
+    tree_normals: np.ndarray | None
+    points: np.ndarray
+    normals: np.ndarray | None
+
+    @classmethod
+    def build(cls, points: np.ndarray, normals: np.ndarray | None = None, *,
+              samples: int, seed: int = 0) -> "Cloud":
+        """From a reconstruction's points (p, 3), scene units, and unit normals (p, 3) or
+        None, matching at most ``samples`` of them data -> surface (chosen with ``seed``)."""
+        points = np.ascontiguousarray(points, dtype=np.float64)
+        if normals is not None:
+            normals = np.asarray(normals, dtype=np.float64)
+        pick = np.arange(len(points))
+        if len(points) > samples:
+            pick = np.random.default_rng(seed).choice(len(points), samples, replace=False)
+        pick = pick[cKDTree(points[pick]).indices]
+        return cls(tree=KDTree(points), tree_normals=normals, points=points[pick],
+                   normals=None if normals is None else normals[pick])
 
 
 @dataclass(frozen=True)
@@ -78,8 +121,7 @@ def geman_mcclure(distance: np.ndarray, scale: float) -> np.ndarray:
     return 1.0 / np.square(1.0 + np.square(distance / scale))
 
 
-def match(points: np.ndarray, normals: np.ndarray, data_tree: KDTree,
-          data_points: np.ndarray, data_normals: np.ndarray | None, *, gate: float,
+def match(points: np.ndarray, normals: np.ndarray, cloud: Cloud, *, gate: float,
           scale: float, spacing: float, min_cosine: float, balance: float = 1.0,
           residual_gate: float | None = None) -> Matches:
     """Two-way nearest-point matches between the samples and the data.
@@ -93,13 +135,9 @@ def match(points: np.ndarray, normals: np.ndarray, data_tree: KDTree,
     ----------
     points, normals : (s, 3) float arrays
         The tracked samples' positions (scene units) and unit normals.
-    data_tree : pykdtree.kdtree.KDTree
-        Of the frame's whole cloud (surface -> data matches).
-    data_points : (d, 3) float array, scene units
-        The data points matched the other way (the cloud or a subsample of it).
-    data_normals : (d, 3) float array or None
-        Their unit normals, if the reconstruction has them; also used, through the tree's
-        indices, for the surface -> data pairs when ``data_points`` is the tree's data.
+    cloud : Cloud
+        The frame's reconstruction: each sample is matched to its nearest point of the
+        whole cloud, and each point of its subsample to its nearest sample.
     gate : float, keyword-only
         Pairs further apart than this along the normal are dropped, scene units.
     scale : float, keyword-only
@@ -119,17 +157,19 @@ def match(points: np.ndarray, normals: np.ndarray, data_tree: KDTree,
     -------
     Matches
     """
+    data_points, data_normals = cloud.points, cloud.normals
     s, d = points.shape[0], data_points.shape[0]
     rgate = gate if residual_gate is None else residual_gate
     # Surface -> data.
-    dist, near = data_tree.query(points, distance_upper_bound=max(gate, rgate) + spacing)
+    dist, near = cloud.tree.query(points, distance_upper_bound=max(gate, rgate) + spacing)
     found = np.isfinite(dist)
     near = np.where(found, near, 0).astype(np.intp)
-    t_sd = np.take(data_tree.data_pts.reshape(-1, 3), near, axis=0)  # the tree keeps them flat
+    t_sd = np.take(cloud.tree.data_pts.reshape(-1, 3), near, axis=0)  # the tree keeps them flat
     offset = np.einsum("ij,ij->i", normals, t_sd - points)
     plane = np.abs(offset)
-    if data_normals is not None and data_tree.n == d:
-        found &= np.einsum("ij,ij->i", normals, data_normals[near]) >= min_cosine
+    if cloud.tree_normals is not None:
+        found &= np.einsum("ij,ij->i", normals,
+                           np.take(cloud.tree_normals, near, axis=0)) >= min_cosine
     ok = found & (dist <= gate + spacing) & (plane <= gate)
     w_sd = np.where(ok, geman_mcclure(plane, scale), 0.0)
     # Data -> surface, summed per sample.

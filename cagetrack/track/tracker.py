@@ -29,7 +29,7 @@ from pykdtree.kdtree import KDTree
 
 from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.track.contours import Contours, RimInsets, match_contours
-from cagetrack.track.correspondences import match
+from cagetrack.track.correspondences import Cloud, match
 from cagetrack.track.nearest import NearestCache
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
 from cagetrack.track.system import CageSystem, Pull
@@ -317,18 +317,22 @@ class Tracker:
             return rest
         return (1.0 - beta) * rest + beta * intrinsic(self.history[-1])
 
-    def register(self, start: np.ndarray, points: np.ndarray | None,
-                 normals: np.ndarray | None, contours: Contours | None = None, *,
-                 extra_coarse: int = 0) -> FrameResult:
+    def cloud(self, points: np.ndarray, normals: np.ndarray | None = None) -> Cloud:
+        """A frame's reconstruction, points (p, 3) in scene units with unit normals
+        (p, 3) or None, prepared for :meth:`track` with this tracker's ``data_samples``
+        and ``seed`` (it may be made ahead, while an earlier frame is tracked)."""
+        return Cloud.build(points, normals, samples=self.options.data_samples,
+                           seed=self.options.seed)
+
+    def register(self, start: np.ndarray, cloud: Cloud | None,
+                 contours: Contours | None = None, *, extra_coarse: int = 0) -> FrameResult:
         """Coarse-to-fine registration of the cage to one frame's observations.
 
         Parameters
         ----------
         start : (n, 3) float array, scene units
-        points : (p, 3) float array, scene units, or None
-            The frame's cloud, if it has one.
-        normals : (p, 3) float array or None
-            Its unit normals, if any.
+        cloud : Cloud or None
+            The frame's reconstruction (:meth:`cloud`), if it has one.
         contours : Contours or None
             The frame's observed contours (None: no silhouette terms).
         extra_coarse : int, keyword-only
@@ -336,13 +340,7 @@ class Tracker:
         """
         opts = self.options
         s = self.surface.samples.size
-        cloud = rims = None
-        if points is not None:
-            tree = KDTree(np.ascontiguousarray(points, dtype=np.float64))
-            rng = np.random.default_rng(opts.seed)
-            pick = (rng.choice(points.shape[0], opts.data_samples, replace=False)
-                    if points.shape[0] > opts.data_samples else np.arange(points.shape[0]))
-            cloud = (tree, points[pick], None if normals is None else normals[pick])
+        rims = None
         if contours is not None:
             # A rim sample keeps its contour point across the frame's iterations while it
             # moved less than a quarter of the contour points' spacing
@@ -378,7 +376,7 @@ class Tracker:
         # the loss test's margins, at no further matching.
         return FrameResult(cage=cage, residual=residual)
 
-    def _terms(self, x: np.ndarray, nrm: np.ndarray, cloud, rims, gate: float
+    def _terms(self, x: np.ndarray, nrm: np.ndarray, cloud: Cloud | None, rims, gate: float
                ) -> tuple[Pull, float]:
         """The data terms at the samples ``x`` (s, 3) with normals ``nrm`` at one gate,
         and their residual at the first level's gate (a frame lost by more than the finest
@@ -388,11 +386,9 @@ class Tracker:
         coarse = opts.levels[0].gate * self.diagonal
         terms, residuals = [], []
         if cloud is not None:
-            tree, sub_p, sub_n = cloud
-            found = match(x, nrm, tree, sub_p, sub_n, gate=gate,
-                          scale=opts.scale_factor * gate, spacing=self.spacing,
-                          min_cosine=opts.min_normal_cosine, balance=opts.balance,
-                          residual_gate=coarse)
+            found = match(x, nrm, cloud, gate=gate, scale=opts.scale_factor * gate,
+                          spacing=self.spacing, min_cosine=opts.min_normal_cosine,
+                          balance=opts.balance, residual_gate=coarse)
             terms.append(found.pull(x, nrm, point_weight=opts.point_weight))
             residuals.append(found.residual)
         if rims is not None:
@@ -406,24 +402,21 @@ class Tracker:
             residuals.append(seen.residual)
         return sum(terms[1:], terms[0]), float(np.sqrt(np.mean(np.square(residuals))))
 
-    def track(self, points: np.ndarray | None = None, normals: np.ndarray | None = None,
-              contours: Contours | None = None) -> FrameResult:
+    def track(self, cloud: Cloud | None = None, contours: Contours | None = None
+              ) -> FrameResult:
         """Track the next frame and append it to the history.
 
         Parameters
         ----------
-        points : (p, 3) float array, scene units, or None
-            The frame's cloud, if it has one.
-        normals : (p, 3) float array or None
-            Its unit normals, if any.
+        cloud : Cloud or None
+            The frame's reconstruction (:meth:`cloud`), if it has one.
         contours : Contours or None
             The frame's observed contours (:func:`cagetrack.track.contours.contour_views`).
         """
-        if points is None and contours is None:
+        if cloud is None and contours is None:
             raise ValueError("a frame needs a cloud or contours to track from")
         opts = self.options
-        result = self.register(self.predict(velocity=opts.velocity), points, normals,
-                               contours)
+        result = self.register(self.predict(velocity=opts.velocity), cloud, contours)
         recent = self.residuals[-opts.loss_window:]
         # Residuals below a tenth of the finest gate all fit: no jump among them counts.
         floor = 0.1 * opts.levels[-1].gate * self.diagonal
@@ -433,7 +426,7 @@ class Tracker:
             # The prediction may have thrown it off: start again from the last reliable
             # cage, with more coarse iterations, and keep the better of the two.
             first = result.residual
-            retry = self.register(self.predict(velocity=False), points, normals, contours,
+            retry = self.register(self.predict(velocity=False), cloud, contours,
                                   extra_coarse=2 * opts.levels[0].iterations)
             if retry.residual < result.residual:
                 result = retry

@@ -62,8 +62,8 @@ def run_tracker(rig, clouds) -> tuple[np.ndarray, np.ndarray, int]:
     tracker.start([])
     cages, seconds, lost = [], [], 0
     for points, normals in clouds:
-        start = time.perf_counter()
-        result = tracker.track(points, normals)
+        start = time.perf_counter()        # the cloud's preparation counts, as the peer's
+        result = tracker.track(tracker.cloud(points, normals))
         seconds.append(time.perf_counter() - start)
         cages.append(result.cage)
         lost += result.lost

@@ -5,8 +5,9 @@
     python tests/benchmarks/bench_track_capture.py --capture CAPTURES/crane_sil --rig RIG \
         --frames 60 --runs 3 --set temporal_shape=0.7
 
-Every frame's observations are read and outlined first (the reconstructions, the
-silhouettes' contours in every camera), so the times are the tracker's alone, wall-clock,
+Every frame's observations are read and prepared first, as the track stage does while
+the frame before is tracked (the reconstructions' k-d trees, the silhouettes' contours
+in every camera), so the times are the tracker's alone, wall-clock,
 BLAS on one thread. Each input the capture has is tracked: its clouds, its clouds with the
 silhouettes, its silhouettes alone. Errors are against the capture's ground truth over all
 vertices: RMS over all frames and the worst frame's RMS, % of the template's bounding-box
@@ -42,6 +43,7 @@ from cagetrack.geom.distance import surface_distance as distance_to  # noqa: E40
 from cagetrack.geom.mesh import bbox_diagonal, mesh_volume  # noqa: E402
 from cagetrack.rig.store import read_rig  # noqa: E402
 from cagetrack.track.contours import contour_views  # noqa: E402
+from cagetrack.track.correspondences import Cloud  # noqa: E402
 from cagetrack.track.tracker import Tracker, TrackOptions, auto_temporal_shape  # noqa: E402
 
 
@@ -64,9 +66,9 @@ def track(rig, options: TrackOptions, clouds, contours, jitter: int):
     tracker = Tracker(rig, options)
     tracker.start([])
     cages, seconds, retried, lost = [], [], 0, 0
-    for (points, normals), seen in zip(clouds, contours):
+    for cloud, seen in zip(clouds, contours):
         start = time.perf_counter()
-        result = tracker.track(points, normals, seen)
+        result = tracker.track(cloud, seen)
         seconds.append(time.perf_counter() - start)
         cages.append(result.cage)
         retried += result.retried
@@ -107,6 +109,11 @@ def main():
     spacing = Tracker(rig, options).spacing
     clouds = [read_observation(capture.reconstruction_path(f)) for f in frames] \
         if capture.has("reconstructions") else None
+    start = time.perf_counter()
+    if clouds is not None:
+        clouds = [Cloud.build(p, n, samples=options.data_samples, seed=options.seed)
+                  for p, n in clouds]
+    preparing = (time.perf_counter() - start) / len(frames)
     cameras = capture.load_cameras()
     start = time.perf_counter()
     contours = [contour_views([read_observed(capture, c, f) for c in cameras], cameras,
@@ -115,7 +122,7 @@ def main():
     outlining = (time.perf_counter() - start) / len(frames)
     none = [None] * len(frames)
     inputs = {"points": (clouds, none), "both": (clouds, contours),
-              "silhouettes": ([(None, None)] * len(frames), contours)}
+              "silhouettes": (none, contours)}
     rows = []
     for name in args.inputs.split(","):
         observed, seen = inputs[name]
@@ -140,8 +147,9 @@ def main():
                          "lost": lost})
             print(table(rows[-1:], list(rows[-1])), flush=True)
     print(table(rows, list(rows[0])))
-    print(f"settings: {args.set or 'defaults'}; reading and outlining the silhouettes: "
-          f"{1000 * outlining:.0f} ms a frame; load average (1 min): "
+    print(f"settings: {args.set or 'defaults'}; preparing the clouds: {1000 * preparing:.1f} "
+          f"ms, reading and outlining the silhouettes: {1000 * outlining:.0f} ms a frame; "
+          f"load average (1 min): "
           f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
 
 
