@@ -255,9 +255,13 @@ def test_matches_gate_by_distance_and_normal():
     assert m.plane_weight[0] > 0 and m.plane_weight[1] == 0 and m.point_weight[1] == 0
     np.testing.assert_allclose(m.point_target[0], data[0])
     np.testing.assert_allclose(m.plane_target[0], data[0])      # on the normal here
+    # Normals facing away drop the data -> surface pairs only (see the module's docstring):
+    # the first sample keeps its own pair, with its point term.
+    assert m.plane_weight[0] > m.point_weight[0] > 0
     flipped = match(pts, nrm, Cloud.build(data, -data_n, samples=2), gate=0.1, scale=0.05,
                     spacing=0.0, min_cosine=0.5)
-    assert (flipped.plane_weight == 0).all()
+    np.testing.assert_array_equal(flipped.plane_weight, flipped.point_weight)
+    assert flipped.point_weight[0] == m.point_weight[0]
     assert m.explained == 0.5
 
 
@@ -278,21 +282,7 @@ def test_a_cloud_subsamples_its_points_with_their_normals():
     shuffled = np.linalg.norm(np.diff(points[rng.permutation(rows)], axis=0), axis=1)
     assert np.median(step) < 0.7 * np.median(shuffled)
     whole = Cloud.build(points, None, samples=1000)
-    assert len(whole.points) == 500 and whole.normals is None and whole.tree_normals is None
-
-
-def test_samples_are_gated_by_the_normals_of_the_whole_cloud():
-    # A subsample of one point leaves out a sample's nearest point at least: its normal
-    # still gates the sample's pair (the surface -> data pairs give the point weights).
-    pts = np.array([[0.0, 0, 0], [1.0, 0, 0]])
-    nrm = np.array([[0.0, 0, 1], [0.0, 0, 1]])
-    data = np.concatenate([pts + [0, 0, 0.01], [[0.5, 0, 3.0]]])
-    facing = np.array([[0.0, 0, -1], [0.0, 0, -1], [0.0, 0, 1]])
-    args = dict(gate=0.1, scale=0.05, spacing=0.0, min_cosine=0.5)
-    for normals, matched in ((facing, False), (-facing, True)):
-        cloud = Cloud.build(data, normals, samples=1)
-        assert len(cloud.points) == 1
-        assert ((match(pts, nrm, cloud, **args).point_weight > 0) == matched).all()
+    assert len(whole.points) == 500 and whole.normals is None
 
 
 def test_the_residual_has_its_own_gate_and_the_pull_does_not_see_it():

@@ -3,10 +3,15 @@
 Both directions matter: surface -> data (every tracked sample's nearest data point) keeps
 the surface on the data, data -> surface (every data point's nearest sample) pulls the
 surface over data it does not explain yet, such as a limb that moved further than the
-prediction. Pairs are gated by distance and, where the cloud has normals, by normal
-agreement (a sample facing away from a data point is on the other side of a thin part),
-and weighted by the Geman-McClure loss, whose influence falls to zero far out, so the
-outliers of a reconstruction get no pull.
+prediction. Pairs are gated by distance and weighted by the Geman-McClure loss, whose
+influence falls to zero far out, so the outliers of a reconstruction get no pull. Where
+the cloud has normals, the data -> surface pairs are also gated by normal agreement (a
+data point facing away from its nearest sample is on the other side of a thin part). The
+surface -> data pair, the sample's nearest point, is not. Gating it too gave 0.925 %
+against 0.932 % RMS on crane from points, but 5.9-6.7 % against 4.8-4.9 % on the
+procedural capsule bending 14 degrees a frame (6.1-7.7 % when only points facing
+backwards were dropped). There the nearest points that face away still pull the samples
+the right way while the prediction lags.
 
 The pairs of one sample all share its normal, so their point-to-plane terms sum to one
 term towards their weighted mean offset along it: each sample ends with one plane term
@@ -39,8 +44,6 @@ class Cloud:
     ----------
     tree : pykdtree.kdtree.KDTree
         Of every point (surface -> data matches).
-    tree_normals : (p, 3) float64 or None
-        The unit normals of every point, if the reconstruction has them.
     points : (d, 3) float64, scene units
         The points matched data -> surface: a fixed random subsample, in the order of a
         k-d tree's leaves. Queries in that order are near one another, so the samples' tree
@@ -50,7 +53,6 @@ class Cloud:
     """
 
     tree: KDTree
-    tree_normals: np.ndarray | None
     points: np.ndarray
     normals: np.ndarray | None
 
@@ -60,14 +62,12 @@ class Cloud:
         """From a reconstruction's points (p, 3), scene units, and unit normals (p, 3) or
         None, matching at most ``samples`` of them data -> surface (chosen with ``seed``)."""
         points = np.ascontiguousarray(points, dtype=np.float64)
-        if normals is not None:
-            normals = np.asarray(normals, dtype=np.float64)
         pick = np.arange(len(points))
         if len(points) > samples:
             pick = np.random.default_rng(seed).choice(len(points), samples, replace=False)
         pick = pick[cKDTree(points[pick]).indices]
-        return cls(tree=KDTree(points), tree_normals=normals, points=points[pick],
-                   normals=None if normals is None else normals[pick])
+        return cls(tree=KDTree(points), points=points[pick],
+                   normals=None if normals is None else np.asarray(normals, np.float64)[pick])
 
 
 @dataclass(frozen=True)
@@ -145,7 +145,8 @@ def match(points: np.ndarray, normals: np.ndarray, cloud: Cloud, *, gate: float,
     spacing : float, keyword-only
         The samples' spacing: pairs further apart than ``gate + spacing`` are dropped.
     min_cosine : float, keyword-only
-        Pairs whose normals make a larger angle are dropped (ignored without normals).
+        Data -> surface pairs whose normals make a larger angle are dropped (ignored
+        without normals).
     balance : float, keyword-only
         Weight of the data -> surface direction against the other; each direction's
         weights are normalized by its number of points, so 1 makes them equal.
@@ -167,9 +168,6 @@ def match(points: np.ndarray, normals: np.ndarray, cloud: Cloud, *, gate: float,
     t_sd = np.take(cloud.tree.data_pts.reshape(-1, 3), near, axis=0)  # the tree keeps them flat
     offset = np.einsum("ij,ij->i", normals, t_sd - points)
     plane = np.abs(offset)
-    if cloud.tree_normals is not None:
-        found &= np.einsum("ij,ij->i", normals,
-                           np.take(cloud.tree_normals, near, axis=0)) >= min_cosine
     ok = found & (dist <= gate + spacing) & (plane <= gate)
     w_sd = np.where(ok, geman_mcclure(plane, scale), 0.0)
     # Data -> surface, summed per sample.
