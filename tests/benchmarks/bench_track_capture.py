@@ -147,9 +147,9 @@ def main():
                          "lost": lost})
             print(table(rows[-1:], list(rows[-1])), flush=True)
     print(table(rows, list(rows[0])))
-    print(f"settings: {args.set or 'defaults'}; preparing the clouds: {1000 * preparing:.1f} "
-          f"ms, reading and outlining the silhouettes: {1000 * outlining:.0f} ms a frame; "
-          f"load average (1 min): "
+    prepared = "" if clouds is None else f"preparing the clouds: {1000 * preparing:.1f} ms, "
+    print(f"settings: {args.set or 'defaults'}; {prepared}reading and outlining the "
+          f"silhouettes: {1000 * outlining:.0f} ms a frame; load average (1 min): "
           f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
 
 
