@@ -271,9 +271,10 @@ def test_a_cloud_subsamples_its_points_with_their_normals():
     normals = points / np.linalg.norm(points, axis=1, keepdims=True)
     cloud = Cloud.build(points, normals, samples=100, seed=2)
     assert cloud.points.shape == (100, 3) and cloud.tree.n == 500
+    assert cloud.points.dtype == np.float32         # the trees' precision (see Cloud)
     rows = cKDTree(points).query(cloud.points)[1]
     assert len(set(rows)) == 100
-    np.testing.assert_array_equal(points[rows], cloud.points)
+    np.testing.assert_array_equal(points[rows].astype(np.float32), cloud.points)
     np.testing.assert_array_equal(normals[rows], cloud.normals)
     np.testing.assert_array_equal(Cloud.build(points, normals, samples=100, seed=2).points,
                                   cloud.points)

@@ -40,11 +40,17 @@ class Cloud:
     Made where the frame is read (:meth:`build`): its k-d tree is most of a frame's
     set-up, and it does not depend on the tracking.
 
+    Points are float32, the precision of the tracked samples' positions
+    (:meth:`cagetrack.track.surface.TrackedSurface.evaluate`) and of most reconstructions'
+    files: k-d trees and queries in float32 move half the memory of float64 ones, and
+    the tracker's other arrays evict the trees from the cache between iterations (crane,
+    points + silhouettes: 0.95 of the time a frame, the same cages on its float32 PLYs).
+
     Attributes
     ----------
     tree : pykdtree.kdtree.KDTree
-        Of every point (surface -> data matches).
-    points : (d, 3) float64, scene units
+        Of every point, float32 (surface -> data matches).
+    points : (d, 3) float32, scene units
         The points matched data -> surface: a fixed random subsample, in the order of a
         k-d tree's leaves. Queries in that order are near one another, so the samples' tree
         stays in the cache (crane, 2500 points: 0.85 of the query's time in random order).
@@ -61,7 +67,7 @@ class Cloud:
               samples: int, seed: int = 0) -> "Cloud":
         """From a reconstruction's points (p, 3), scene units, and unit normals (p, 3) or
         None, matching at most ``samples`` of them data -> surface (chosen with ``seed``)."""
-        points = np.ascontiguousarray(points, dtype=np.float64)
+        points = np.ascontiguousarray(points, dtype=np.float32)
         pick = np.arange(len(points))
         if len(points) > samples:
             pick = np.random.default_rng(seed).choice(len(points), samples, replace=False)
@@ -161,18 +167,20 @@ def match(points: np.ndarray, normals: np.ndarray, cloud: Cloud, *, gate: float,
     data_points, data_normals = cloud.points, cloud.normals
     s, d = points.shape[0], data_points.shape[0]
     rgate = gate if residual_gate is None else residual_gate
+    bound = max(gate, rgate) + spacing
+    points32 = points.astype(np.float32)      # for the float32 trees (see Cloud)
     # Surface -> data.
-    dist, near = cloud.tree.query(points, distance_upper_bound=max(gate, rgate) + spacing)
+    dist, near = cloud.tree.query(points32, distance_upper_bound=bound)
     found = np.isfinite(dist)
     near = np.where(found, near, 0).astype(np.intp)
-    t_sd = np.take(cloud.tree.data_pts.reshape(-1, 3), near, axis=0)  # the tree keeps them flat
+    # The tree keeps its points flat.
+    t_sd = np.take(cloud.tree.data_pts.reshape(-1, 3), near, axis=0).astype(np.float64)
     offset = np.einsum("ij,ij->i", normals, t_sd - points)
     plane = np.abs(offset)
     ok = found & (dist <= gate + spacing) & (plane <= gate)
     w_sd = np.where(ok, geman_mcclure(plane, scale), 0.0)
     # Data -> surface, summed per sample.
-    dist2, owner = KDTree(points).query(data_points,
-                                        distance_upper_bound=max(gate, rgate) + spacing)
+    dist2, owner = KDTree(points32).query(data_points, distance_upper_bound=bound)
     found2 = np.isfinite(dist2)
     owner = np.where(found2, owner, 0).astype(np.intp)
     # np.take: a quarter of the time of fancy indexing for these row gathers.
