@@ -26,7 +26,7 @@ from cagetrack.synth.points import PointCloudOptions, point_cloud, sample_surfac
 from cagetrack.track.correspondences import Cloud, Matches, match
 from cagetrack.capture.observations import read_observation
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
-from cagetrack.track.system import CageSystem
+from cagetrack.track.system import CageSystem, plane_pull, point_pull
 from cagetrack.track.tracker import FrameResult, Tracker, TrackOptions
 from conftest import box_cage, rigid_cages, surface_rms
 
@@ -209,6 +209,30 @@ def test_one_step_with_fresh_factor_solves_the_normal_equations(small_rig, edge_
 
     new = system.step(cage, factor, pull)
     assert np.abs(gradient(new)).max() < 1e-4 * np.abs(gradient(cage)).max()
+
+
+def test_plane_and_point_terms_sum_per_sample():
+    # Several planes on one sample, none on another: each sample's metric is the sum of
+    # w n n^T, its force of w offset n, its scale of w.
+    rng = np.random.default_rng(5)
+    sample = np.array([0, 3, 3, 1, 3])
+    normal = rng.normal(size=(5, 3))
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    offset, weight = rng.normal(size=5), rng.uniform(0.1, 1.0, 5)
+    pull = plane_pull(4, sample, normal, offset, weight)
+    for i in range(4):
+        mine = sample == i
+        metric = np.einsum("r,ri,rj->ij", weight[mine], normal[mine], normal[mine])
+        np.testing.assert_allclose(pull.metric[i], metric, atol=1e-15)
+        np.testing.assert_allclose(pull.force[i], (weight * offset)[mine] @ normal[mine],
+                                   atol=1e-15)
+        assert pull.scale[i] == pytest.approx(weight[mine].sum())
+    assert not pull.metric[2].any() and not pull.force[2].any() and pull.scale[2] == 0
+    x, target, w = rng.normal(size=(4, 3)), rng.normal(size=(4, 3)), rng.uniform(size=4)
+    both = pull + point_pull(x, target, w)
+    np.testing.assert_allclose(both.metric - pull.metric, w[:, None, None] * np.eye(3))
+    np.testing.assert_allclose(both.force - pull.force, w[:, None] * (target - x))
+    np.testing.assert_array_equal(both.scale, pull.scale)
 
 
 def test_the_edges_of_a_turned_rest_cage_are_its_rest_edges(small_rig):
