@@ -54,7 +54,7 @@ def read_observed(capture: Capture, camera, frame: int) -> np.ndarray:
         observed = extract_silhouette(image[..., :3], background[..., :3])
     else:
         raise InputError(capture.root / "capture.yaml",
-                         "has neither silhouettes nor images with backgrounds to score against")
+                         "has neither silhouettes nor images with backgrounds")
     return observed
 
 
