@@ -75,3 +75,23 @@ def test_a_mesh_that_cannot_be_snapped_is_redone_then_named(monkeypatch):
     with pytest.raises(InputError, match=r"^setting tet_edge_length: no tet mesh .* smaller "
                                          r"value than 0\.02$"):
         tetmesh.tetrahedralize_cage(*cube, edge_length=0.02)
+
+
+def test_vertices_whose_move_would_invert_a_tet_stop_short():
+    """A flat tet just under a cage face: projecting its four vertices onto the face would
+    flatten it, so they go half way; a tet elsewhere moves all the way."""
+    import cagetrack.coords.tetmesh as tetmesh
+
+    flat = np.array([[0, 0, 0.9], [0.2, 0, 0.9], [0, 0.2, 0.9], [0.05, 0.05, 0.95]])
+    other = flat + [1.0, 0.0, -0.5]
+    vertices, tets = np.vstack([flat, other]), np.array([[0, 1, 2, 3], [4, 5, 6, 7]])
+    assert tet_signed_volumes(vertices, tets).min() > 0
+    target = vertices.copy()
+    target[:4, 2] = 1.0                                 # onto the face z = 1
+    target[4:] += [0.0, 0.0, 0.01]
+    moved = tetmesh.stop_short(vertices, tets, np.arange(8), target)
+    assert tet_signed_volumes(moved, tets).min() > 0
+    np.testing.assert_allclose(moved[:4], 0.5 * (vertices[:4] + target[:4]))
+    np.testing.assert_array_equal(moved[4:], target[4:])
+    with pytest.raises(tetmesh._SnapError, match="inverted 1 tets"):
+        tetmesh.stop_short(vertices, tets, np.arange(8), target, rounds=0)

@@ -4,7 +4,8 @@ fTetWild does not keep the input surface exactly: its boundary lies within an en
 of the cage, its tets may come out negatively oriented, and it writes a scratch file
 (``__tracked_surface.stl``) into the working directory. This module hides all three:
 it runs in a temporary directory, orients every tet positively, and snaps the boundary
-vertices onto the cage so the boundary conforms to it. fTetWild is not reproducible
+vertices onto the cage so the boundary conforms to it (except the rare vertices whose move
+would invert a tet, which stop short: :func:`stop_short`). fTetWild is not reproducible
 (two runs, even on one thread, give different meshes of about the same size), so the
 workflow keeps the tet mesh it used (``cage/tetmesh.h5``) and the rig is reproducible
 from it.
@@ -49,11 +50,13 @@ class TetMesh:
     boundary : (b,) int64
         Indices of the vertices on the boundary surface.
     boundary_face : (b,) int64
-        The cage face each boundary vertex lies on.
+        The cage face each boundary vertex lies on (for one that stopped short of the
+        cage, the face of its nearest point).
     boundary_bary : (b, 3) float64
-        Barycentric coordinates of each boundary vertex in that cage face.
+        Barycentric coordinates of each boundary vertex (or of that nearest point) in
+        that cage face.
     max_snap : float
-        Largest distance a boundary vertex moved onto the cage, scene units.
+        Largest distance a boundary vertex moved towards the cage, scene units.
     """
 
     vertices: np.ndarray
@@ -249,11 +252,16 @@ def _snapped(verts, tets, cv, cf):
     corner_face[cf.ravel()] = np.repeat(np.arange(cf.shape[0]), 3)   # any face at the corner
     corner_bary = (cf[corner_face] == np.arange(n)[:, None]).astype(float)
     pinned = np.bincount(nearest, minlength=bnd.size)[nearest] == 1
-    for _ in range(4):
+
+    def placed():
         closest, faces_at, bary_at = projected.copy(), face.copy(), bary.copy()
         at = nearest[pinned]
         closest[at], faces_at[at] = cv[pinned], corner_face[pinned]
         bary_at[at] = corner_bary[pinned]
+        return closest, faces_at, bary_at
+
+    for _ in range(4):
+        closest, faces_at, bary_at = placed()
         snapped = verts.copy()
         snapped[bnd] = closest
         inverted = tet_signed_volumes(snapped, tets) <= 0
@@ -261,8 +269,62 @@ def _snapped(verts, tets, cv, cf):
             break
         pinned &= ~np.isin(bnd[nearest], tets[inverted])
     else:
-        raise _SnapError(f"snapping the tet boundary onto the cage inverted "
-                         f"{int(inverted.sum())} tets")
-    max_snap = float(np.linalg.norm(closest - verts[bnd], axis=1).max())
+        # The projection itself inverts tets, not the pins: flat tets whose four
+        # vertices are all on a fold of the cage, after a refinement (2 of 16 fTetWild
+        # runs on crane's cage). Those vertices stop short of the cage instead of a new
+        # fTetWild run (8 s on crane).
+        closest, faces_at, bary_at = placed()
+        snapped = stop_short(verts, tets, bnd, closest)
+    max_snap = float(np.linalg.norm(snapped[bnd] - verts[bnd], axis=1).max())
     return TetMesh(vertices=snapped, tets=tets, boundary=bnd, boundary_face=faces_at,
                    boundary_bary=bary_at, max_snap=max_snap)
+
+
+def stop_short(vertices: np.ndarray, tets: np.ndarray, moving: np.ndarray,
+               target: np.ndarray, *, rounds: int = 10) -> np.ndarray:
+    """Move vertices to their targets, except those of tets the move would invert.
+
+    A vertex of an inverted tet goes half as far, again while its tets stay inverted,
+    at most ``rounds`` times. A boundary vertex that stops short keeps its target's cage
+    face and barycentric coordinates: its boundary value is the cage's at the nearest
+    point, off by the gap that is left, less than the distance it would have moved.
+
+    Parameters
+    ----------
+    vertices : (p, 3) float array, scene units
+    tets : (t, 4) int array
+        Positively oriented at ``vertices``.
+    moving : (b,) int array
+        The vertices that move.
+    target : (b, 3) float array, scene units
+        Where they go.
+    rounds : int, keyword-only
+        Halvings of a vertex's move at most.
+
+    Returns
+    -------
+    (p, 3) float64: the moved vertices, every tet positively oriented.
+
+    Raises
+    ------
+    _SnapError
+        If tets are still inverted after ``rounds`` halvings.
+    """
+    start = np.asarray(vertices, dtype=np.float64)
+    way = np.asarray(target, dtype=np.float64) - start[moving]
+    fraction = np.ones(len(moving))
+    for _ in range(rounds + 1):
+        moved = start.copy()
+        moved[moving] += fraction[:, None] * way
+        inverted = tet_signed_volumes(moved, tets) <= 0
+        if not inverted.any():
+            short = fraction < 1
+            if short.any():
+                gap = np.linalg.norm((1.0 - fraction[short])[:, None] * way[short], axis=1)
+                log.warning("%d boundary vertices stop short of the cage by up to %.3g "
+                            "(moving them onto it inverted tets)", int(short.sum()),
+                            float(gap.max()))
+            return moved
+        fraction[np.isin(moving, tets[inverted])] *= 0.5
+    raise _SnapError(f"snapping the tet boundary onto the cage inverted "
+                     f"{int(inverted.sum())} tets")
