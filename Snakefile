@@ -28,6 +28,10 @@ rule all:
         f"{OUT}/summary.json",
         f"{OUT}/report/index.html",
         f"{OUT}/report/player.html",
+        # The check's own output: after a failed check (which removes it), Snakemake
+        # would not redo a missing file that only feeds up-to-date results, and a rerun
+        # would pass over the broken capture with "Nothing to be done".
+        f"{OUT}/capture.json",
 
 
 include: "rules/capture.smk"

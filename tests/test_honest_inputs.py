@@ -81,3 +81,18 @@ def test_editing_one_frame_reruns_its_chunk_and_what_depends_on_it(tmp_path):
     assert {p: p.stat().st_mtime_ns for p in kept} == before
     proc = snakemake(work, capture, "--dry-run")
     assert proc.returncode == 0 and "Nothing to be done" in proc.stdout + proc.stderr
+
+    # A broken file: the check names it, on the terminal, and again on a rerun (the
+    # failed check removed its output, and the results of the capture as it was must
+    # not pass for up to date). Mended, only the check runs again, and the report that
+    # shows its time.
+    good = mesh.read_text()
+    mesh.write_text("v 0 0\n")
+    for _ in range(2):
+        proc = snakemake(work, capture, "--show-failed-logs")
+        assert proc.returncode != 0
+        assert f"error: {mesh}: " in proc.stdout + proc.stderr
+    mesh.write_text(good)
+    proc = snakemake(work, capture)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert jobs_run(proc.stdout + proc.stderr) == {"check_capture", "report", "all"}
