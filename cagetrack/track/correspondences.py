@@ -44,7 +44,8 @@ class Cloud:
     (:meth:`cagetrack.track.surface.TrackedSurface.evaluate`) and of most reconstructions'
     files: k-d trees and queries in float32 move half the memory of float64 ones, and
     the tracker's other arrays evict the trees from the cache between iterations (crane,
-    points + silhouettes: 0.95 of the time a frame, the same cages on its float32 PLYs).
+    points + silhouettes: 0.91-0.96 of the time a frame, the same cages on its float32
+    PLYs).
 
     Attributes
     ----------
