@@ -132,6 +132,57 @@ def test_the_silhouettes_residual_has_its_own_gate(small_rig):
     assert split.residual == wide.residual > 1.5 * narrow.residual
 
 
+def test_kept_pairs_give_the_terms_a_new_matching_gives_with_the_same_pairs(small_rig):
+    # Rims off their outlines: the pairs found there, measured again after a move too
+    # small to change any pair, give the terms of a matching made there; after a larger
+    # move they give other terms than where they were found.
+    cameras = ring(small_rig)
+    tracker = Tracker(small_rig)
+    views = views_of(small_rig, small_rig.template_vertices, cameras, tracker.spacing)
+    x, nrm = tracker.surface.evaluate(small_rig.cage_vertices)
+    x = x + 0.01 * tracker.diagonal
+    gate = 0.05 * tracker.diagonal
+    args = dict(gate=gate, scale=0.5 * gate, residual_gate=2 * gate)
+    found = match_contours(views, x, nrm, rim_cosine=0.5, min_cosine=0.5, weight=1.0, **args)
+    assert (found.pull.scale > 0).sum() > 0.1 * len(x)
+    nudged = x + 1e-7 * tracker.diagonal
+    again = match_contours(views, nudged, nrm, rim_cosine=0.5, min_cosine=0.5, weight=1.0,
+                           **args)
+    kept = found.pairs.terms(nudged, **args)
+    for name in ("metric", "force", "scale"):
+        np.testing.assert_allclose(getattr(kept.pull, name), getattr(again.pull, name),
+                                   rtol=1e-9, atol=1e-12)
+    assert kept.residual == pytest.approx(again.residual, rel=1e-9)
+    moved = found.pairs.terms(x - 0.01 * tracker.diagonal, **args)
+    assert moved.residual < 0.8 * found.residual
+    assert np.abs(moved.pull.force - found.pull.force).max() > 1e-3 * np.abs(
+        found.pull.force).max()
+
+
+def test_contour_pairs_are_kept_across_steps_only_with_a_cloud(small_rig):
+    # From silhouettes alone contour_reuse changes nothing, bit for bit; with a cloud the
+    # kept pairs change the cages a little and both tracks hold.
+    cameras = ring(small_rig)
+    truth = small_rig.weights @ rigid_cages(small_rig, 4)
+    rng = np.random.default_rng(0)
+    cloud = [point_cloud(v, small_rig.template_faces, PointCloudOptions(points=3000), rng)[:2]
+             for v in truth]
+
+    def cages(reuse, with_cloud):
+        tracker = Tracker(small_rig, TrackOptions(contour_reuse=reuse))
+        tracker.start([])
+        views = [views_of(small_rig, v, cameras, tracker.spacing) for v in truth]
+        return [tracker.track(tracker.cloud(*c) if with_cloud else None, seen).cage
+                for c, seen in zip(cloud, views)]
+
+    for a, b in zip(cages(0.0, False), cages(2.0, False)):
+        np.testing.assert_array_equal(a, b)
+    found, kept = cages(0.0, True), cages(2.0, True)
+    assert max(np.abs(a - b).max() for a, b in zip(found, kept)) > 1e-9
+    for tracked in (found, kept):
+        assert max(surface_rms(small_rig, c, v) for c, v in zip(tracked, truth)) < 0.01
+
+
 def fine_sphere(radius):
     import pymeshlab
     ms = pymeshlab.MeshSet()

@@ -339,6 +339,8 @@ def test_options_are_checked():
         TrackOptions(temporal_shape=1.5)
     with pytest.raises(ValueError):
         TrackOptions(retry_factor=1.0)
+    with pytest.raises(ValueError, match="contour_reuse"):
+        TrackOptions(contour_reuse=-0.5)
     assert json.loads(json.dumps(TrackOptions().as_dict()))["samples"] == 1500
 
 

@@ -298,10 +298,69 @@ class ContourMatches:
         RMS distance of both directions' pairs to their planes, each truncated at the
         residual gate (a rim sample outside the outline or a contour point without a pair
         counts the gate; a rim sample inside it, zero), scene units.
+    pairs : ContourPairs
+        The pairs they come from.
     """
 
     pull: Pull
     residual: float
+    pairs: "ContourPairs"
+
+
+@dataclass(frozen=True)
+class ContourPairs:
+    """The pairs of one matching between the samples' rims and the observed contours
+    (:func:`match_contours`): the silhouette terms at any positions of the samples.
+
+    Attributes
+    ----------
+    sample : (r,) intp
+        The tracked sample of each pair.
+    plane : (r, 3) float64
+        Unit normal of its contour point's plane.
+    offset : (r,) float64, scene units
+        The plane's offset plus the sample's inset: ``plane · x + offset`` is the pair's
+        signed distance, positive outside the outline.
+    forward : (r,) bool
+        The rim -> contour pairs (the others are contour -> rim).
+    agree : (r,) bool
+        Whether the pair's image normals agree (the others only count in the residual).
+    weight : (r,) float64
+        Each pair's weight before the robust loss.
+    unpaired : int
+        Contour points without a rim sample in their camera.
+    samples : int
+        The number of tracked samples.
+    """
+
+    sample: np.ndarray
+    plane: np.ndarray
+    offset: np.ndarray
+    forward: np.ndarray
+    agree: np.ndarray
+    weight: np.ndarray
+    unpaired: int
+    samples: int
+
+    def terms(self, points: np.ndarray, *, gate: float, scale: float,
+              residual_gate: float | None = None) -> ContourMatches:
+        """The terms of these pairs with the samples at ``points`` (s, 3), scene units:
+        gate, Geman-McClure scale and residual gate as :func:`match_contours`'s."""
+        signed = np.einsum("ij,ij->i", self.plane, np.take(points, self.sample, axis=0)) \
+            + self.offset
+        distance = np.abs(signed)
+        # A rim sample inside the outline may be a rim the body hides (a leg's inner side):
+        # only those outside it are certainly wrong.
+        hidden = self.forward & (signed <= 0)
+        ok = self.agree & (distance <= gate) & ~hidden
+        rgate = gate if residual_gate is None else residual_gate
+        cut = np.where(self.agree & (distance <= rgate), distance, rgate)
+        cut[hidden] = 0.0
+        pull = plane_pull(self.samples, self.sample[ok], self.plane[ok], -signed[ok],
+                          geman_mcclure(signed[ok], scale) * self.weight[ok])
+        squares = float(np.dot(cut, cut)) + self.unpaired * rgate ** 2
+        return ContourMatches(pull=pull, pairs=self, residual=float(
+            np.sqrt(squares / (len(cut) + self.unpaired))))
 
 
 def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, *,
@@ -355,7 +414,6 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
     m = np.take(direction.reshape(-1, 2), rim, axis=0)
     m /= np.maximum(np.sqrt(np.einsum("ij,ij->i", m, m)), 1e-300)[:, None]
     share = weight * s / (2.0 * views)
-    rgate = gate if residual_gate is None else residual_gate
     everyone = np.arange(len(contours.points))
     # Rim -> contour: each rim sample's nearest contour point in its camera; contour ->
     # rim: each contour point's nearest rim sample in its camera. As (rim pair, point).
@@ -370,25 +428,15 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
         at = np.concatenate([at, near[same]])
         contour = np.concatenate([contour, everyone[same]])
         unpaired -= int(same.sum())
-    # Both directions at once.
-    plane = np.take(contours.plane_normals, contour, axis=0)
-    signed = np.einsum("ij,ij->i", plane, np.take(x, at, axis=0)) \
-        + np.take(contours.plane_offsets, contour) + np.take(inset, at)
-    distance = np.abs(signed)
-    agree = np.einsum("ij,ij->i", np.take(m, at, axis=0),
-                      np.take(contours.normals, contour, axis=0)) >= min_cosine
-    # A rim sample inside the outline may be a rim the body hides (a leg's inner side):
-    # only those outside it are certainly wrong.
-    hidden = np.zeros(len(at), dtype=bool)
-    hidden[:forward] = signed[:forward] <= 0
-    ok = agree & (distance <= gate) & ~hidden
-    cut = np.where(agree & (distance <= rgate), distance, rgate)
-    cut[hidden] = 0.0
-    # Each direction of each camera shares the same total weight.
+    # Both directions at once; each direction of each camera shares the same total weight.
     group = np.take(view, at)
     group[forward:] += views
     count = np.bincount(group, minlength=2 * views)
-    w = geman_mcclure(signed, scale) * share / np.maximum(np.take(count, group), 1)
-    pull = plane_pull(s, np.take(sample, at)[ok], plane[ok], -signed[ok], w[ok])
-    squares = float(np.dot(cut, cut)) + unpaired * rgate ** 2
-    return ContourMatches(pull=pull, residual=float(np.sqrt(squares / (len(cut) + unpaired))))
+    agree = np.einsum("ij,ij->i", np.take(m, at, axis=0),
+                      np.take(contours.normals, contour, axis=0)) >= min_cosine
+    pairs = ContourPairs(
+        sample=np.take(sample, at), plane=np.take(contours.plane_normals, contour, axis=0),
+        offset=np.take(contours.plane_offsets, contour) + np.take(inset, at),
+        forward=np.arange(len(at)) < forward, agree=agree,
+        weight=share / np.maximum(np.take(count, group), 1), unpaired=unpaired, samples=s)
+    return pairs.terms(points, gate=gate, scale=scale, residual_gate=residual_gate)

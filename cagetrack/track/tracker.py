@@ -7,10 +7,12 @@ prediction from the two previous cages, then Gauss-Newton iterations
 cloud (:func:`cagetrack.track.correspondences.match`) and between the tracked surface's
 rim and the observed contours (:func:`cagetrack.track.contours.match_contours`), coarse to
 fine: a wide gate and a stiff rotation-aware Laplacian prior first, so the first steps
-move whole parts, then narrower gates and a softer prior for the detail. The prior keeps
-mostly the previous frame's intrinsic shape (``TrackOptions.temporal_shape``), not the
-rest shape: a cloud fixes the surface along its normals only, and on crane the rest shape
-pulled the vertices along the surface by 1 % of the diagonal within 25 frames.
+move whole parts, then narrower gates and a softer prior for the detail. With a cloud,
+matched again every step, the contours' pairs are kept from step to step while the
+samples moved little (``TrackOptions.contour_reuse``). The prior keeps mostly the
+previous frame's intrinsic shape (``TrackOptions.temporal_shape``), not the rest shape: a
+cloud fixes the surface along its normals only, and on crane the rest shape pulled the
+vertices along the surface by 1 % of the diagonal within 25 frames.
 
 A frame whose data residual rises well above the recent frames' (``retry_factor``) is
 tracked again from the previous cage without velocity (the prediction may have thrown it
@@ -28,7 +30,7 @@ import numpy as np
 from pykdtree.kdtree import KDTree
 
 from cagetrack.geom.mesh import bbox_diagonal
-from cagetrack.track.contours import Contours, RimInsets, match_contours
+from cagetrack.track.contours import Contours, ContourPairs, RimInsets, match_contours
 from cagetrack.track.correspondences import Cloud, match
 from cagetrack.track.nearest import NearestCache
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
@@ -147,6 +149,21 @@ class TrackOptions:
         5-8 % at 0.3, where limbs lost their rims); with clouds 0.944 % at 0.5, 0.934 %
         at 0.7, 0.933 % at 0.85. A wider band has more rim samples to match: 0.7 takes
         1.17 times the time of 0.5 from silhouettes, 0.85 1.40 times.
+    contour_reuse : float
+        In frames with a cloud, the silhouettes' pairs are kept from one step to the next
+        (their terms measured again at the samples' new positions: distances, gates,
+        robust weights) until some sample moved more than this many contour spacings
+        since they were found, >= 0 (0: found every step). The cloud, matched every step,
+        follows the correspondences as they change; the contours' k-d queries and
+        gathers are three fifths of a step's matching. Crane, 175 frames, points +
+        silhouettes, 2 runs: 0.932-0.934 % RMS found every step, 0.934-0.938 % at 0.5,
+        in 0.81 of the time a frame; on the capture whose clouds have holes 1.0869 % at
+        0, 1.0866 % at 0.5; the procedural capsule (the workflow test, 3 runs each, each
+        with its own rig): 4.7-5.5 % RMS and 1.7-1.9 % silhouette error at 0, 3.4-4.2 %
+        and 1.1-1.3 % at 0.5 (in session 11, on code that gated the surface -> data pairs
+        by normals and with that session's rig, it lost frames at 0.5). From silhouettes
+        alone the pairs are the only correspondences and are found every step (kept, in
+        a prototype: 1.42 % at 0.25 and 1.43 % at 0.5, against 1.41 %).
     retry_factor : float
         A frame whose data residual exceeds this multiple of the median of the recent
         frames' (``loss_window``; at least a tenth of the finest gate) is tracked again
@@ -182,6 +199,7 @@ class TrackOptions:
     silhouette_weight: float = 1.0
     edge_prior: float = 1.0
     rim_cosine: float = 0.7
+    contour_reuse: float = 0.5
     retry_factor: float = 1.25
     loss_factor: float = 3.0
     loss_window: int = 10
@@ -221,6 +239,8 @@ class TrackOptions:
             raise ValueError(f"edge_prior must be in [0, 1], got {self.edge_prior}")
         if not 0 < self.rim_cosine <= 1:
             raise ValueError(f"rim_cosine must be in (0, 1], got {self.rim_cosine}")
+        if not self.contour_reuse >= 0:
+            raise ValueError(f"contour_reuse must be >= 0, got {self.contour_reuse}")
         if not self.loss_factor > 1:
             raise ValueError(f"loss_factor must be > 1, got {self.loss_factor}")
         if not self.retry_factor > 1:
@@ -231,6 +251,31 @@ class TrackOptions:
     def as_dict(self) -> dict:
         """JSON-serializable form (for the cages file's parameters)."""
         return asdict(self)
+
+
+@dataclass
+class _Silhouettes:
+    """One frame's silhouette matching across its steps.
+
+    Attributes
+    ----------
+    contours : Contours
+    nearest : NearestCache
+        The rim -> contour neighbours.
+    keep : float
+        The last pairs serve while no sample moved more than this since they were found,
+        scene units (0: never).
+    pairs : ContourPairs or None
+        The last pairs found.
+    found_at : (s, 3) float64 or None
+        The samples when they were found, scene units.
+    """
+
+    contours: Contours
+    nearest: NearestCache
+    keep: float
+    pairs: ContourPairs | None = None
+    found_at: np.ndarray | None = None
 
 
 @dataclass
@@ -345,8 +390,10 @@ class Tracker:
             # A rim sample keeps its contour point across the frame's iterations while it
             # moved less than a quarter of the contour points' spacing
             # (cagetrack.track.nearest).
-            rims = (contours, NearestCache(contours.tree, len(contours.projections) * s,
-                                           tol=0.25 * contours.spacing))
+            rims = _Silhouettes(
+                contours, NearestCache(contours.tree, len(contours.projections) * s,
+                                       tol=0.25 * contours.spacing),
+                keep=0.0 if cloud is None else opts.contour_reuse * contours.spacing)
         cage = np.asarray(start, dtype=np.float64).copy()
         # The edge prior where no cloud fixes a twist (see TrackOptions.edge_prior); what
         # each prior keeps, only if it has a share of the weight.
@@ -376,8 +423,8 @@ class Tracker:
         # the loss test's margins, at no further matching.
         return FrameResult(cage=cage, residual=residual)
 
-    def _terms(self, x: np.ndarray, nrm: np.ndarray, cloud: Cloud | None, rims, gate: float
-               ) -> tuple[Pull, float]:
+    def _terms(self, x: np.ndarray, nrm: np.ndarray, cloud: Cloud | None,
+               rims: _Silhouettes | None, gate: float) -> tuple[Pull, float]:
         """The data terms at the samples ``x`` (s, 3) with normals ``nrm`` at one gate,
         and their residual at the first level's gate (a frame lost by more than the finest
         gate still counts by how far it is): the RMS of the cloud's and the silhouettes'
@@ -392,12 +439,17 @@ class Tracker:
             terms.append(found.pull(x, nrm, point_weight=opts.point_weight))
             residuals.append(found.residual)
         if rims is not None:
-            contours, nearest = rims
-            seen = match_contours(contours, x, nrm, gate=gate, scale=opts.scale_factor * gate,
-                                  rim_cosine=opts.rim_cosine,
-                                  min_cosine=opts.min_normal_cosine,
-                                  weight=opts.silhouette_weight, insets=self.insets,
-                                  nearest=nearest, residual_gate=coarse)
+            if rims.pairs is not None and np.abs(x - rims.found_at).max() < rims.keep:
+                seen = rims.pairs.terms(x, gate=gate, scale=opts.scale_factor * gate,
+                                        residual_gate=coarse)
+            else:
+                seen = match_contours(rims.contours, x, nrm, gate=gate,
+                                      scale=opts.scale_factor * gate,
+                                      rim_cosine=opts.rim_cosine,
+                                      min_cosine=opts.min_normal_cosine,
+                                      weight=opts.silhouette_weight, insets=self.insets,
+                                      nearest=rims.nearest, residual_gate=coarse)
+                rims.pairs, rims.found_at = seen.pairs, x
             terms.append(seen.pull)
             residuals.append(seen.residual)
         return sum(terms[1:], terms[0]), float(np.sqrt(np.mean(np.square(residuals))))
