@@ -159,9 +159,9 @@ def test_kept_pairs_give_the_terms_a_new_matching_gives_with_the_same_pairs(smal
         found.pull.force).max()
 
 
-def test_contour_pairs_are_kept_across_steps_only_with_a_cloud(small_rig):
-    # From silhouettes alone contour_reuse changes nothing, bit for bit; with a cloud the
-    # kept pairs change the cages a little and both tracks hold.
+def test_contour_pairs_kept_across_steps_change_the_cages_a_little(small_rig):
+    # With a cloud and from silhouettes alone, the kept pairs change the cages (they are
+    # kept) and both tracks hold.
     cameras = ring(small_rig)
     truth = small_rig.weights @ rigid_cages(small_rig, 4)
     rng = np.random.default_rng(0)
@@ -175,12 +175,11 @@ def test_contour_pairs_are_kept_across_steps_only_with_a_cloud(small_rig):
         return [tracker.track(tracker.cloud(*c) if with_cloud else None, seen).cage
                 for c, seen in zip(cloud, views)]
 
-    for a, b in zip(cages(0.0, False), cages(2.0, False)):
-        np.testing.assert_array_equal(a, b)
-    found, kept = cages(0.0, True), cages(2.0, True)
-    assert max(np.abs(a - b).max() for a, b in zip(found, kept)) > 1e-9
-    for tracked in (found, kept):
-        assert max(surface_rms(small_rig, c, v) for c, v in zip(tracked, truth)) < 0.01
+    for with_cloud in (True, False):
+        found, kept = cages(0.0, with_cloud), cages(2.0, with_cloud)
+        assert max(np.abs(a - b).max() for a, b in zip(found, kept)) > 1e-9
+        for tracked in (found, kept):
+            assert max(surface_rms(small_rig, c, v) for c, v in zip(tracked, truth)) < 0.01
 
 
 def fine_sphere(radius):

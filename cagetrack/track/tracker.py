@@ -7,8 +7,8 @@ prediction from the two previous cages, then Gauss-Newton iterations
 cloud (:func:`cagetrack.track.correspondences.match`) and between the tracked surface's
 rim and the observed contours (:func:`cagetrack.track.contours.match_contours`), coarse to
 fine: a wide gate and a stiff rotation-aware Laplacian prior first, so the first steps
-move whole parts, then narrower gates and a softer prior for the detail. With a cloud,
-matched again every step, the contours' pairs are kept from step to step while the
+move whole parts, then narrower gates and a softer prior for the detail. The cloud is
+matched again every step; the contours' pairs are kept from step to step while the
 samples moved little (``TrackOptions.contour_reuse``). The prior keeps mostly the
 previous frame's intrinsic shape (``TrackOptions.temporal_shape``), not the rest shape: a
 cloud fixes the surface along its normals only, and on crane the rest shape pulled the
@@ -150,20 +150,20 @@ class TrackOptions:
         at 0.7, 0.933 % at 0.85. A wider band has more rim samples to match: 0.7 takes
         1.17 times the time of 0.5 from silhouettes, 0.85 1.40 times.
     contour_reuse : float
-        In frames with a cloud, the silhouettes' pairs are kept from one step to the next
-        (their terms measured again at the samples' new positions: distances, gates,
-        robust weights) until some sample moved more than this many contour spacings
-        since they were found, >= 0 (0: found every step). The cloud, matched every step,
-        follows the correspondences as they change; the contours' k-d queries and
-        gathers are three fifths of a step's matching. Crane, 175 frames, points +
-        silhouettes, 2 runs: 0.932-0.934 % RMS found every step, 0.934-0.938 % at 0.5,
-        in 0.81 of the time a frame; on the capture whose clouds have holes 1.0869 % at
-        0, 1.0866 % at 0.5; the procedural capsule (the workflow test, 3 runs each, each
-        with its own rig): 4.7-5.5 % RMS and 1.7-1.9 % silhouette error at 0, 3.4-4.2 %
-        and 1.1-1.3 % at 0.5 (in session 11, on code that gated the surface -> data pairs
-        by normals and with that session's rig, it lost frames at 0.5). From silhouettes
-        alone the pairs are the only correspondences and are found every step (kept, in
-        a prototype: 1.42 % at 0.25 and 1.43 % at 0.5, against 1.41 %).
+        The silhouettes' pairs are kept from one step to the next (their terms measured
+        again at the samples' new positions: distances, gates, robust weights) until some
+        sample moved more than this many contour spacings since they were found, >= 0
+        (0: found every step). The contours' k-d queries and gathers are three fifths of
+        a step's matching, and within a level most steps move the samples by much less
+        than a contour spacing. Crane, 175 frames, 2 runs each: points + silhouettes
+        0.932-0.934 % RMS found every step, 0.934-0.938 % at 0.5, in 0.81 of the time a
+        frame; silhouettes alone 1.41 % (worst frame 2.25 %) found every step, 1.41-1.42 %
+        (2.21-2.25 %) at 0.25 in 0.89 of the time, 1.42-1.43 % (2.27-2.28 %) at 0.5 in
+        0.84; the capture whose clouds have holes 1.0869 % at 0, 1.0866 % at 0.5. The
+        procedural capsule through the workflow test (3 runs each, each with its own rig):
+        4.7-5.5 % RMS and 1.7-1.9 % silhouette error at 0, 3.4-4.2 % and 1.1-1.3 % at 0.5
+        (in session 11, on code that gated the surface -> data pairs by normals, it lost
+        frames at 0.5); from its silhouettes alone 0.97 % at the last frame either way.
     retry_factor : float
         A frame whose data residual exceeds this multiple of the median of the recent
         frames' (``loss_window``; at least a tenth of the finest gate) is tracked again
@@ -393,7 +393,7 @@ class Tracker:
             rims = _Silhouettes(
                 contours, NearestCache(contours.tree, len(contours.projections) * s,
                                        tol=0.25 * contours.spacing),
-                keep=0.0 if cloud is None else opts.contour_reuse * contours.spacing)
+                keep=opts.contour_reuse * contours.spacing)
         cage = np.asarray(start, dtype=np.float64).copy()
         # The edge prior where no cloud fixes a twist (see TrackOptions.edge_prior); what
         # each prior keeps, only if it has a share of the weight.
