@@ -159,24 +159,30 @@ def test_kept_pairs_give_the_terms_a_new_matching_gives_with_the_same_pairs(smal
         found.pull.force).max()
 
 
+def rigid_track(rig, options, *, with_cloud):
+    """The cages tracked through 4 rigid frames of ``rig`` from the silhouettes in a ring
+    of cameras, with 3000-point clouds or not, and the frames' true vertices."""
+    cameras = ring(rig)
+    truth = rig.weights @ rigid_cages(rig, 4)
+    rng = np.random.default_rng(0)
+    clouds = [point_cloud(v, rig.template_faces, PointCloudOptions(points=3000), rng)[:2]
+              for v in truth]
+    tracker = Tracker(rig, options)
+    tracker.start([])
+    views = [views_of(rig, v, cameras, tracker.spacing) for v in truth]
+    cages = [tracker.track(tracker.cloud(*c) if with_cloud else None, seen).cage
+             for c, seen in zip(clouds, views)]
+    return cages, truth
+
+
 def test_contour_pairs_kept_across_steps_change_the_cages_a_little(small_rig):
     # With a cloud and from silhouettes alone, the kept pairs change the cages (they are
     # kept) and both tracks hold.
-    cameras = ring(small_rig)
-    truth = small_rig.weights @ rigid_cages(small_rig, 4)
-    rng = np.random.default_rng(0)
-    cloud = [point_cloud(v, small_rig.template_faces, PointCloudOptions(points=3000), rng)[:2]
-             for v in truth]
-
-    def cages(reuse, with_cloud):
-        tracker = Tracker(small_rig, TrackOptions(contour_reuse=reuse))
-        tracker.start([])
-        views = [views_of(small_rig, v, cameras, tracker.spacing) for v in truth]
-        return [tracker.track(tracker.cloud(*c) if with_cloud else None, seen).cage
-                for c, seen in zip(cloud, views)]
-
     for with_cloud in (True, False):
-        found, kept = cages(0.0, with_cloud), cages(2.0, with_cloud)
+        found, truth = rigid_track(small_rig, TrackOptions(contour_reuse=0.0),
+                                   with_cloud=with_cloud)
+        kept, _ = rigid_track(small_rig, TrackOptions(contour_reuse=2.0),
+                              with_cloud=with_cloud)
         assert max(np.abs(a - b).max() for a, b in zip(found, kept)) > 1e-9
         for tracked in (found, kept):
             assert max(surface_rms(small_rig, c, v) for c, v in zip(tracked, truth)) < 0.01
@@ -253,25 +259,14 @@ def test_the_edge_prior_serves_frames_without_a_cloud_only(small_rig):
     # From silhouettes alone the prior's weight moves to the cage's edges
     # (TrackOptions.edge_prior): the cages differ, both tracks hold. With a cloud the
     # Laplacian keeps it all: the same cages, bit for bit.
-    cameras = ring(small_rig)
-    truth = small_rig.weights @ rigid_cages(small_rig, 4)
-    rng = np.random.default_rng(0)
-    cloud = [point_cloud(v, small_rig.template_faces, PointCloudOptions(points=3000), rng)[:2]
-             for v in truth]
-
     def cages(share, with_cloud):
-        tracker = Tracker(small_rig, TrackOptions(edge_prior=share))
-        tracker.start([])
-        views = [views_of(small_rig, v, cameras, tracker.spacing) for v in truth]
-        data = cloud if with_cloud else [(None, None)] * len(truth)
-        return [tracker.track(None if p is None else tracker.cloud(p, n), c).cage
-                for (p, n), c in zip(data, views)]
+        return rigid_track(small_rig, TrackOptions(edge_prior=share), with_cloud=with_cloud)
 
-    alone, edges = cages(0.0, False), cages(1.0, False)
+    (alone, truth), (edges, _) = cages(0.0, False), cages(1.0, False)
     assert max(np.abs(a - b).max() for a, b in zip(alone, edges)) > 1e-6
     for tracked in (alone, edges):
         assert max(surface_rms(small_rig, c, v) for c, v in zip(tracked, truth)) < 0.01
-    for a, b in zip(cages(0.0, True), cages(1.0, True)):
+    for a, b in zip(cages(0.0, True)[0], cages(1.0, True)[0]):
         np.testing.assert_array_equal(a, b)
 
 
