@@ -228,11 +228,63 @@ def test_plane_and_point_terms_sum_per_sample():
                                    atol=1e-15)
         assert pull.scale[i] == pytest.approx(weight[mine].sum())
     assert not pull.metric[2].any() and not pull.force[2].any() and pull.scale[2] == 0
+    # One term per sample, in order (sample None): the same sums, bit for bit.
+    alone = plane_pull(5, None, normal, offset, weight)
+    each = plane_pull(5, np.arange(5), normal, offset, weight)
+    for name in ("metric", "force", "scale"):
+        np.testing.assert_array_equal(getattr(alone, name), getattr(each, name))
     x, target, w = rng.normal(size=(4, 3)), rng.normal(size=(4, 3)), rng.uniform(size=4)
     both = pull + point_pull(x, target, w)
     np.testing.assert_allclose(both.metric - pull.metric, w[:, None, None] * np.eye(3))
     np.testing.assert_allclose(both.force - pull.force, w[:, None] * (target - x))
     np.testing.assert_array_equal(both.scale, pull.scale)
+
+
+def test_a_factor_from_some_samples_weighs_their_terms_up(small_rig):
+    # The normal matrix from a subset of r of the s samples: its data part is s / r times
+    # the sum over those rows of H_i^T M_i H_i (coordinate-major blocks), the rest the
+    # prior's (and the ridge, a millionth of the mean diagonal).
+    s = small_rig.weights.shape[0]
+    surface = TrackedSurface(small_rig.weights, small_rig.template_vertices,
+                             small_rig.template_faces, np.arange(s))
+    system = CageSystem(surface.h, small_rig.laplacian, small_rig.cage_vertices,
+                        small_rig.cage_faces, small_rig.delta)
+    rng = np.random.default_rng(8)
+    normal = rng.normal(size=(s, 3))
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    pull = (plane_pull(s, None, normal, rng.normal(size=s), rng.uniform(0.1, 1.0, s))
+            + point_pull(np.zeros((s, 3)), np.zeros((s, 3)), rng.uniform(0.0, 0.5, s)))
+    rows = np.sort(rng.choice(s, s // 3, replace=False))
+    factor = system.factor(pull, prior_weight=0.5, rows=rows)
+    u = np.triu(factor.cholesky)
+    n = surface.h.shape[1]
+    h = surface.h[rows]
+    data = (s / len(rows)) * np.einsum("ikm,ia,ib->kamb", pull.metric[rows], h, h).reshape(
+        3 * n, 3 * n)
+    prior = np.kron(np.eye(3), factor.prior_weight * system.lap_normal)
+    rebuilt = u.T @ u - prior
+    ridge = np.diag(rebuilt - data).mean()
+    assert 0 < ridge < 1e-5 * np.diag(data).mean()
+    np.testing.assert_allclose(rebuilt - ridge * np.eye(3 * n), data,
+                               atol=1e-5 * np.abs(data).max())
+    # Another subset gives another matrix: the rows are those asked for.
+    other = system.factor(pull, prior_weight=0.5, rows=np.setdiff1d(np.arange(s), rows))
+    assert np.abs(np.triu(other.cholesky) - u).max() > 1e-3 * np.abs(u).max()
+
+
+def test_the_tracker_samples_in_space_order_and_factors_from_the_first_farthest(small_rig):
+    # The samples are the farthest-point sampling's, reordered along a k-d tree's leaves
+    # (neighbours in space next to each other); the factor's rows are its first ones.
+    options = TrackOptions(samples=60, factor_samples=20)
+    tracker = Tracker(small_rig, options)
+    chosen = farthest_point_subsample(small_rig.template_vertices, 60)
+    samples = tracker.surface.samples
+    assert sorted(samples) == sorted(chosen)
+    assert sorted(samples[tracker.factor_rows]) == sorted(chosen[:20])
+    at = small_rig.template_vertices[samples]
+    step = np.linalg.norm(np.diff(at, axis=0), axis=1)
+    jump = np.linalg.norm(np.diff(small_rig.template_vertices[chosen], axis=0), axis=1)
+    assert step.sum() < 0.7 * jump.sum()        # 0.59 on this rig; 1 in the sampling order
 
 
 def test_the_edges_of_a_turned_rest_cage_are_its_rest_edges(small_rig):

@@ -423,7 +423,8 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
     forward = len(rim)                          # the first pairs are rim -> contour
     unpaired = len(everyone)                    # contour points without a rim sample
     if len(rim):
-        near = KDTree(uv).query(_tiled(contours.points, contours.view))[1].astype(np.intp)
+        # The contour tree keeps the tiled points, flat.
+        near = KDTree(uv).query(contours.tree.data_pts.reshape(-1, 2))[1].astype(np.intp)
         same = np.take(view, near) == contours.view  # a camera without rim samples has none
         at = np.concatenate([at, near[same]])
         contour = np.concatenate([contour, everyone[same]])

@@ -119,7 +119,7 @@ class Matches:
         """
         s = points.shape[0]
         offset = np.einsum("ij,ij->i", normals, self.plane_target - points)
-        return (plane_pull(s, np.arange(s), normals, offset, self.plane_weight)
+        return (plane_pull(s, None, normals, offset, self.plane_weight)
                 + point_pull(points, self.point_target, point_weight * self.point_weight))
 
 

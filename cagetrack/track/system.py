@@ -36,6 +36,9 @@ from cagetrack.geom.rotations import OneRings
 
 # The upper triangle of a 3 × 3 symmetric matrix, row by row.
 _UPPER = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+_UPPER_FLAT = [3 * k + m for k, m in _UPPER]
+# The strict lower triangle, rows and columns.
+_LOWER = np.tril_indices(3, -1)
 
 
 class CageSystem:
@@ -97,7 +100,7 @@ class CageSystem:
         rotations = self.rings.rotations(cage[None])[0]
         return np.einsum("eji,ej->ei", rotations[self.tail], self.edge_op @ cage)
 
-    def factor(self, pull: "Pull", *, prior_weight: float, rows: int | None = None,
+    def factor(self, pull: "Pull", *, prior_weight: float, rows: np.ndarray | None = None,
                edge_weight: float = 0.0) -> "Factor":
         """Factor the normal matrix for the data terms' metrics.
 
@@ -107,10 +110,10 @@ class CageSystem:
             The samples' data terms.
         prior_weight : float, keyword-only
             Scale-free Laplacian weight, >= 0 (scaled by the plane terms' weights).
-        rows : int or None, keyword-only
-            Build the data part from the first ``rows`` samples only, weighted up by
-            ``s / rows``: the factor only preconditions the steps, and when the samples
-            are in farthest-point order their first ones are an even subsample.
+        rows : (r,) int array or None, keyword-only
+            Build the data part from these samples only (an even subsample, such as a
+            farthest-point sampling's first ones), weighted up by ``s / r``: the factor
+            only preconditions the steps.
         edge_weight : float, keyword-only
             Weight of the edge prior ``||D c - R(c) e||²`` (D the directed edges, ``e``
             their kept intrinsic vectors, :meth:`intrinsic_edges`), scale-free, >= 0,
@@ -120,30 +123,27 @@ class CageSystem:
             cost; every edge held in its one-ring's frame resists that shear.
         """
         n, s = self.h.shape[1], self.h.shape[0]
-        used = s if rows is None else min(rows, s)
-        scale = s / used
-        h = self._h32[:used]
+        rows = np.arange(s) if rows is None else np.asarray(rows, dtype=np.intp)
+        scale = s / len(rows)
+        norms = np.take(self._row_norms, rows)
         # With no plane term at all (nothing observed near the surface), the prior keeps
         # the scale of unit weights, so the step stays defined and leaves the cage.
-        weighted = float(self._row_norms[:used] @ pull.scale[:used]) or \
-            float(self._row_norms[:used].sum())
+        weighted = float(norms @ np.take(pull.scale, rows)) or float(norms.sum())
         lam = prior_weight * scale * weighted * self._per_weight
         mu = edge_weight * scale * weighted * self._per_edge
-        # float32 for the large products: the factor only preconditions the steps.
-        metric = scale * np.stack([pull.metric[:used, k, m] for k, m in _UPPER], axis=1)
+        metric = np.take(pull.metric.reshape(s, 9), rows, axis=0)[:, _UPPER_FLAT]
         # Only the rows with a data term add to the blocks (from silhouettes, the samples
         # off every camera's rim have none: a fifth of them on crane).
         live = np.flatnonzero(metric.any(axis=1))
-        if live.size < used:
-            h, metric = np.take(h, live, axis=0), np.take(metric, live, axis=0)
+        # float32 for the large products: the factor only preconditions the steps.
+        h = np.take(self._h32, np.take(rows, live), axis=0)
+        metric = (scale * np.take(metric, live, axis=0)).astype(np.float32)
         # All six blocks H^T diag(M_km) H in one matrix product: (n, 6n).
-        blocks = h.T @ (h[:, None, :] * metric.astype(np.float32)[:, :, None]).reshape(
-            len(h), -1)
+        blocks = h.T @ (h[:, None, :] * metric[:, :, None]).reshape(len(h), -1)
+        # dpotrf reads the upper triangle only: the blocks above the diagonal, as they are.
         system = np.empty((3 * n, 3 * n))
         for b, (k, m) in enumerate(_UPPER):
-            block = blocks[:, b * n:(b + 1) * n]
-            system[k * n:(k + 1) * n, m * n:(m + 1) * n] = block
-            system[m * n:(m + 1) * n, k * n:(k + 1) * n] = block.T
+            system[k * n:(k + 1) * n, m * n:(m + 1) * n] = blocks[:, b * n:(b + 1) * n]
         for k in range(3):
             system[k * n:(k + 1) * n, k * n:(k + 1) * n] += lam * self.lap_normal
             if mu:
@@ -239,8 +239,9 @@ def plane_pull(count: int, sample: np.ndarray, normal: np.ndarray, offset: np.nd
     ----------
     count : int
         Number of tracked samples ``s``.
-    sample : (r,) int array
-        The sample each term pulls (any number of terms per sample).
+    sample : (r,) int array or None
+        The sample each term pulls (any number of terms per sample); None: one term
+        per sample, in order (``r = count``).
     normal : (r, 3) float array
         Unit normals of the planes.
     offset : (r,) float array, scene units
@@ -251,13 +252,17 @@ def plane_pull(count: int, sample: np.ndarray, normal: np.ndarray, offset: np.nd
     -------
     Pull
     """
-    # The metric's six distinct entries, mirrored: three bincounts fewer.
     wn = weight[:, None] * normal
+    force = (weight * offset)[:, None] * normal
+    if sample is None:
+        metric = wn[:, :, None] * normal[:, None, :]
+        metric[:, _LOWER[0], _LOWER[1]] = metric[:, _LOWER[1], _LOWER[0]]   # symmetric
+        return Pull(metric=metric, force=force, scale=np.array(weight, dtype=np.float64))
+    # The metric's six distinct entries, mirrored: three bincounts fewer.
     metric = np.empty((count, 3, 3))
     for k, m in _UPPER:
         metric[:, k, m] = np.bincount(sample, weights=wn[:, k] * normal[:, m], minlength=count)
         metric[:, m, k] = metric[:, k, m]
-    force = (weight * offset)[:, None] * normal
     return Pull(metric=metric,
                 force=np.stack([np.bincount(sample, weights=force[:, k], minlength=count)
                                 for k in range(3)], axis=1),

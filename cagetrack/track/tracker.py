@@ -28,6 +28,7 @@ from functools import cached_property
 
 import numpy as np
 from pykdtree.kdtree import KDTree
+from scipy.spatial import cKDTree
 
 from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.track.contours import Contours, ContourPairs, RimInsets, match_contours
@@ -320,7 +321,14 @@ class Tracker:
     def __init__(self, rig, options: TrackOptions = TrackOptions()):
         self.options = options
         self.diagonal = bbox_diagonal(rig.template_vertices)
-        samples = farthest_point_subsample(rig.template_vertices, options.samples)
+        chosen = farthest_point_subsample(rig.template_vertices, options.samples)
+        # The samples in the order of a k-d tree's leaves, so that the k-d queries they
+        # make (the cloud's, the contours') come in space order and find the trees'
+        # nodes in the cache; the normal matrix is built from the farthest-point
+        # sampling's first ones, an even subsample (:meth:`CageSystem.factor`).
+        order = cKDTree(rig.template_vertices[chosen]).indices
+        samples = chosen[order]
+        self.factor_rows = np.sort(np.argsort(order)[:options.factor_samples])
         self.surface = TrackedSurface(rig.weights, rig.template_vertices,
                                       rig.template_faces, samples)
         # Median distance between neighbouring samples.
@@ -415,7 +423,7 @@ class Tracker:
                 if factor is None or i % opts.refactor == 0:
                     factor = self.system.factor(
                         pull, prior_weight=(1.0 - edge_share) * level.prior_weight,
-                        rows=opts.factor_samples, edge_weight=edge_share * level.prior_weight)
+                        rows=self.factor_rows, edge_weight=edge_share * level.prior_weight)
                 cage = self.system.step(cage, factor, pull, shape=shape, edges=edges)
                 moved, x = x, None
         # The last step's residual: the finest level's steps are small (it ended
