@@ -3,10 +3,14 @@
 Within one frame the Gauss-Newton steps move most samples by much less than the data's
 spacing, so most samples' nearest data points are those of the previous iteration. A
 neighbour kept while its sample moved at most ``tol`` is at most ``2 tol`` further than
-the nearest one: with ``tol`` a quarter of the data's spacing, the nearest point or one
-next to it, whose tangent plane is the same to first order. (Crane, the rim samples
-against the contours at a quarter of their spacing: a median 8 % of the rim pairs, a
-quarter in one call out of four, are queried again in an iteration.)
+the nearest one: with ``tol`` half the data's spacing, the nearest point or one next to
+it, whose tangent plane is the same to first order. That holds for plane terms, which
+let a sample slide along its plane; a point-to-point term would hold the sample at the
+kept point, which then stays kept (the cloud's surface -> data matches at a quarter of
+the cloud's spacing: 0.946 % RMS on crane from points and silhouettes, against 0.935 %
+found every step). (Crane, the rim samples against the contours at half their spacing,
+points and silhouettes: of 7260 rim pairs a median 1200, a mean 2800, are queried again
+in a matching; at a quarter 2700 and 3600.)
 """
 
 from __future__ import annotations

@@ -396,11 +396,12 @@ class Tracker:
         rims = None
         if contours is not None:
             # A rim sample keeps its contour point across the frame's iterations while it
-            # moved less than a quarter of the contour points' spacing
-            # (cagetrack.track.nearest).
+            # moved less than half the contour points' spacing (cagetrack.track.nearest:
+            # crane, 175 frames, 0.98 of the time a frame from points and silhouettes and
+            # 0.96 from silhouettes alone against a quarter, the same RMS).
             rims = _Silhouettes(
                 contours, NearestCache(contours.tree, len(contours.projections) * s,
-                                       tol=0.25 * contours.spacing),
+                                       tol=0.5 * contours.spacing),
                 keep=opts.contour_reuse * contours.spacing)
         cage = np.asarray(start, dtype=np.float64).copy()
         # The edge prior where no cloud fixes a twist (see TrackOptions.edge_prior); what
