@@ -160,8 +160,8 @@ def test_kept_pairs_give_the_terms_a_new_matching_gives_with_the_same_pairs(smal
 
 
 def rigid_track(rig, options, *, with_cloud):
-    """The cages tracked through 4 rigid frames of ``rig`` from the silhouettes in a ring
-    of cameras, with 3000-point clouds or not, and the frames' true vertices."""
+    """The frames' results tracked through 4 rigid frames of ``rig`` from the silhouettes
+    in a ring of cameras, with 3000-point clouds or not, and the frames' true vertices."""
     cameras = ring(rig)
     truth = rig.weights @ rigid_cages(rig, 4)
     rng = np.random.default_rng(0)
@@ -170,9 +170,9 @@ def rigid_track(rig, options, *, with_cloud):
     tracker = Tracker(rig, options)
     tracker.start([])
     views = [views_of(rig, v, cameras, tracker.spacing) for v in truth]
-    cages = [tracker.track(tracker.cloud(*c) if with_cloud else None, seen).cage
-             for c, seen in zip(clouds, views)]
-    return cages, truth
+    results = [tracker.track(tracker.cloud(*c) if with_cloud else None, seen)
+               for c, seen in zip(clouds, views)]
+    return results, truth
 
 
 def test_contour_pairs_kept_across_steps_change_the_cages_a_little(small_rig):
@@ -183,9 +183,12 @@ def test_contour_pairs_kept_across_steps_change_the_cages_a_little(small_rig):
                                    with_cloud=with_cloud)
         kept, _ = rigid_track(small_rig, TrackOptions(contour_reuse=2.0),
                               with_cloud=with_cloud)
-        assert max(np.abs(a - b).max() for a, b in zip(found, kept)) > 1e-9
+        assert max(np.abs(a.cage - b.cage).max() for a, b in zip(found, kept)) > 1e-9
         for tracked in (found, kept):
-            assert max(surface_rms(small_rig, c, v) for c, v in zip(tracked, truth)) < 0.01
+            assert max(surface_rms(small_rig, r.cage, v) for r, v in zip(tracked, truth)) < 0.01
+        # Found at every step, or kept for some: the frames' work says which.
+        assert all(r.contour_matchings == r.steps > 0 for r in found)
+        assert sum(r.contour_matchings for r in kept) < sum(r.steps for r in kept)
 
 
 def fine_sphere(radius):
@@ -260,7 +263,9 @@ def test_the_edge_prior_serves_frames_without_a_cloud_only(small_rig):
     # (TrackOptions.edge_prior): the cages differ, both tracks hold. With a cloud the
     # Laplacian keeps it all: the same cages, bit for bit.
     def cages(share, with_cloud):
-        return rigid_track(small_rig, TrackOptions(edge_prior=share), with_cloud=with_cloud)
+        results, truth = rigid_track(small_rig, TrackOptions(edge_prior=share),
+                                     with_cloud=with_cloud)
+        return [r.cage for r in results], truth
 
     (alone, truth), (edges, _) = cages(0.0, False), cages(1.0, False)
     assert max(np.abs(a - b).max() for a, b in zip(alone, edges)) > 1e-6

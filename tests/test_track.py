@@ -71,10 +71,17 @@ def test_exact_recovery_when_the_truth_is_in_the_subspace(small_rig):
         v = small_rig.weights @ c
         order = rng.permutation(len(v))
         data.append((v[order], vertex_normals(v, small_rig.template_faces)[order]))
-    _, results = track(small_rig, data, TrackOptions(converged=0.0))
+    options = TrackOptions(converged=0.0)
+    _, results = track(small_rig, data, options)
     for c, r in zip(cages, results):
         assert rms(small_rig, r.cage, small_rig.weights @ c) < 1e-6
         assert not r.lost
+        # Never converged early: every level's steps, one factor each (none of them has
+        # more steps than refactor), no contours.
+        attempts = 1 + r.retried
+        assert r.steps == attempts * sum(lv.iterations for lv in options.levels) + \
+            (2 * options.levels[0].iterations if r.retried else 0)
+        assert (r.factors, r.contour_matchings) == (attempts * len(options.levels), 0)
 
 
 def test_follows_a_bending_limb_from_noisy_clouds_without_normals(small_rig):
@@ -137,7 +144,8 @@ def scripted(rig, options, residuals):
     def register(start, cloud, contours, *, extra_coarse=0):
         calls.append((start.copy(), extra_coarse))
         return FrameResult(cage=start + 0.01 * len(calls),
-                           residual=0.01 * tracker.diagonal * next(script))
+                           residual=0.01 * tracker.diagonal * next(script),
+                           steps=len(calls), factors=1, contour_matchings=2)
 
     tracker.register = register
     return tracker, calls
@@ -154,6 +162,8 @@ def test_a_frame_whose_residual_rises_is_tracked_again_and_the_better_kept(small
     results = [tracker.track(cloud) for _ in range(8)]
     r = results[4]                            # 2.0 -> retried from the last cage: 1.2
     assert r.retried and not r.lost and r.reliable and r.residual == 1.2 * unit
+    assert (r.steps, r.factors, r.contour_matchings) == (5 + 6, 2, 4)   # both attempts'
+    assert (results[3].steps, results[3].factors) == (4, 1)
     last = results[3].cage
     np.testing.assert_array_equal(calls[5][0], last)
     assert calls[5][1] > 0 and calls[4][1] == 0

@@ -270,6 +270,8 @@ class _Silhouettes:
         The last pairs found.
     found_at : (s, 3) float64 or None
         The samples when they were found, scene units.
+    matchings : int
+        How many times pairs were found.
     """
 
     contours: Contours
@@ -277,6 +279,7 @@ class _Silhouettes:
     keep: float
     pairs: ContourPairs | None = None
     found_at: np.ndarray | None = None
+    matchings: int = 0
 
 
 @dataclass
@@ -298,6 +301,11 @@ class FrameResult:
     reliable : bool
         Whether the final residual is back in line with the recent frames'; an
         unreliable frame's cage is kept out of the next frames' prediction and prior.
+    steps, factors, contour_matchings : int
+        The frame's work, both attempts of a retried frame together: Gauss-Newton steps,
+        normal matrices factored, and matchings of the rims against the contours (the
+        steps between them reuse their pairs). Unlike times, these do not depend on the
+        machine's load.
     """
 
     cage: np.ndarray
@@ -305,6 +313,9 @@ class FrameResult:
     lost: bool = False
     retried: bool = False
     reliable: bool = True
+    steps: int = 0
+    factors: int = 0
+    contour_matchings: int = 0
 
 
 class Tracker:
@@ -412,6 +423,7 @@ class Tracker:
         edges = (self._kept(self.system.rest_edges, self.system.intrinsic_edges)
                  if edge_share else None)
         x = None                              # the samples at ``cage``, once evaluated
+        steps = factors = 0
         for k, level in enumerate(opts.levels):
             gate = level.gate * self.diagonal
             factor = moved = None
@@ -425,12 +437,15 @@ class Tracker:
                     factor = self.system.factor(
                         pull, prior_weight=(1.0 - edge_share) * level.prior_weight,
                         rows=self.factor_rows, edge_weight=edge_share * level.prior_weight)
+                    factors += 1
                 cage = self.system.step(cage, factor, pull, shape=shape, edges=edges)
+                steps += 1
                 moved, x = x, None
         # The last step's residual: the finest level's steps are small (it ended
         # converged, or after steps within its gate), so it is the frame's to well within
         # the loss test's margins, at no further matching.
-        return FrameResult(cage=cage, residual=residual)
+        return FrameResult(cage=cage, residual=residual, steps=steps, factors=factors,
+                           contour_matchings=0 if rims is None else rims.matchings)
 
     def _terms(self, x: np.ndarray, nrm: np.ndarray, cloud: Cloud | None,
                rims: _Silhouettes | None, gate: float) -> tuple[Pull, float]:
@@ -459,6 +474,7 @@ class Tracker:
                                       weight=opts.silhouette_weight, insets=self.insets,
                                       nearest=rims.nearest, residual_gate=coarse)
                 rims.pairs, rims.found_at = seen.pairs, x
+                rims.matchings += 1
             terms.append(seen.pull)
             residuals.append(seen.residual)
         return sum(terms[1:], terms[0]), float(np.sqrt(np.mean(np.square(residuals))))
@@ -486,12 +502,15 @@ class Tracker:
         if result.residual > min(opts.retry_factor, opts.loss_factor) * usual:
             # The prediction may have thrown it off: start again from the last reliable
             # cage, with more coarse iterations, and keep the better of the two.
-            first = result.residual
+            first = result
             retry = self.register(self.predict(velocity=False), cloud, contours,
                                   extra_coarse=2 * opts.levels[0].iterations)
             if retry.residual < result.residual:
                 result = retry
-            result.retried, result.lost = True, first > limit
+            result.retried, result.lost = True, first.residual > limit
+            result.steps = first.steps + retry.steps
+            result.factors = first.factors + retry.factors
+            result.contour_matchings = first.contour_matchings + retry.contour_matchings
             result.reliable = result.residual <= limit
         if result.reliable:
             self.history = (self.history + [result.cage])[-2:]

@@ -7,16 +7,17 @@
 
 Every frame's observations are read and prepared first, as the track stage does while
 the frame before is tracked (the reconstructions' k-d trees, the silhouettes' contours
-in every camera), so the times are the tracker's alone, wall-clock,
-BLAS on one thread. Each input the capture has is tracked: its clouds, its clouds with the
-silhouettes, its silhouettes alone. Errors are against the capture's ground truth over all
-vertices: RMS over all frames and the worst frame's RMS, % of the template's bounding-box
-diagonal, the RMS distance of the tracked vertices to the true surface (what is left
-when the error is the skin sliding along the surface), and the mean volume change against
-the truth (a bias of the data terms that inflates or shrinks the body). ``--runs k``
-repeats each input with the rest cage moved by 1e-12 of the diagonal (seeds 1..k-1; run 0
-is unmoved): the runs differ by chaos only, so their spread is the run-to-run spread of
-that input.
+in every camera), so the times are the tracker's alone, wall-clock, BLAS on one thread;
+the frame's work (mean Gauss-Newton steps, factorizations and contour matchings a frame,
+``FrameResult``) does not depend on the machine's load. Each input the capture has is
+tracked: its clouds, its clouds with the silhouettes, its silhouettes alone. Errors are
+against the capture's ground truth over all vertices: RMS over all frames and the worst
+frame's RMS, % of the template's bounding-box diagonal, the RMS distance of the tracked
+vertices to the true surface (what is left when the error is the skin sliding along the
+surface), and the mean volume change against the truth (a bias of the data terms that
+inflates or shrinks the body). ``--runs k`` repeats each input with the rest cage moved
+by 1e-12 of the diagonal (seeds 1..k-1; run 0 is unmoved): the runs differ by chaos only,
+so their spread is the run-to-run spread of that input.
 """
 
 from __future__ import annotations
@@ -57,23 +58,25 @@ def parse_settings(items: list[str]) -> dict:
 
 
 def track(rig, options: TrackOptions, clouds, contours, jitter: int):
-    """Tracked meshes (F, m, 3), seconds per frame (F,), and the frames tracked again and
-    lost, of one run."""
+    """Tracked meshes (F, m, 3), seconds per frame (F,), the mean steps, factors and
+    contour matchings a frame (3,), and the frames tracked again and lost, of one run."""
     if jitter:
         rest = rig.cage_vertices + 1e-12 * bbox_diagonal(rig.template_vertices) * \
             np.random.default_rng(jitter).standard_normal(rig.cage_vertices.shape)
         rig = dataclasses.replace(rig, cage_vertices=rest)
     tracker = Tracker(rig, options)
     tracker.start([])
-    cages, seconds, retried, lost = [], [], 0, 0
+    cages, seconds, work, retried, lost = [], [], [], 0, 0
     for cloud, seen in zip(clouds, contours):
         start = time.perf_counter()
         result = tracker.track(cloud, seen)
         seconds.append(time.perf_counter() - start)
         cages.append(result.cage)
+        work.append((result.steps, result.factors, result.contour_matchings))
         retried += result.retried
         lost += result.lost
-    return rig.weights @ np.stack(cages), np.array(seconds), retried, lost
+    return (rig.weights @ np.stack(cages), np.array(seconds), np.array(work).mean(axis=0),
+            retried, lost)
 
 
 def surface_distance(meshes: np.ndarray, truth: np.ndarray, faces: np.ndarray,
@@ -132,7 +135,7 @@ def main():
         shape = settings.get("temporal_shape",
                              auto_temporal_shape(clouds=name != "silhouettes"))
         for run in range(args.runs):
-            meshes, seconds, retried, lost = track(
+            meshes, seconds, work, retried, lost = track(
                 rig, dataclasses.replace(options, temporal_shape=shape), observed, seen, run)
             errors = frame_errors(meshes, truth, diagonal)
             rows.append({"input": name, "run": run, "frames": len(frames),
@@ -143,8 +146,9 @@ def main():
                          "volume %": 100 * float(np.mean(
                              mesh_volume(meshes, rig.template_faces)
                              / mesh_volume(truth, rig.template_faces) - 1)),
-                         "ms/frame": 1000 * float(np.median(seconds)), "retried": retried,
-                         "lost": lost})
+                         "ms/frame": 1000 * float(np.median(seconds)),
+                         "steps": float(work[0]), "factors": float(work[1]),
+                         "matchings": float(work[2]), "retried": retried, "lost": lost})
             print(table(rows[-1:], list(rows[-1])), flush=True)
     print(table(rows, list(rows[0])))
     prepared = "" if clouds is None else f"preparing the clouds: {1000 * preparing:.1f} ms, "
