@@ -4,6 +4,8 @@
         --rig results/crane_track/rig/rig.h5
     python tests/benchmarks/bench_track_capture.py --capture CAPTURES/crane_sil --rig RIG \
         --frames 60 --runs 3 --set temporal_shape=0.7
+    python tests/benchmarks/bench_track_capture.py --capture CAPTURES/crane_track \
+        --rig RIG --inputs both --runs 2 --against contour_reuse=1.0
 
 Every frame's observations are read and prepared first, as the track stage does while
 the frame before is tracked (the reconstructions' k-d trees, the silhouettes' contours
@@ -18,6 +20,11 @@ surface), and the mean volume change against the truth (a bias of the data terms
 inflates or shrinks the body). ``--runs k`` repeats each input with the rest cage moved
 by 1e-12 of the diagonal (seeds 1..k-1; run 0 is unmoved): the runs differ by chaos only,
 so their spread is the run-to-run spread of that input.
+
+Times on a shared machine move by tens of per cent from minute to minute. ``--against``
+runs a second tracker, with other settings, that takes turns with the first on every
+frame, and prints the median of the per-frame time ratios: a slow phase then hits both,
+and the ratio resolves changes of a few per cent that separate runs do not.
 """
 
 from __future__ import annotations
@@ -57,26 +64,34 @@ def parse_settings(items: list[str]) -> dict:
     return out
 
 
-def track(rig, options: TrackOptions, clouds, contours, jitter: int):
-    """Tracked meshes (F, m, 3), seconds per frame (F,), the mean steps, factors and
-    contour matchings a frame (3,), and the frames tracked again and lost, of one run."""
+def track(rig, options: list[TrackOptions], clouds, contours, jitter: int) -> list[dict]:
+    """One run of a tracker per option set, the trackers taking turns on every frame (in
+    an order that rotates from frame to frame, so that a slow phase of the machine hits
+    them all). For each: tracked meshes (F, m, 3), seconds per frame (F,), the mean
+    steps, factors and contour matchings a frame (3,), and the frames tracked again and
+    lost."""
     if jitter:
         rest = rig.cage_vertices + 1e-12 * bbox_diagonal(rig.template_vertices) * \
             np.random.default_rng(jitter).standard_normal(rig.cage_vertices.shape)
         rig = dataclasses.replace(rig, cage_vertices=rest)
-    tracker = Tracker(rig, options)
-    tracker.start([])
-    cages, seconds, work, retried, lost = [], [], [], 0, 0
-    for cloud, seen in zip(clouds, contours):
-        start = time.perf_counter()
-        result = tracker.track(cloud, seen)
-        seconds.append(time.perf_counter() - start)
-        cages.append(result.cage)
-        work.append((result.steps, result.factors, result.contour_matchings))
-        retried += result.retried
-        lost += result.lost
-    return (rig.weights @ np.stack(cages), np.array(seconds), np.array(work).mean(axis=0),
-            retried, lost)
+    trackers = [Tracker(rig, o) for o in options]
+    for tracker in trackers:
+        tracker.start([])
+    runs = [{"cages": [], "seconds": [], "work": [], "retried": 0, "lost": 0}
+            for _ in options]
+    for i, (cloud, seen) in enumerate(zip(clouds, contours)):
+        for k in np.roll(np.arange(len(trackers)), -i):
+            start = time.perf_counter()
+            result = trackers[k].track(cloud, seen)
+            run = runs[k]
+            run["seconds"].append(time.perf_counter() - start)
+            run["cages"].append(result.cage)
+            run["work"].append((result.steps, result.factors, result.contour_matchings))
+            run["retried"] += result.retried
+            run["lost"] += result.lost
+    return [{"meshes": rig.weights @ np.stack(r["cages"]), "seconds": np.array(r["seconds"]),
+             "work": np.array(r["work"]).mean(axis=0), "retried": r["retried"],
+             "lost": r["lost"]} for r in runs]
 
 
 def surface_distance(meshes: np.ndarray, truth: np.ndarray, faces: np.ndarray,
@@ -99,12 +114,20 @@ def main():
                         help="comma-separated: points, both, silhouettes")
     parser.add_argument("--set", nargs="*", default=[], metavar="KEY=JSON",
                         help="TrackOptions settings, e.g. samples=2500")
+    parser.add_argument("--against", nargs="+", metavar="KEY=JSON",
+                        help="settings of a second tracker (over --set's) that takes turns "
+                             "with the first on every frame: the table gives both and the "
+                             "median of the per-frame time ratios, second / first. The "
+                             "observations are prepared once, for --set")
     args = parser.parse_args()
 
     capture = load_capture(args.capture)
     rig = read_rig(args.rig)
     settings = parse_settings(args.set)
     options = TrackOptions(**settings)
+    sets = {"set": settings}
+    if args.against:
+        sets["against"] = {**settings, **parse_settings(args.against)}
     frames = capture.frames[:args.frames]
     m = rig.template_vertices.shape[0]
     truth = np.stack([capture.read_truth(f, expect_vertices=m) for f in frames])
@@ -126,31 +149,41 @@ def main():
     none = [None] * len(frames)
     inputs = {"points": (clouds, none), "both": (clouds, contours),
               "silhouettes": (none, contours)}
-    rows = []
+    rows, ratios = [], {}
     for name in args.inputs.split(","):
         observed, seen = inputs[name]
         if observed is None:
             continue
         # As the track stage's temporal shape auto, unless set.
-        shape = settings.get("temporal_shape",
-                             auto_temporal_shape(clouds=name != "silhouettes"))
+        shape = {"temporal_shape": auto_temporal_shape(clouds=name != "silhouettes")}
         for run in range(args.runs):
-            meshes, seconds, work, retried, lost = track(
-                rig, dataclasses.replace(options, temporal_shape=shape), observed, seen, run)
-            errors = frame_errors(meshes, truth, diagonal)
-            rows.append({"input": name, "run": run, "frames": len(frames),
-                         "RMS %": float(np.sqrt(np.mean(errors ** 2))),
-                         "worst %": float(errors.max()), "worst frame": frames[np.argmax(errors)],
-                         "surface %": surface_distance(meshes, truth, rig.template_faces,
-                                                       diagonal),
-                         "volume %": 100 * float(np.mean(
-                             mesh_volume(meshes, rig.template_faces)
-                             / mesh_volume(truth, rig.template_faces) - 1)),
-                         "ms/frame": 1000 * float(np.median(seconds)),
-                         "steps": float(work[0]), "factors": float(work[1]),
-                         "matchings": float(work[2]), "retried": retried, "lost": lost})
-            print(table(rows[-1:], list(rows[-1])), flush=True)
+            results = track(rig, [TrackOptions(**{**shape, **st}) for st in sets.values()],
+                            observed, seen, run)
+            for label, result in zip(sets, results):
+                meshes, work = result["meshes"], result["work"]
+                errors = frame_errors(meshes, truth, diagonal)
+                rows.append({
+                    "input": name, "options": label, "run": run, "frames": len(frames),
+                    "RMS %": float(np.sqrt(np.mean(errors ** 2))),
+                    "worst %": float(errors.max()), "worst frame": frames[np.argmax(errors)],
+                    "surface %": surface_distance(meshes, truth, rig.template_faces, diagonal),
+                    "volume %": 100 * float(np.mean(mesh_volume(meshes, rig.template_faces)
+                                                    / mesh_volume(truth, rig.template_faces)
+                                                    - 1)),
+                    "ms/frame": 1000 * float(np.median(result["seconds"])),
+                    "steps": float(work[0]), "factors": float(work[1]),
+                    "matchings": float(work[2]), "retried": result["retried"],
+                    "lost": result["lost"]})
+            print(table(rows[-len(sets):], list(rows[-1])), flush=True)
+            if len(results) == 2:
+                ratios.setdefault(name, []).append(results[1]["seconds"]
+                                                   / results[0]["seconds"])
     print(table(rows, list(rows[0])))
+    for name, r in ratios.items():
+        r = np.concatenate(r)
+        print(f"{name}: against / set, per-frame time ratio: median {np.median(r):.3f} "
+              f"(quartiles {np.quantile(r, 0.25):.3f}-{np.quantile(r, 0.75):.3f}, "
+              f"{len(r)} frames)")
     prepared = "" if clouds is None else f"preparing the clouds: {1000 * preparing:.1f} ms, "
     print(f"settings: {args.set or 'defaults'}; {prepared}reading and outlining the "
           f"silhouettes: {1000 * outlining:.0f} ms a frame; load average (1 min): "
