@@ -14,7 +14,9 @@ log = logging.getLogger("cagetrack")
 
 
 def run(main: Callable[[argparse.Namespace], None], parser: argparse.ArgumentParser) -> None:
-    """Parse arguments, run ``main``, and turn bad input into one line and exit code 2."""
+    """Parse arguments, run ``main``, and turn bad input into one line and exit code 2:
+    an :class:`InputError`, or a path named on the command line that is missing, of the
+    wrong kind (a file for a folder) or not readable."""
     args = parser.parse_args()
     logging.basicConfig(level=logging.INFO, stream=sys.stderr,
                         format="%(asctime)s %(name)s: %(message)s", datefmt="%H:%M:%S")
@@ -23,6 +25,11 @@ def run(main: Callable[[argparse.Namespace], None], parser: argparse.ArgumentPar
         main(args)
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except (FileNotFoundError, NotADirectoryError, IsADirectoryError, PermissionError) as exc:
+        if exc.filename is None:
+            raise
+        print(f"error: {InputError(exc.filename, exc.strerror.lower())}", file=sys.stderr)
         sys.exit(2)
     log.info("%s done in %.2f s", parser.prog, time.perf_counter() - start)
 
