@@ -14,7 +14,8 @@ rule player:
         f"{LOGS}/player.log",
     benchmark:
         f"{BENCH}/player.tsv"
-    threads: 1
+    # Two pictures read and encoded at once: the camera images are most of its time.
+    threads: 2
     resources:
         mem_mb=mem_mb("player"),
         runtime=runtime("player"),
@@ -26,5 +27,6 @@ rule player:
     shell:
         "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture}"
         " --animation {input.animation} {params.images} --weights {params.weights}"
+        " --threads {threads}"
         " {params.truth}"
         " --out {output.html} --stats {output.stats} 2> {log}"

@@ -30,7 +30,7 @@ def main(args):
 
         def image(camera, frame):
             return read_image(capture.image_path("images", camera, frame),
-                              expect_size=sizes[camera])
+                              expect_size=sizes[camera], dtype=np.uint8)
     m = animation["H"].shape[0]
     # The error colours need meshes in correspondence: the frames, or the ground truth
     # (from check_truth's file when given: one read instead of parsing every mesh).
@@ -39,7 +39,8 @@ def main(args):
                        for f in animation["frames"]]) if capture.truth_key else None)
     html, stats = build_player(animation, k=args.weights, cameras=cameras, image=image,
                                truth=truth, image_width=args.image_width,
-                               quality=args.jpeg_quality)
+                               quality=args.jpeg_quality, threads=args.threads,
+                               progress=log.info)
     write_text(args.out, html)
     write_json(args.stats, {key: stats[key] for key in ("bytes", "image_bytes", "k", "rms",
                                                         "max", "diagonal")})
@@ -63,6 +64,8 @@ parser.add_argument("--camera-images", action=argparse.BooleanOptionalAction,
 parser.add_argument("--image-width", type=int, default=400,
                     help="width of the embedded full pictures, pixels")
 parser.add_argument("--jpeg-quality", type=int, default=60)
+parser.add_argument("--threads", type=int, default=1,
+                    help="camera pictures read and encoded at once")
 parser.add_argument("--weights", type=int, default=default("player_weights"),
                     help="largest weights of H kept per vertex")
 

@@ -29,6 +29,20 @@ def test_16_bit_round_trip(tmp_path, rng, suffix):
     np.testing.assert_array_equal(np.round(back.astype(np.float64) * 65535), pixels)
 
 
+@pytest.mark.parametrize("stored", [np.uint8, np.uint16, np.float32])
+def test_8_bit_reads_are_the_float_reads_rounded(tmp_path, rng, stored):
+    pixels = rng.random((6, 7, 3)).astype(np.float32)
+    if stored != np.float32:
+        pixels = np.round(pixels * np.iinfo(stored).max).astype(stored)
+    path = tmp_path / ("a.exr" if stored == np.float32 else "a.png")
+    write_image(path, pixels)
+    back = read_image(path, dtype=np.uint8)
+    assert back.dtype == np.uint8 and back.shape == (6, 7, 3)
+    np.testing.assert_array_equal(back, np.round(read_image(path) * 255))
+    with pytest.raises(ValueError, match="dtype must be float32 or uint8"):
+        read_image(path, dtype=np.uint16)
+
+
 def test_exr_float_round_trip_is_exact(tmp_path, rng):
     pixels = rng.random((6, 9, 3), dtype=np.float32)
     write_image(tmp_path / "a.exr", pixels)

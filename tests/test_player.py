@@ -223,6 +223,24 @@ def test_page_without_pictures_is_smaller_and_has_views(synthetic):
     assert meta["vertex_error"] is None
 
 
+def test_pictures_on_two_threads_make_the_same_page_and_show_progress(synthetic):
+    # The stage's page (one thread, 8-bit reads) against the library's on two threads,
+    # from float reads: the same bytes.
+    capture = synthetic["capture"]
+    cams = capture.load_cameras()
+
+    def image(camera, frame):
+        return read_image(capture.image_path("images", camera, frame))
+
+    lines = []
+    page, _ = build_player(synthetic["animation"], k=4, cameras=cams, image=image,
+                           truth=synthetic["truth"], image_width=160, threads=2,
+                           progress=lines.append)
+    assert page == synthetic["html"]
+    assert lines == [f"camera {c.name}: {len(capture.frames)} pictures ({i + 1} of "
+                     f"{len(cams)} cameras)" for i, c in enumerate(cams)]
+
+
 def screenshot(page) -> np.ndarray:
     return cv2.imdecode(np.frombuffer(page.screenshot(), np.uint8), cv2.IMREAD_COLOR)
 

@@ -24,9 +24,9 @@ _TYPES = {np.dtype(np.uint8): "uint8", np.dtype(np.uint16): "uint16",
           np.dtype(np.float32): "float"}
 
 
-def read_image(path: str | os.PathLike, *, expect_size: tuple[int, int] | None = None
-               ) -> np.ndarray:
-    """Read an image as floats in [0, 1].
+def read_image(path: str | os.PathLike, *, expect_size: tuple[int, int] | None = None,
+               dtype: type = np.float32) -> np.ndarray:
+    """Read an image as floats in [0, 1], or as 8-bit pixels.
 
     Integer pixels are scaled by their type's maximum (255, 65535); float pixels (EXR,
     float TIFF) are clipped to [0, 1]. Colour images keep their first three channels (alpha
@@ -37,10 +37,13 @@ def read_image(path: str | os.PathLike, *, expect_size: tuple[int, int] | None =
     path : str or os.PathLike
     expect_size : (width, height), optional
         Required image size in pixels.
+    dtype : np.float32 or np.uint8, keyword-only
+        uint8: the pixels in 0-255 (OpenImageIO's conversion from other types), for
+        pictures to show; half the time of floats on an 8-bit PNG.
 
     Returns
     -------
-    (h, w, c) float32, c = 1 (grey) or 3 (colour).
+    (h, w, c) ``dtype``, c = 1 (grey) or 3 (colour).
 
     Raises
     ------
@@ -48,6 +51,8 @@ def read_image(path: str | os.PathLike, *, expect_size: tuple[int, int] | None =
         If the file is missing or unreadable (OpenImageIO's message, first line), or its
         size differs from ``expect_size`` ("image is WxH, expected W'xH'").
     """
+    if np.dtype(dtype) not in (np.float32, np.uint8):
+        raise ValueError(f"dtype must be float32 or uint8, got {np.dtype(dtype)}")
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "image file not found")
@@ -60,13 +65,13 @@ def read_image(path: str | os.PathLike, *, expect_size: tuple[int, int] | None =
             raise InputError(path, f"image is {spec.width}x{spec.height}, expected "
                                    f"{expect_size[0]}x{expect_size[1]}")
         channels = 3 if spec.nchannels >= 3 else 1
-        pixels = inp.read_image(0, 0, 0, channels, "float")
+        pixels = inp.read_image(0, 0, 0, channels, _TYPES[np.dtype(dtype)])
         if pixels is None:
             raise InputError(path, f"cannot read image ({_first_line(inp.geterror())})")
     finally:
         inp.close()
-    pixels = np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, channels)
-    return np.clip(pixels, 0.0, 1.0)
+    pixels = np.asarray(pixels, dtype=dtype).reshape(spec.height, spec.width, channels)
+    return pixels if dtype == np.uint8 else np.clip(pixels, 0.0, 1.0)
 
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

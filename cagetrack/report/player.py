@@ -21,6 +21,7 @@ import html
 import json
 import re
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import cv2
@@ -254,7 +255,8 @@ def jpeg_data_uri(image: np.ndarray, size: tuple[int, int], quality: int) -> str
 
 def camera_views(cameras: Sequence, frames: Sequence[int], positions: np.ndarray,
                  image: Callable[[str, int], np.ndarray] | None, *, image_width: int,
-                 quality: int) -> list[dict]:
+                 quality: int, threads: int = 1,
+                 progress: Callable[[str], None] | None = None) -> list[dict]:
     """What the page needs to look through each capture camera.
 
     Parameters
@@ -271,6 +273,10 @@ def camera_views(cameras: Sequence, frames: Sequence[int], positions: np.ndarray
         Width, pixels, of the downscaled full picture; crops use the same scale.
     quality : int
         JPEG quality.
+    threads : int
+        Pictures read and encoded at once (the decoders release the GIL).
+    progress : callable or None
+        Called with a line after each camera's pictures.
 
     Returns
     -------
@@ -283,32 +289,45 @@ def camera_views(cameras: Sequence, frames: Sequence[int], positions: np.ndarray
     """
     points = positions.reshape(-1, 3)
     views = []
-    for cam in cameras:
-        depth = cam.depth(points)
-        ahead = depth[depth > 0]
-        near = 0.5 * float(ahead.min()) if ahead.size else 0.01
-        far = 2.0 * float(ahead.max()) if ahead.size else 100.0
-        view = {"name": cam.name, "width": cam.width, "height": cam.height,
-                "clip": camera_clip_matrix(cam, near, far).tolist(),
-                "center": cam.center.tolist()}
-        if image is not None:
-            s = min(1.0, image_width / cam.width)
-            full = np.maximum(1, np.rint(np.array([cam.width, cam.height]) * s)).astype(int)
-            x0, y0, x1, y1 = subject_rect(cam, points)
-            # Where the crop goes in the downscaled picture, and its size there: the page
-            # pastes each frame's crop into the first frame's picture.
-            at = np.minimum(np.rint(np.array([x0, y0]) * s).astype(int), full - 1)
-            size = np.clip(np.rint(np.array([x1 - x0, y1 - y0]) * s).astype(int), 1,
-                           full - at)
-            view["crop_at"] = at.tolist()
-            # One extra read of the first frame: holding every frame's full picture would
-            # take gigabytes on a real capture.
-            view["full"] = jpeg_data_uri(image(cam.name, frames[0]), tuple(full), quality)
-            view["crops"] = [jpeg_data_uri(image(cam.name, f)[y0:y1, x0:x1], tuple(size),
-                                           quality)
-                             for f in frames] if x1 > x0 and y1 > y0 else []
-        views.append(view)
+    with ThreadPoolExecutor(max(1, threads)) as pool:
+        for i, cam in enumerate(cameras):
+            views.append(_camera_view(cam, frames, points, image, image_width, quality, pool))
+            if image is not None and progress is not None:
+                progress(f"camera {cam.name}: {len(frames)} pictures ({i + 1} of "
+                         f"{len(cameras)} cameras)")
     return views
+
+
+def _camera_view(cam, frames: Sequence[int], points: np.ndarray,
+                 image: Callable[[str, int], np.ndarray] | None, image_width: int,
+                 quality: int, pool: ThreadPoolExecutor) -> dict:
+    """:func:`camera_views` for one camera; ``points`` (p, 3) every frame's vertices."""
+    depth = cam.depth(points)
+    ahead = depth[depth > 0]
+    near = 0.5 * float(ahead.min()) if ahead.size else 0.01
+    far = 2.0 * float(ahead.max()) if ahead.size else 100.0
+    view = {"name": cam.name, "width": cam.width, "height": cam.height,
+            "clip": camera_clip_matrix(cam, near, far).tolist(),
+            "center": cam.center.tolist()}
+    if image is None:
+        return view
+    s = min(1.0, image_width / cam.width)
+    full = np.maximum(1, np.rint(np.array([cam.width, cam.height]) * s)).astype(int)
+    x0, y0, x1, y1 = subject_rect(cam, points)
+    # Where the crop goes in the downscaled picture, and its size there: the page pastes
+    # each frame's crop into the first frame's picture.
+    at = np.minimum(np.rint(np.array([x0, y0]) * s).astype(int), full - 1)
+    size = np.clip(np.rint(np.array([x1 - x0, y1 - y0]) * s).astype(int), 1, full - at)
+    view["crop_at"] = at.tolist()
+    # One extra read of the first frame: holding every frame's full picture would take
+    # gigabytes on a real capture.
+    view["full"] = jpeg_data_uri(image(cam.name, frames[0]), tuple(full), quality)
+
+    def crop(frame: int) -> str:
+        return jpeg_data_uri(image(cam.name, frame)[y0:y1, x0:x1], tuple(size), quality)
+
+    view["crops"] = list(pool.map(crop, frames)) if x1 > x0 and y1 > y0 else []
+    return view
 
 
 def _pack(arrays: dict[str, np.ndarray]) -> tuple[str, dict]:
@@ -337,7 +356,8 @@ def _script_json(value) -> str:
 def build_player(animation: dict, *, k: int = 16, cameras: Sequence = (),
                  image: Callable[[str, int], np.ndarray] | None = None,
                  truth: np.ndarray | None = None, image_width: int = 400,
-                 quality: int = 60) -> tuple[str, dict]:
+                 quality: int = 60, threads: int = 1,
+                 progress: Callable[[str], None] | None = None) -> tuple[str, dict]:
     """The player page of a cage animation.
 
     Parameters
@@ -356,6 +376,8 @@ def build_player(animation: dict, *, k: int = 16, cameras: Sequence = (),
         Width of the embedded pictures, pixels (crops at the same scale).
     quality : int, keyword-only
         JPEG quality of the pictures.
+    threads, progress : keyword-only
+        As :func:`camera_views`.
 
     Returns
     -------
@@ -406,7 +428,7 @@ def build_player(animation: dict, *, k: int = 16, cameras: Sequence = (),
                         "frame_rms": np.sqrt(np.mean(d ** 2, axis=1)).tolist()}
     data, table = _pack(arrays)
     views = camera_views(cameras, frames.tolist(), full, image, image_width=image_width,
-                         quality=quality)
+                         quality=quality, threads=threads, progress=progress)
     # low, high: the box of the whole motion; figure: the largest frame's diagonal.
     figure = np.linalg.norm(full.max(axis=1) - full.min(axis=1), axis=1).max()
     meta = {"format": FORMAT, "format_version": FORMAT_VERSION,
