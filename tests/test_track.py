@@ -26,7 +26,7 @@ from cagetrack.synth.points import PointCloudOptions, point_cloud, sample_surfac
 from cagetrack.track.correspondences import Cloud, Matches, match
 from cagetrack.capture.observations import read_observation
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
-from cagetrack.track.system import CageSystem, plane_pull, point_pull
+from cagetrack.track.system import CageSystem, Pull, plane_pull, point_pull
 from cagetrack.track.tracker import FrameResult, Tracker, TrackOptions
 from conftest import box_cage, rigid_cages, surface_rms
 
@@ -219,6 +219,21 @@ def test_one_step_with_fresh_factor_solves_the_normal_equations(small_rig, edge_
 
     new = system.step(cage, factor, pull)
     assert np.abs(gradient(new)).max() < 1e-4 * np.abs(gradient(cage)).max()
+
+
+def test_a_step_with_no_data_term_at_all_keeps_a_rest_cage(small_rig):
+    # Nothing within the gate of any sample: the prior alone, at the rest cage, is at its
+    # minimum, and the step must leave the cage there instead of failing to factor.
+    surface = TrackedSurface(small_rig.weights, small_rig.template_vertices,
+                             small_rig.template_faces,
+                             np.arange(small_rig.weights.shape[0]))
+    system = CageSystem(surface.h, small_rig.laplacian, small_rig.cage_vertices,
+                        small_rig.cage_faces, small_rig.delta)
+    s = surface.h.shape[0]
+    nothing = Pull(metric=np.zeros((s, 3, 3)), force=np.zeros((s, 3)), scale=np.zeros(s))
+    factor = system.factor(nothing, prior_weight=1.0, rows=np.arange(0, s, 2))
+    step = system.step(small_rig.cage_vertices, factor, nothing)
+    np.testing.assert_allclose(step, small_rig.cage_vertices, atol=1e-9)
 
 
 def test_plane_and_point_terms_sum_per_sample():

@@ -139,7 +139,7 @@ class CageSystem:
         h = np.take(self._h32, np.take(rows, live), axis=0)
         metric = (scale * np.take(metric, live, axis=0)).astype(np.float32)
         # All six blocks H^T diag(M_km) H in one matrix product: (n, 6n).
-        blocks = h.T @ (h[:, None, :] * metric[:, :, None]).reshape(len(h), -1)
+        blocks = h.T @ (h[:, None, :] * metric[:, :, None]).reshape(len(h), len(_UPPER) * n)
         # dpotrf reads the upper triangle only: the blocks above the diagonal, as they are.
         system = np.empty((3 * n, 3 * n))
         for b, (k, m) in enumerate(_UPPER):
