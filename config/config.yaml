@@ -34,4 +34,5 @@ track_temporal_shape: auto  # track mode: share of the previous frame's shape in
 track_loss_factor: 3.0      # track mode: residual jump (x recent median) that marks a frame lost
 track_silhouette_weight: 1.0 # track mode: weight of the silhouettes' rim terms (0: reconstructions only)
 track_edge_prior: 1.0       # track mode, no reconstructions: share of the prior on the cage's edges
+track_motion_gate: 2.0      # track mode: first gate >= this x the recent prediction misses (0: fixed levels)
 track_velocity: true        # track mode: constant-velocity prediction of each frame

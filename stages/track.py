@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.cage.store import read_cages, write_cages
+from cagetrack.cage.store import read_cage_parameters, read_cages, write_cages
 from cagetrack.capture.folder import load_capture
 from cagetrack.capture.frames import parse_frames
 from cagetrack.capture.masks import read_observed
@@ -47,7 +47,7 @@ def main(args):
                                temporal_shape=shape,
                                loss_factor=args.loss_factor, velocity=args.velocity,
                                silhouette_weight=args.silhouette_weight,
-                               edge_prior=args.edge_prior)
+                               edge_prior=args.edge_prior, motion_gate=args.motion_gate)
     except ValueError as exc:
         parser.error(str(exc))
     rig = read_rig(args.rig)
@@ -62,8 +62,12 @@ def main(args):
         if before.size == 0 or capture.frames.index(frames[0]) == 0 or \
                 before[-1] != capture.frames[capture.frames.index(frames[0]) - 1]:
             raise InputError(args.previous, f"does not end just before frame {frames[0]}")
-        tracker.start(list(cages[-2:]))
-    tracked, residuals, lost, reliable = [], [], [], []
+        # Its reliable frames, as one run over both chunks would have kept them.
+        done = read_cage_parameters(args.previous)
+        kept = np.flatnonzero(done["reliable"])
+        tracker.start(list(cages[kept]), residuals=np.take(done["residual"], kept),
+                      misses=[m for m in done.get("miss", []) if m is not None])
+    tracked, residuals, lost, reliable, misses = [], [], [], [], []
     cameras = capture.load_cameras() if silhouettes else []
 
     def observe(frame):
@@ -84,13 +88,14 @@ def main(args):
         residuals.append(result.residual)
         lost.append(result.lost)
         reliable.append(result.reliable)
+        misses.append(result.miss)
         log.info("frame %d: residual %.3g (%.3f%% of the diagonal)%s", frame, result.residual,
                  100 * result.residual / tracker.diagonal,
                  "" if not result.retried else ", tracked again from the last cage"
                  if not result.lost else ", lost and tracked again" if result.reliable
                  else ", lost (not used for the next frames)")
     params = {"source": "track", "options": tracker.options.as_dict(),
-              "residual": residuals, "lost": lost, "reliable": reliable}
+              "residual": residuals, "lost": lost, "reliable": reliable, "miss": misses}
     write_cages(args.out, frames, np.stack(tracked), params)
     log.info("tracked %d frames (%d..%d), %d lost, %d of them recovered", len(frames),
              frames[0], frames[-1], sum(lost), sum(a and b for a, b in zip(lost, reliable)))
@@ -123,6 +128,10 @@ parser.add_argument("--edge-prior", type=float, default=_defaults.edge_prior,
                     help="in frames without a reconstruction, share of the prior's weight on "
                          "the cage's edges rather than its Laplacian, 0-1 (default "
                          "%(default)s)")
+parser.add_argument("--motion-gate", type=float, default=_defaults.motion_gate,
+                    help="coarser levels first until the first gate is this many times the "
+                         "recent frames' largest prediction miss, 0: the fixed levels "
+                         "(default %(default)s)")
 parser.add_argument("--velocity", action=argparse.BooleanOptionalAction,
                     default=_defaults.velocity,
                     help="start each frame from a constant-velocity prediction")

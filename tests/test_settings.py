@@ -47,6 +47,7 @@ STAGE_ARGUMENTS = [
     ("track", "temporal_shape", "track_temporal_shape"),
     ("track", "loss_factor", "track_loss_factor"),
     ("track", "edge_prior", "track_edge_prior"),
+    ("track", "motion_gate", "track_motion_gate"),
     ("track", "velocity", "track_velocity"),
 ]
 

@@ -5,6 +5,7 @@ import json
 import shutil
 import subprocess
 import sys
+from dataclasses import astuple, replace
 from pathlib import Path
 
 import numpy as np
@@ -12,9 +13,8 @@ import pytest
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from cagetrack.cage.store import read_cages
+from cagetrack.cage.store import read_cage_parameters, read_cages
 from cagetrack.geom.distance import surface_distance
-from cagetrack.io import h5store
 from cagetrack.geom.mesh import bbox_diagonal, vertex_normals
 from cagetrack.io.meshio import read_mesh, write_mesh
 from cagetrack.io.pointcloud import read_points, write_points
@@ -27,7 +27,7 @@ from cagetrack.track.correspondences import Cloud, Matches, match
 from cagetrack.capture.observations import read_observation
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
 from cagetrack.track.system import CageSystem, Pull, plane_pull, point_pull
-from cagetrack.track.tracker import FrameResult, Tracker, TrackOptions
+from cagetrack.track.tracker import FrameResult, Level, Tracker, TrackOptions
 from conftest import box_cage, rigid_cages, surface_rms
 
 REPO = Path(__file__).resolve().parent.parent
@@ -73,15 +73,71 @@ def test_exact_recovery_when_the_truth_is_in_the_subspace(small_rig):
         data.append((v[order], vertex_normals(v, small_rig.template_faces)[order]))
     options = TrackOptions(converged=0.0)
     _, results = track(small_rig, data, options)
+    first = options.levels[0]
     for c, r in zip(cages, results):
         assert rms(small_rig, r.cage, small_rig.weights @ c) < 1e-6
         assert not r.lost
         # Never converged early: every level's steps, one factor each (none of them has
-        # more steps than refactor), no contours.
-        attempts = 1 + r.retried
-        assert r.steps == attempts * sum(lv.iterations for lv in options.levels) + \
-            (2 * options.levels[0].iterations if r.retried else 0)
-        assert (r.factors, r.contour_matchings) == (attempts * len(options.levels), 0)
+        # more steps than refactor), no contours. The coarser levels before the given
+        # ones take the first one's iterations.
+        attempts, coarser = 1 + r.retried, r.levels - len(options.levels)
+        assert coarser >= 0
+        assert r.steps == attempts * (sum(lv.iterations for lv in options.levels)
+                                      + coarser * first.iterations) + \
+            (2 * first.iterations if r.retried else 0)
+        assert (r.factors, r.contour_matchings) == (attempts * r.levels, 0)
+    # The first two frames have no velocity to predict with: one coarser level each.
+    assert [r.levels for r in results[:2]] == [len(options.levels) + 1] * 2
+
+
+def test_the_schedule_widens_to_the_recent_misses(small_rig):
+    options = TrackOptions()
+    levels, (gate, prior, steps) = options.levels, astuple(options.levels[0])
+    tracker = Tracker(small_rig, options)
+    rest = small_rig.cage_vertices
+
+    def schedule(cages, misses):
+        tracker.start(cages, misses=misses)
+        return tracker.schedule()
+
+    coarser = [Level(g, prior, steps) for g in (4 * gate, 2 * gate)]
+    # No velocity to predict with (a first frame, or a first after the rest): one level.
+    assert schedule([], []) == schedule([rest], [0.0]) == (coarser[1],) + levels
+    # A velocity and small misses: the levels as given.
+    assert schedule([rest, rest], [0.2 * gate]) == levels
+    # Misses past half the first gate: doubling gates until twice the largest is covered,
+    assert schedule([rest, rest], [0.3, 0.6 * gate]) == tuple(coarser) + levels
+    # ... never past half the diagonal, ...
+    assert schedule([rest, rest], [10.0]) == tuple(coarser) + levels
+    # ... and of the recent frames only.
+    assert schedule([rest, rest], [10.0] + [0.2 * gate] * options.loss_window) == levels
+    off = Tracker(small_rig, replace(options, motion_gate=0.0))
+    off.start([])
+    assert off.schedule() == levels
+
+
+@pytest.mark.parametrize("step", [0.15, 0.05])
+def test_a_motion_the_prediction_misses_by_more_than_the_first_gate_is_followed(
+        small_rig, step):
+    # Noise-free clouds of the template sliding along x, by ``step`` of the diagonal at
+    # the first frame (0.15: past the first gate and its matches' reach, with no velocity
+    # to foresee it) or accelerating (0.05 t^2: the constant-velocity prediction misses
+    # by 0.1 from the second frame on). The levels alone lose it (6.5 % and 115 % RMS);
+    # the coarser levels before them do not (3e-6 and 1e-5).
+    d = bbox_diagonal(small_rig.template_vertices)
+    t = np.arange(6.0)
+    shift = step * d * (np.minimum(t, 1) if step > 0.1 else t ** 2)
+    cages = small_rig.cage_vertices[None] + shift[:, None, None] * [1.0, 0.0, 0.0]
+    data = []
+    for c in cages:
+        v = small_rig.weights @ c
+        data.append((v, vertex_normals(v, small_rig.template_faces)))
+    errors = {}
+    for gate in (0.0, TrackOptions().motion_gate):
+        _, results = track(small_rig, data, TrackOptions(motion_gate=gate))
+        errors[gate] = max(rms(small_rig, r.cage, small_rig.weights @ c)
+                           for c, r in zip(cages, results))
+    assert errors[TrackOptions().motion_gate] < 1e-3 < 0.02 < errors[0.0]
 
 
 def test_follows_a_bending_limb_from_noisy_clouds_without_normals(small_rig):
@@ -141,7 +197,7 @@ def scripted(rig, options, residuals):
     tracker.start([])
     script, calls = iter(residuals), []
 
-    def register(start, cloud, contours, *, extra_coarse=0):
+    def register(start, cloud, contours, *, levels=None, extra_coarse=0):
         calls.append((start.copy(), extra_coarse))
         return FrameResult(cage=start + 0.01 * len(calls),
                            residual=0.01 * tracker.diagonal * next(script),
@@ -500,12 +556,6 @@ def _subdivided(v, f):
     return ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
 
 
-def track_parameters(path):
-    """The parameters a track stage wrote into its cages file."""
-    with h5store.open_checked(path, "cages") as f:
-        return h5store.get_json(f, "parameters")
-
-
 def run_track(root, out, frames, previous=None, capture_json=None):
     cmd = [sys.executable, str(REPO / "stages" / "track.py"), "--capture-json",
            str(capture_json or root / "capture.json"), "--rig", str(root / "rig.h5"),
@@ -536,7 +586,7 @@ def test_stage_tracks_chunks_and_never_reads_ground_truth(track_capture, tmp_pat
     root, cap, rig = track_capture
     frames, whole = run_track(root, tmp_path / "whole.h5", "0-5")
     np.testing.assert_array_equal(frames, np.arange(6))
-    assert track_parameters(tmp_path / "whole.h5")["options"]["temporal_shape"] == 0.9
+    assert read_cage_parameters(tmp_path / "whole.h5")["options"]["temporal_shape"] == 0.9
     for k in range(6):
         truth = read_mesh(cap / "meshes" / f"mesh_{k:04d}.obj")[0]
         assert surface_rms(rig, whole[k], truth) < 0.005
@@ -600,7 +650,7 @@ def test_stage_tracks_from_silhouettes_alone(silhouette_capture, tmp_path):
     frames, cages = run_track(root, tmp_path / "sil.h5", "0-5")
     np.testing.assert_array_equal(frames, np.arange(6))
     # --temporal-shape auto: the rest shape held firmer without reconstructions.
-    assert track_parameters(tmp_path / "sil.h5")["options"]["temporal_shape"] == 0.7
+    assert read_cage_parameters(tmp_path / "sil.h5")["options"]["temporal_shape"] == 0.7
     truth = [read_mesh(cap / "meshes" / f"mesh_{k:04d}.obj")[0] for k in range(6)]
     errors = [surface_rms(rig, c, v) for c, v in zip(cages, truth)]
     start = surface_rms(rig, rig.cage_vertices, truth[-1])

@@ -28,3 +28,9 @@ def read_cages(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     """``(frames (F,) int64, cages (F, n, 3) float64)`` from a file of :func:`write_cages`."""
     with h5store.open_checked(path, FORMAT) as f:
         return f["frames"][:], f["cages"][:]
+
+
+def read_cage_parameters(path: str | os.PathLike) -> dict:
+    """The ``parameters`` a file of :func:`write_cages` was written with."""
+    with h5store.open_checked(path, FORMAT) as f:
+        return h5store.get_json(f, "parameters")

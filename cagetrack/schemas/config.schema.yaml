@@ -168,6 +168,11 @@ properties:
     minimum: 0
     maximum: 1
     default: 1.0
+  track_motion_gate:
+    description: "Track mode: coarser coarse-to-fine levels go first (gates doubling, up to half the template's diagonal) until the first gate is this many times the largest miss of the recent frames' predictions (the tracked surface's largest distance from the prediction to the result), and one while there is no velocity yet; 0: the fixed levels alone. Faster motion or a lower frame rate makes the prediction miss by more than the fixed first gate, which then drops the matches of the limbs that moved most."
+    type: number
+    minimum: 0
+    default: 2.0
   track_velocity:
     description: "Track mode: start every frame from a constant-velocity prediction of the cage (false: from the previous frame's cage)."
     type: boolean

@@ -57,6 +57,11 @@ class Level:
     iterations: int
 
 
+# The coarsest gate, fraction of the diagonal: half the figure's size already matches
+# across the whole of it.
+_WIDEST_GATE = 0.5
+
+
 def _default_levels() -> tuple[Level, ...]:
     # The fine levels' steps are small (they start near the minimizer): two each do as
     # well as three (crane, 175 frames: 0.929 % RMS against 0.931 % from points; from
@@ -95,7 +100,22 @@ class TrackOptions:
         weighted up), >= 4: it only preconditions the Gauss-Newton steps, whose
         gradients use every sample.
     levels : tuple of Level
-        The coarse-to-fine schedule.
+        The coarse-to-fine schedule, for motion the prediction foresees to within its
+        first gate (see ``motion_gate``).
+    motion_gate : float
+        Coarser levels go before ``levels`` (gates doubling from the first's, with its
+        prior weight and iterations, up to half the diagonal) until the first gate is
+        this many times the largest miss of the recent frames' predictions (``loss_window``
+        reliable frames; the samples' largest distance from the prediction to the
+        result), and one goes before them while a prediction has no velocity yet (a
+        sequence's or a chunk's first frames); >= 0, 0: ``levels`` alone. A gate smaller
+        than the miss drops the matches of the limbs that moved most, and the prediction
+        misses by more in faster motion or at a lower frame rate. Crane tracked at every
+        second frame (15 fps), points + silhouettes: 5.24 % RMS, worst frame 10.3 %, with
+        ``levels`` alone; 1.15 %, worst 1.78 % at 2. At every third, 10.9 % against 3.06 %.
+        At 30 fps the misses stay under 4.4 % of the diagonal (a coarser level in few
+        frames: the same RMS, 1.02 of the time); the procedural capsule, which bends 14
+        degrees a frame at 10 fps, 2.37-2.51 % against 3.69-3.72 %.
     point_weight : float
         Weight of the point-to-point terms against the point-to-plane ones, >= 0.
     min_normal_cosine : float
@@ -205,6 +225,7 @@ class TrackOptions:
     loss_factor: float = 3.0
     loss_window: int = 10
     seed: int = 0
+    motion_gate: float = 2.0
 
     def __post_init__(self):
         if int(self.samples) != self.samples or self.samples < 4:
@@ -248,6 +269,8 @@ class TrackOptions:
             raise ValueError(f"retry_factor must be > 1, got {self.retry_factor}")
         if int(self.loss_window) != self.loss_window or self.loss_window < 1:
             raise ValueError(f"loss_window must be an integer >= 1, got {self.loss_window}")
+        if not self.motion_gate >= 0:
+            raise ValueError(f"motion_gate must be >= 0, got {self.motion_gate}")
 
     def as_dict(self) -> dict:
         """JSON-serializable form (for the cages file's parameters)."""
@@ -306,6 +329,12 @@ class FrameResult:
         normal matrices factored, and matchings of the rims against the contours (the
         steps between them reuse their pairs). Unlike times, these do not depend on the
         machine's load.
+    levels : int
+        Levels of its coarse-to-fine schedule (:meth:`Tracker.schedule`).
+    miss : float or None
+        The samples' largest distance from the frame's prediction to its cage, fraction
+        of the template's bounding-box diagonal (``TrackOptions.motion_gate``); None for
+        an unreliable frame.
     """
 
     cage: np.ndarray
@@ -316,6 +345,8 @@ class FrameResult:
     steps: int = 0
     factors: int = 0
     contour_matchings: int = 0
+    levels: int = 0
+    miss: float | None = None
 
 
 class Tracker:
@@ -351,6 +382,7 @@ class Tracker:
         self.rest = np.asarray(rig.cage_vertices, dtype=np.float64)
         self.history: list[np.ndarray] = []
         self.residuals: list[float] = []
+        self.misses: list[float] = []
 
     @cached_property
     def insets(self) -> RimInsets:
@@ -358,10 +390,14 @@ class Tracker:
         chunk's start-up on crane, which a track from clouds alone does not need)."""
         return RimInsets.of_template(*self._template, self.surface.samples, self.spacing)
 
-    def start(self, cages: list[np.ndarray]) -> None:
-        """Set the last known cages (oldest first): the rest cage, or a previous chunk's."""
+    def start(self, cages: list[np.ndarray], *, residuals: list[float] = (),
+              misses: list[float] = ()) -> None:
+        """Set the last reliable frames: their cages (oldest first, (n, 3) each; none: the
+        rest cage), and, to go on as if one run had tracked them, their
+        :attr:`FrameResult.residual` and :attr:`FrameResult.miss` (a previous chunk's)."""
         self.history = [np.asarray(c, dtype=np.float64) for c in cages][-2:]
-        self.residuals = []
+        self.residuals = [float(r) for r in residuals]
+        self.misses = [float(m) for m in misses]
 
     def predict(self, *, velocity: bool) -> np.ndarray:
         """The start of the next frame, (n, 3): constant velocity from the last two cages."""
@@ -371,6 +407,22 @@ class Tracker:
         if velocity and len(self.history) >= 2:
             return 2.0 * last - self.history[-2]
         return last.copy()
+
+    def schedule(self) -> tuple[Level, ...]:
+        """The next frame's levels: ``levels`` after the coarser ones ``motion_gate`` asks
+        for (see :class:`TrackOptions`)."""
+        opts = self.options
+        first = opts.levels[0]
+        if not opts.motion_gate:
+            return opts.levels
+        foreseen = len(self.history) >= 2 and self.misses
+        need = (opts.motion_gate * max(self.misses[-opts.loss_window:]) if foreseen
+                else 2 * first.gate)
+        coarse, gate = [], first.gate
+        while gate < need and 2 * gate <= _WIDEST_GATE:
+            gate *= 2
+            coarse.insert(0, Level(gate, first.prior_weight, first.iterations))
+        return tuple(coarse) + opts.levels
 
     def _kept(self, rest: np.ndarray, intrinsic) -> np.ndarray:
         """What the prior keeps this frame: ``rest`` (the rest cage's differential
@@ -389,7 +441,8 @@ class Tracker:
                            seed=self.options.seed)
 
     def register(self, start: np.ndarray, cloud: Cloud | None,
-                 contours: Contours | None = None, *, extra_coarse: int = 0) -> FrameResult:
+                 contours: Contours | None = None, *, levels: tuple[Level, ...] | None = None,
+                 extra_coarse: int = 0) -> FrameResult:
         """Coarse-to-fine registration of the cage to one frame's observations.
 
         Parameters
@@ -399,6 +452,9 @@ class Tracker:
             The frame's reconstruction (:meth:`cloud`), if it has one.
         contours : Contours or None
             The frame's observed contours (None: no silhouette terms).
+        levels : tuple of Level or None, keyword-only
+            The schedule (None: ``levels`` of the options; :meth:`track` gives
+            :meth:`schedule`'s).
         extra_coarse : int, keyword-only
             Iterations added to the first level.
         """
@@ -424,7 +480,8 @@ class Tracker:
                  if edge_share else None)
         x = None                              # the samples at ``cage``, once evaluated
         steps = factors = 0
-        for k, level in enumerate(opts.levels):
+        levels = opts.levels if levels is None else levels
+        for k, level in enumerate(levels):
             gate = level.gate * self.diagonal
             factor = moved = None
             for i in range(level.iterations + (extra_coarse if k == 0 else 0)):
@@ -445,7 +502,8 @@ class Tracker:
         # converged, or after steps within its gate), so it is the frame's to well within
         # the loss test's margins, at no further matching.
         return FrameResult(cage=cage, residual=residual, steps=steps, factors=factors,
-                           contour_matchings=0 if rims is None else rims.matchings)
+                           contour_matchings=0 if rims is None else rims.matchings,
+                           levels=len(levels))
 
     def _terms(self, x: np.ndarray, nrm: np.ndarray, cloud: Cloud | None,
                rims: _Silhouettes | None, gate: float) -> tuple[Pull, float]:
@@ -493,7 +551,9 @@ class Tracker:
         if cloud is None and contours is None:
             raise ValueError("a frame needs a cloud or contours to track from")
         opts = self.options
-        result = self.register(self.predict(velocity=opts.velocity), cloud, contours)
+        levels = self.schedule()
+        start = self.predict(velocity=opts.velocity)
+        result = self.register(start, cloud, contours, levels=levels)
         recent = self.residuals[-opts.loss_window:]
         # Residuals below a tenth of the finest gate all fit: no jump among them counts.
         floor = 0.1 * opts.levels[-1].gate * self.diagonal
@@ -504,7 +564,7 @@ class Tracker:
             # cage, with more coarse iterations, and keep the better of the two.
             first = result
             retry = self.register(self.predict(velocity=False), cloud, contours,
-                                  extra_coarse=2 * opts.levels[0].iterations)
+                                  levels=levels, extra_coarse=2 * opts.levels[0].iterations)
             if retry.residual < result.residual:
                 result = retry
             result.retried, result.lost = True, first.residual > limit
@@ -513,6 +573,10 @@ class Tracker:
             result.contour_matchings = first.contour_matchings + retry.contour_matchings
             result.reliable = result.residual <= limit
         if result.reliable:
+            # How far the prediction was from the result: the samples' largest move.
+            moved = np.sqrt(np.square(self.system.h @ (result.cage - start)).sum(axis=1))
+            result.miss = float(moved.max()) / self.diagonal
+            self.misses.append(result.miss)
             self.history = (self.history + [result.cage])[-2:]
             self.residuals.append(result.residual)
         return result
