@@ -6,6 +6,8 @@
         --frames 60 --runs 3 --set temporal_shape=0.7
     python tests/benchmarks/bench_track_capture.py --capture CAPTURES/crane_track \
         --rig RIG --inputs both --runs 2 --against contour_reuse=1.0
+    python tests/benchmarks/bench_track_capture.py --capture CAPTURES/crane_track \
+        --rig RIG --inputs both --every 2 --set motion_gate=0 --against motion_gate=2
 
 Every frame's observations are read and prepared first, as the track stage does while
 the frame before is tracked (the reconstructions' k-d trees, the silhouettes' contours
@@ -19,7 +21,9 @@ vertices to the true surface (what is left when the error is the skin sliding al
 surface), and the mean volume change against the truth (a bias of the data terms that
 inflates or shrinks the body). ``--runs k`` repeats each input with the rest cage moved
 by 1e-12 of the diagonal (seeds 1..k-1; run 0 is unmoved): the runs differ by chaos only,
-so their spread is the run-to-run spread of that input.
+so their spread is the run-to-run spread of that input. ``--every k`` tracks every k-th
+frame only: the same performance at a k times lower frame rate, k times the motion a
+frame.
 
 Times on a shared machine move by tens of per cent from minute to minute. ``--against``
 runs a second tracker, with other settings, that takes turns with the first on every
@@ -109,6 +113,8 @@ def main():
                         help="a track capture with ground truth")
     parser.add_argument("--rig", type=Path, required=True, help="its rig (rig.h5)")
     parser.add_argument("--frames", type=int, help="the first N frames (default: all)")
+    parser.add_argument("--every", type=int, default=1,
+                        help="of those, every k-th (a k times lower frame rate)")
     parser.add_argument("--runs", type=int, default=1, help="runs per input (see above)")
     parser.add_argument("--inputs", default="points,both,silhouettes",
                         help="comma-separated: points, both, silhouettes")
@@ -128,7 +134,7 @@ def main():
     sets = {"set": settings}
     if args.against:
         sets["against"] = {**settings, **parse_settings(args.against)}
-    frames = capture.frames[:args.frames]
+    frames = capture.frames[:args.frames][::args.every]
     m = rig.template_vertices.shape[0]
     truth = np.stack([capture.read_truth(f, expect_vertices=m) for f in frames])
     diagonal = bbox_diagonal(rig.template_vertices)
