@@ -62,10 +62,12 @@ def main(args):
         if before.size == 0 or capture.frames.index(frames[0]) == 0 or \
                 before[-1] != capture.frames[capture.frames.index(frames[0]) - 1]:
             raise InputError(args.previous, f"does not end just before frame {frames[0]}")
-        # Its reliable frames, as one run over both chunks would have kept them.
+        # Its reliable frames, as one run over both chunks would have kept them (none
+        # reliable: its last two cages all the same, closer than the rest cage).
         done = read_cage_parameters(args.previous)
         kept = np.flatnonzero(done["reliable"])
-        tracker.start(list(cages[kept]), residuals=np.take(done["residual"], kept),
+        tracker.start(list(cages[kept] if kept.size else cages[-2:]),
+                      residuals=np.take(done["residual"], kept),
                       misses=[m for m in done.get("miss", []) if m is not None])
     tracked, residuals, lost, reliable, misses = [], [], [], [], []
     cameras = capture.load_cameras() if silhouettes else []

@@ -13,7 +13,7 @@ import pytest
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from cagetrack.cage.store import read_cage_parameters, read_cages
+from cagetrack.cage.store import read_cage_parameters, read_cages, write_cages
 from cagetrack.geom.distance import surface_distance
 from cagetrack.geom.mesh import bbox_diagonal, vertex_normals
 from cagetrack.io.meshio import read_mesh, write_mesh
@@ -594,6 +594,16 @@ def test_stage_tracks_chunks_and_never_reads_ground_truth(track_capture, tmp_pat
     run_track(root, tmp_path / "a.h5", "0-2")
     _, second = run_track(root, tmp_path / "b.h5", "3-5", previous=tmp_path / "a.h5")
     np.testing.assert_allclose(second, whole[3:], atol=1e-9)
+    # A chunk whose last frame was unreliable (here moved far away): the next chunk
+    # starts from its reliable ones.
+    done, (fr, first) = read_cage_parameters(tmp_path / "a.h5"), read_cages(tmp_path / "a.h5")
+    first[-1] += 10.0
+    done["reliable"][-1], done["miss"][-1] = False, None
+    write_cages(tmp_path / "bad.h5", list(fr), first, done)
+    _, after = run_track(root, tmp_path / "c.h5", "3-5", previous=tmp_path / "bad.h5")
+    for k, cage in zip(range(3, 6), after):
+        truth = read_mesh(cap / "meshes" / f"mesh_{k:04d}.obj")[0]
+        assert surface_rms(rig, cage, truth) < 0.005
     # Ground truth changed (moved far, and one frame removed), in a copy of the capture:
     # the same cages.
     copy = tmp_path / "copy"

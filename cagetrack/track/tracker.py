@@ -107,8 +107,8 @@ class TrackOptions:
         prior weight and iterations, up to half the diagonal) until the first gate is
         this many times the largest miss of the recent frames' predictions (``loss_window``
         reliable frames; the samples' largest distance from the prediction to the
-        result), and one goes before them while a prediction has no velocity yet (a
-        sequence's or a chunk's first frames); >= 0, 0: ``levels`` alone. A gate smaller
+        result), and one goes before them while a prediction has no velocity or no miss
+        yet (a sequence's first two frames); >= 0, 0: ``levels`` alone. A gate smaller
         than the miss drops the matches of the limbs that moved most, and the prediction
         misses by more in faster motion or at a lower frame rate. Crane tracked at every
         second frame (15 fps), points + silhouettes: 5.24 % RMS, worst frame 10.3 %, with
