@@ -113,9 +113,9 @@ class TrackOptions:
         misses by more in faster motion or at a lower frame rate. Crane tracked at every
         second frame (15 fps), points + silhouettes: 5.24 % RMS, worst frame 10.3 %, with
         ``levels`` alone; 1.15 %, worst 1.78 % at 2. At every third, 10.9 % against 3.06 %.
-        At 30 fps the misses stay under 4.4 % of the diagonal (a coarser level in few
-        frames: the same RMS, 1.02 of the time); the procedural capsule, which bends 14
-        degrees a frame at 10 fps, 2.37-2.51 % against 3.69-3.72 %.
+        At 30 fps the misses stay under 4.4 % of the diagonal (a coarser level in about
+        a fifth of the frames: the same RMS, 1.02 of the time); the procedural capsule,
+        which bends 14 degrees a frame at 10 fps, 2.37-2.51 % against 3.69-3.72 %.
     point_weight : float
         Weight of the point-to-point terms against the point-to-plane ones, >= 0.
     min_normal_cosine : float
