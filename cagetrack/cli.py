@@ -29,7 +29,8 @@ def run(main: Callable[[argparse.Namespace], None], parser: argparse.ArgumentPar
     except (FileNotFoundError, NotADirectoryError, IsADirectoryError, PermissionError) as exc:
         if exc.filename is None:
             raise
-        print(f"error: {InputError(exc.filename, exc.strerror.lower())}", file=sys.stderr)
+        problem = (exc.strerror or type(exc).__name__).lower()
+        print(f"error: {InputError(exc.filename, problem)}", file=sys.stderr)
         sys.exit(2)
     log.info("%s done in %.2f s", parser.prog, time.perf_counter() - start)
 

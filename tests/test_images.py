@@ -39,6 +39,7 @@ def test_8_bit_reads_are_the_float_reads_rounded(tmp_path, rng, stored):
     back = read_image(path, dtype=np.uint8)
     assert back.dtype == np.uint8 and back.shape == (6, 7, 3)
     np.testing.assert_array_equal(back, np.round(read_image(path) * 255))
+    np.testing.assert_array_equal(read_image(path, dtype="uint8"), back)
     with pytest.raises(ValueError, match="dtype must be float32 or uint8"):
         read_image(path, dtype=np.uint16)
 

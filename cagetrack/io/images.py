@@ -51,8 +51,9 @@ def read_image(path: str | os.PathLike, *, expect_size: tuple[int, int] | None =
         If the file is missing or unreadable (OpenImageIO's message, first line), or its
         size differs from ``expect_size`` ("image is WxH, expected W'xH'").
     """
-    if np.dtype(dtype) not in (np.float32, np.uint8):
-        raise ValueError(f"dtype must be float32 or uint8, got {np.dtype(dtype)}")
+    dtype = np.dtype(dtype)
+    if dtype not in (np.float32, np.uint8):
+        raise ValueError(f"dtype must be float32 or uint8, got {dtype}")
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "image file not found")
@@ -65,7 +66,7 @@ def read_image(path: str | os.PathLike, *, expect_size: tuple[int, int] | None =
             raise InputError(path, f"image is {spec.width}x{spec.height}, expected "
                                    f"{expect_size[0]}x{expect_size[1]}")
         channels = 3 if spec.nchannels >= 3 else 1
-        pixels = inp.read_image(0, 0, 0, channels, _TYPES[np.dtype(dtype)])
+        pixels = inp.read_image(0, 0, 0, channels, _TYPES[dtype])
         if pixels is None:
             raise InputError(path, f"cannot read image ({_first_line(inp.geterror())})")
     finally:
