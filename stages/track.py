@@ -23,8 +23,7 @@ from cagetrack.errors import InputError
 from cagetrack.io.ahead import read_ahead
 from cagetrack.io.jsonio import read_json
 from cagetrack.rig.store import read_rig
-from cagetrack.track.contours import contour_views
-from cagetrack.track.tracker import Tracker, TrackOptions, auto_temporal_shape
+from cagetrack.track import Tracker, TrackOptions, auto_temporal_shape, contour_views
 
 
 def main(args):

@@ -8,8 +8,8 @@ from cagetrack.geom.mesh import bbox_diagonal, vertex_normals
 from cagetrack.score.scoring import render_silhouette
 from cagetrack.synth.cameras import ring_cameras
 from cagetrack.synth.points import PointCloudOptions, point_cloud
-from cagetrack.track.contours import (Contours, RimInsets, contour_views, match_contours,
-                                      outline)
+from cagetrack.track.contour_terms import RimInsets, match_contours
+from cagetrack.track.contours import Contours, contour_views, outline
 from cagetrack.track.surface import farthest_point_subsample
 from cagetrack.track.tracker import Tracker, TrackOptions
 from conftest import rigid_cages, surface_rms

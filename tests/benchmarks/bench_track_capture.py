@@ -54,9 +54,8 @@ from cagetrack.capture.observations import read_observation  # noqa: E402
 from cagetrack.geom.distance import surface_distance as distance_to  # noqa: E402
 from cagetrack.geom.mesh import bbox_diagonal, mesh_volume  # noqa: E402
 from cagetrack.rig.store import read_rig  # noqa: E402
-from cagetrack.track.contours import contour_views  # noqa: E402
-from cagetrack.track.correspondences import Cloud  # noqa: E402
-from cagetrack.track.tracker import Tracker, TrackOptions, auto_temporal_shape  # noqa: E402
+from cagetrack.track import (Cloud, Tracker, TrackOptions, auto_temporal_shape,  # noqa: E402
+                             contour_views)
 
 
 def parse_settings(items: list[str]) -> dict:
