@@ -11,7 +11,7 @@ from cagetrack.synth.points import PointCloudOptions, point_cloud
 from cagetrack.track.contour_terms import RimInsets, match_contours
 from cagetrack.track.contours import Contours, contour_views, outline
 from cagetrack.track.surface import farthest_point_subsample
-from cagetrack.track.tracker import Tracker, TrackOptions
+from cagetrack.track import Frame, Tracker, TrackOptions
 from conftest import rigid_cages, surface_rms
 
 
@@ -170,7 +170,8 @@ def rigid_track(rig, options, *, with_cloud):
     tracker = Tracker(rig, options)
     tracker.start([])
     views = [views_of(rig, v, cameras, tracker.spacing) for v in truth]
-    results = [tracker.track(tracker.cloud(*c) if with_cloud else None, seen)
+    results = [tracker.track(Frame(cloud=tracker.observe(points=c[0], normals=c[1]).cloud
+                                     if with_cloud else None, contours=seen))
                for c, seen in zip(clouds, views)]
     return results, truth
 
@@ -247,8 +248,8 @@ def test_tracks_from_silhouettes_alone_and_recovers_from_a_garbage_frame(small_r
     for k, v in enumerate(truth):
         if k == garbage:       # another subject's silhouettes: far off and twice as large
             v = 2.0 * (v - v.mean(axis=0)) + v.mean(axis=0) + 0.3 * tracker.diagonal
-        results.append(tracker.track(contours=views_of(small_rig, v, cameras,
-                                                       tracker.spacing)))
+        results.append(tracker.track(Frame(contours=views_of(small_rig, v, cameras,
+                                                             tracker.spacing))))
     start = surface_rms(small_rig, small_rig.cage_vertices, truth[-1])
     errors = [surface_rms(small_rig, r.cage, v) for r, v in zip(results, truth)]
     clean = [e for k, e in enumerate(errors) if k != garbage]
@@ -279,7 +280,7 @@ def test_a_frame_needs_something_to_track_from(small_rig):
     tracker = Tracker(small_rig)
     tracker.start([])
     with pytest.raises(ValueError, match="a cloud or contours"):
-        tracker.track()
+        tracker.track(Frame())
 
 
 

@@ -27,7 +27,7 @@ from cagetrack.track.correspondences import Cloud, Matches, match
 from cagetrack.capture.observations import read_observation
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
 from cagetrack.track.system import CageSystem, Pull, plane_pull, point_pull
-from cagetrack.track.tracker import FrameResult, Level, Tracker, TrackOptions
+from cagetrack.track import FrameResult, Level, Tracker, TrackOptions
 from conftest import box_cage, rigid_cages, surface_rms
 
 REPO = Path(__file__).resolve().parent.parent
@@ -38,6 +38,10 @@ def rms(rig, cage, truth):
     """RMS vertex error of a cage's mesh against the truth, fraction of the diagonal."""
     err = np.linalg.norm(rig.weights @ cage - truth, axis=1)
     return np.sqrt(np.mean(err ** 2)) / bbox_diagonal(rig.template_vertices)
+
+
+# No frame counts as lost: the wide searches are off (the retries are not).
+NO_SEARCH = dict(loss_factor=1e9, loss_fit=1e9)
 
 
 def bent_frames(rig, frames, max_deg=40.0):
@@ -53,7 +57,7 @@ def clouds(rig, frames, options, seed=0):
 def track(rig, data, options=TrackOptions()):
     tracker = Tracker(rig, options)
     tracker.start([])
-    return tracker, [tracker.track(tracker.cloud(p, n)) for p, n in data]
+    return tracker, [tracker.track(tracker.observe(points=p, normals=n)) for p, n in data]
 
 
 # --- the tracker ------------------------------------------------------------------------
@@ -122,8 +126,8 @@ def test_a_motion_the_prediction_misses_by_more_than_the_first_gate_is_followed(
     # Noise-free clouds of the template sliding along x, by ``step`` of the diagonal at
     # the first frame (0.15: past the first gate and its matches' reach, with no velocity
     # to foresee it) or accelerating (0.05 t^2: the constant-velocity prediction misses
-    # by 0.1 from the second frame on). The levels alone lose it (6.5 % and 115 % RMS);
-    # the coarser levels before them do not (3e-6 and 1e-5).
+    # by 0.1 from the second frame on). With the wide searches off, the levels alone lose
+    # it (6.5 % and 115 % RMS); the coarser levels before them do not (3e-6 and 1e-5).
     d = bbox_diagonal(small_rig.template_vertices)
     t = np.arange(6.0)
     shift = step * d * (np.minimum(t, 1) if step > 0.1 else t ** 2)
@@ -134,7 +138,7 @@ def test_a_motion_the_prediction_misses_by_more_than_the_first_gate_is_followed(
         data.append((v, vertex_normals(v, small_rig.template_faces)))
     errors = {}
     for gate in (0.0, TrackOptions().motion_gate):
-        _, results = track(small_rig, data, TrackOptions(motion_gate=gate))
+        _, results = track(small_rig, data, TrackOptions(motion_gate=gate, **NO_SEARCH))
         errors[gate] = max(rms(small_rig, r.cage, small_rig.weights @ c)
                            for c, r in zip(cages, results))
     assert errors[TrackOptions().motion_gate] < 1e-3 < 0.02 < errors[0.0]
@@ -189,33 +193,39 @@ def test_a_garbage_frame_is_detected_and_the_next_frames_recover(small_rig):
         assert surface_rms(small_rig, results[k].cage, frames[k]) < 0.005
 
 
-def scripted(rig, options, residuals):
+def scripted(rig, options, residuals, fits=None):
     """A tracker whose registrations return the scripted residuals (in hundredths of the
-    diagonal, well above the residuals' floor), and the list of their (start, extra
-    coarse iterations)."""
+    diagonal, well above the residuals' floor) and misfits (shares of the silhouette, or
+    none), and the list of their (start, extra coarse iterations, levels)."""
     tracker = Tracker(rig, options)
     tracker.start([])
-    script, calls = iter(residuals), []
+    script = iter(zip(residuals, fits or [None] * len(residuals)))
+    calls = []
 
-    def register(start, cloud, contours, *, levels=None, extra_coarse=0):
-        calls.append((start.copy(), extra_coarse))
+    def register(start, frame, *, levels=None, extra_coarse=0, silhouette_weight=None):
+        calls.append((start.copy(), extra_coarse, levels))
+        residual, fit = next(script)
         return FrameResult(cage=start + 0.01 * len(calls),
-                           residual=0.01 * tracker.diagonal * next(script),
+                           residual=0.01 * tracker.diagonal * residual, fit=fit,
                            steps=len(calls), factors=1, contour_matchings=2)
 
     tracker.register = register
     return tracker, calls
 
 
+def frames(tracker, count):
+    frame = tracker.observe(points=np.zeros((1, 3)))
+    return [tracker.track(frame) for _ in range(count)]
+
+
 def test_a_frame_whose_residual_rises_is_tracked_again_and_the_better_kept(small_rig):
     # The decision alone: usual residuals 1, then a rise between the retry and loss
     # factors, one below the retry factor, and a jump past the loss factor that the
-    # second attempt does not bring back.
+    # second attempt does not bring back: two wide searches follow, which do.
     tracker, calls = scripted(small_rig, TrackOptions(retry_factor=1.5, loss_factor=3.0),
-                              [1, 1, 1, 1, 2.0, 1.2, 1.4, 4.0, 3.5, 1])
+                              [1, 1, 1, 1, 2.0, 1.2, 1.4, 4.0, 3.5, 3.2, 2.5, 1])
     unit = 0.01 * tracker.diagonal
-    cloud = tracker.cloud(np.zeros((1, 3)))
-    results = [tracker.track(cloud) for _ in range(8)]
+    results = frames(tracker, 8)
     r = results[4]                            # 2.0 -> retried from the last cage: 1.2
     assert r.retried and not r.lost and r.reliable and r.residual == 1.2 * unit
     assert (r.steps, r.factors, r.contour_matchings) == (5 + 6, 2, 4)   # both attempts'
@@ -224,18 +234,41 @@ def test_a_frame_whose_residual_rises_is_tracked_again_and_the_better_kept(small
     np.testing.assert_array_equal(calls[5][0], last)
     assert calls[5][1] > 0 and calls[4][1] == 0
     assert not results[5].retried             # 1.4 < 1.5 x 1
-    r = results[6]                            # 4.0 then 3.5: lost, and not used after
-    assert r.retried and r.lost and not r.reliable and r.residual == 3.5 * unit
-    assert len(calls) == 10 and not results[7].retried
-    np.testing.assert_array_equal(calls[9][0], 2 * results[5].cage - results[4].cage)
+    r = results[6]          # 4.0 then 3.5, lost: wide searches from both starts, 3.2, 2.5
+    assert r.retried and r.lost and r.reliable and r.residual == 2.5 * unit
+    wide = calls[9][2]
+    assert wide[0].gate > 2 * TrackOptions().levels[0].gate and calls[10][2] == wide
+    np.testing.assert_array_equal(calls[9][0], calls[7][0])       # the prediction
+    np.testing.assert_array_equal(calls[10][0], results[5].cage)  # the last cage
+    assert len(calls) == 12 and not results[7].retried
+    np.testing.assert_array_equal(calls[11][0], 2 * r.cage - results[5].cage)
 
 
 def test_a_lost_frame_is_tracked_again_even_below_the_retry_factor(small_rig):
     tracker, calls = scripted(small_rig, TrackOptions(retry_factor=1.5, loss_factor=1.2),
-                              [1, 1, 1.3, 1.25])
-    results = [tracker.track(tracker.cloud(np.zeros((1, 3)))) for _ in range(3)]
-    assert len(calls) == 4 and results[2].retried and results[2].lost
-    assert not results[2].reliable             # 1.25 is still past 1.2
+                              [1, 1, 1.3, 1.25, 1.22, 1.21])
+    results = frames(tracker, 3)
+    assert len(calls) == 6 and results[2].retried and results[2].lost
+    assert not results[2].reliable             # 1.21 is still past 1.2
+
+
+def test_a_frame_whose_silhouettes_disagree_is_searched_again(small_rig):
+    # Residuals in line, but the misfit jumps by more than loss_fit over its recent
+    # median: the frame is lost, the attempt that fits the silhouettes best is kept
+    # (among those within a quarter of a per cent of the best, the lowest residual).
+    options = TrackOptions(loss_fit=0.01)
+    tracker, calls = scripted(small_rig, options, [1, 1, 1, 1, 1, 0.9, 1.1, 1],
+                              [0.001, 0.001, 0.002, 0.03, 0.02, 0.004, 0.0035, 0.001])
+    results = frames(tracker, 5)
+    r = results[3]
+    assert r.lost and r.retried and len(calls) == 3 + 4 + 1
+    assert r.fit == 0.004 and r.reliable         # not 0.0035: within the tie, residual 1.1
+    assert not any(x.lost or x.retried for k, x in enumerate(results) if k != 3)
+    # A misfit half as far above the usual is tracked again, not lost.
+    tracker, calls = scripted(small_rig, options, [1, 1, 1, 1],
+                              [0.002, 0.002, 0.009, 0.003])
+    results = frames(tracker, 3)
+    assert results[2].retried and not results[2].lost and results[2].fit == 0.003
 
 
 @pytest.mark.parametrize("edge_weight", [0.0, 1.0])

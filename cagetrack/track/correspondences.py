@@ -6,12 +6,15 @@ surface over data it does not explain yet, such as a limb that moved further tha
 prediction. Pairs are gated by distance and weighted by the Geman-McClure loss, whose
 influence falls to zero far out, so the outliers of a reconstruction get no pull. Where
 the cloud has normals, the data -> surface pairs are also gated by normal agreement (a
-data point facing away from its nearest sample is on the other side of a thin part). The
-surface -> data pair, the sample's nearest point, is not. Gating it too gave 0.925 %
-against 0.932 % RMS on crane from points, but 5.9-6.7 % against 4.8-4.9 % on the
-procedural capsule bending 14 degrees a frame (6.1-7.7 % when only points facing
-backwards were dropped). There the nearest points that face away still pull the samples
-the right way while the prediction lags.
+data point facing away from its nearest sample is on the other side of a thin part; with
+unoriented normals, only the planes' angle counts). The surface -> data pair, the
+sample's nearest point, is not: while the prediction lags, nearest points that face away
+still pull the samples the right way.
+
+A visual hull bounds the body from outside and touches it only along the rims: a cloud
+on a hull (``Cloud.one_sided``) only pulls samples that stick out of it, inwards, by how
+far they are beyond the hull's tangent plane at their pair's point (the sample's own
+plane would see the hull's points around a convex part below it, and shrink the part).
 
 The pairs of one sample all share its normal, so their point-to-plane terms sum to one
 term towards their weighted mean offset along it: each sample ends with one plane term
@@ -38,14 +41,8 @@ class Cloud:
     """One frame's reconstruction, ready to be matched (:func:`match`).
 
     Made where the frame is read (:meth:`build`): its k-d tree is most of a frame's
-    set-up, and it does not depend on the tracking.
-
-    Points are float32, the precision of the tracked samples' positions
-    (:meth:`cagetrack.track.surface.TrackedSurface.evaluate`) and of most reconstructions'
-    files: k-d trees and queries in float32 move half the memory of float64 ones, and
-    the tracker's other arrays evict the trees from the cache between iterations (crane,
-    points + silhouettes: 0.91-0.96 of the time a frame, the same cages on its float32
-    PLYs).
+    set-up, and it does not depend on the tracking. Points are float32, the precision of
+    the tracked samples' positions and of most reconstructions' files.
 
     Attributes
     ----------
@@ -53,28 +50,45 @@ class Cloud:
         Of every point, float32 (surface -> data matches).
     points : (d, 3) float32, scene units
         The points matched data -> surface: a fixed random subsample, in the order of a
-        k-d tree's leaves. Queries in that order are near one another, so the samples' tree
-        stays in the cache (crane, 2500 points: 0.85 of the query's time in random order).
+        k-d tree's leaves (queries in that order are near one another).
     normals : (d, 3) float64 or None
-        Their unit normals, if the reconstruction has them.
+        Their unit normals, if known.
+    oriented : bool
+        Whether the normals point outwards (False: their sign is arbitrary).
+    one_sided : bool
+        The cloud lies on a visual hull: it only bounds the surface from outside.
+    tree_normals : (p, 3) float64 or None
+        The unit normals of every point of ``tree``, for a one-sided cloud with normals.
+    margin : float
+        How far a sample may be outside a one-sided cloud before it is pulled in: the
+        cloud's own precision, scene units (0 for a two-sided cloud).
     """
 
     tree: KDTree
     points: np.ndarray
     normals: np.ndarray | None
+    oriented: bool = True
+    one_sided: bool = False
+    tree_normals: np.ndarray | None = None
+    margin: float = 0.0
 
     @classmethod
     def build(cls, points: np.ndarray, normals: np.ndarray | None = None, *,
-              samples: int, seed: int = 0) -> "Cloud":
+              samples: int, seed: int = 0, oriented: bool = True,
+              one_sided: bool = False, margin: float = 0.0) -> "Cloud":
         """From a reconstruction's points (p, 3), scene units, and unit normals (p, 3) or
-        None, matching at most ``samples`` of them data -> surface (chosen with ``seed``)."""
+        None, matching at most ``samples`` of them data -> surface (chosen with ``seed``);
+        ``oriented``, ``one_sided`` and ``margin`` as the attributes."""
         points = np.ascontiguousarray(points, dtype=np.float32)
         pick = np.arange(len(points))
         if len(points) > samples:
             pick = np.random.default_rng(seed).choice(len(points), samples, replace=False)
         pick = pick[cKDTree(points[pick]).indices]
+        normals = None if normals is None else np.asarray(normals, dtype=np.float64)
         return cls(tree=KDTree(points), points=points[pick],
-                   normals=None if normals is None else np.asarray(normals, np.float64)[pick])
+                   normals=None if normals is None else normals[pick], oriented=oriented,
+                   one_sided=one_sided, tree_normals=normals if one_sided else None,
+                   margin=float(margin) if one_sided else 0.0)
 
 
 @dataclass(frozen=True)
@@ -178,7 +192,13 @@ def match(points: np.ndarray, normals: np.ndarray, cloud: Cloud, *, gate: float,
     t_sd = np.take(cloud.tree.data_pts.reshape(-1, 3), near, axis=0).astype(np.float64)
     offset = np.einsum("ij,ij->i", normals, t_sd - points)
     plane = np.abs(offset)
+    if cloud.one_sided:
+        hull = None if cloud.tree_normals is None else np.take(cloud.tree_normals, near, axis=0)
+        offset = -_beyond(points, normals, t_sd, hull, cloud.margin)
+        plane = np.abs(offset)
     ok = found & (dist <= gate + spacing) & (plane <= gate)
+    if cloud.one_sided:
+        ok &= offset < 0
     w_sd = np.where(ok, geman_mcclure(plane, scale), 0.0)
     # Data -> surface, summed per sample.
     dist2, owner = KDTree(points32).query(data_points, distance_upper_bound=bound)
@@ -186,11 +206,17 @@ def match(points: np.ndarray, normals: np.ndarray, cloud: Cloud, *, gate: float,
     owner = np.where(found2, owner, 0).astype(np.intp)
     # np.take: a quarter of the time of fancy indexing for these row gathers.
     n_owner = np.take(normals, owner, axis=0)
-    offset2 = np.einsum("ij,ij->i", n_owner, data_points - np.take(points, owner, axis=0))
+    x_owner = np.take(points, owner, axis=0)
+    offset2 = np.einsum("ij,ij->i", n_owner, data_points - x_owner)
+    if cloud.one_sided:
+        offset2 = -_beyond(x_owner, n_owner, data_points, data_normals, cloud.margin)
     plane2 = np.abs(offset2)
     if data_normals is not None:
-        found2 &= np.einsum("ij,ij->i", n_owner, data_normals) >= min_cosine
+        cosine = np.einsum("ij,ij->i", n_owner, data_normals)
+        found2 &= (cosine if cloud.oriented else np.abs(cosine)) >= min_cosine
     ok2 = found2 & (dist2 <= gate + spacing) & (plane2 <= gate)
+    if cloud.one_sided:
+        ok2 &= offset2 < 0
     w_ds = np.where(ok2, geman_mcclure(plane2, scale), 0.0) * (balance * s / d)
     weight = w_sd + np.bincount(owner, weights=w_ds, minlength=s)
     shift = np.divide(w_sd * offset + np.bincount(owner, weights=w_ds * offset2, minlength=s),
@@ -199,6 +225,19 @@ def match(points: np.ndarray, normals: np.ndarray, cloud: Cloud, *, gate: float,
     cut = [np.where(f & (p <= rgate) & (dd <= rgate + spacing), p, rgate)
            for f, p, dd in ((found, plane, dist), (found2, plane2, dist2))]
     residual = np.sqrt(0.5 * (np.mean(cut[0] ** 2) + np.mean(cut[1] ** 2)))
+    # A hull's nearest point is no target along the surface: no point-to-point terms.
     return Matches(plane_weight=weight, plane_target=points + shift[:, None] * normals,
-                   point_weight=w_sd, point_target=t_sd, explained=float(ok2.mean()),
-                   residual=float(residual))
+                   point_weight=np.zeros(s) if cloud.one_sided else w_sd, point_target=t_sd,
+                   explained=float(ok2.mean()), residual=float(residual))
+
+
+def _beyond(x: np.ndarray, nx: np.ndarray, p: np.ndarray, np_: np.ndarray | None,
+            margin: float) -> np.ndarray:
+    """How far samples ``x`` (r, 3) with normals ``nx`` are outside the planes through
+    hull points ``p`` (r, 3) with unit normals ``np_`` (r, 3, turned to face as ``nx``;
+    None: the samples' own planes), less ``margin``; zero where closer, (r,) scene
+    units."""
+    if np_ is None:
+        return np.maximum(np.einsum("ij,ij->i", nx, x - p) - margin, 0.0)
+    facing = np.sign(np.einsum("ij,ij->i", nx, np_))
+    return np.maximum(facing * np.einsum("ij,ij->i", np_, x - p) - margin, 0.0)

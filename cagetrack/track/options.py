@@ -95,10 +95,19 @@ class TrackOptions:
         is tracked again from the last cage without velocity, and the better attempt
         kept, > 1.
     loss_factor : float
-        A frame whose first residual exceeds this multiple of that median is lost, and
-        kept out of the next frames' prediction if the better attempt is too, > 1.
+        A frame whose residual exceeds this multiple of that median is lost, and
+        searched for more widely; it is kept out of the next frames' prediction if the
+        best attempt is lost too, > 1.
+    loss_fit : float
+        A frame whose silhouette misfit (:func:`cagetrack.track.monitor.misfit`) is this
+        share of the silhouette above the recent frames' median is lost, and searched
+        for more widely; half as much, tracked again, > 0.
+    wide_silhouettes : float
+        In a wide search, the silhouette terms weigh this many times more, >= 1: unlike
+        the reconstruction's nearest points, the outline of a limb that was left behind
+        is in the right place.
     loss_window : int
-        Recent frames for that median, >= 1.
+        Recent frames for those medians, >= 1.
     seed : int
         Seed of the data subsample.
 
@@ -126,6 +135,8 @@ class TrackOptions:
     contour_reuse: float = 0.5
     retry_factor: float = 1.25
     loss_factor: float = 3.0
+    loss_fit: float = 0.01
+    wide_silhouettes: float = 3.0
     loss_window: int = 10
     seed: int = 0
     motion_gate: float = 2.0
@@ -155,6 +166,8 @@ class TrackOptions:
                 ("contour_reuse", lambda v: v >= 0, ">= 0"),
                 ("retry_factor", lambda v: v > 1, "> 1"),
                 ("loss_factor", lambda v: v > 1, "> 1"),
+                ("loss_fit", lambda v: v > 0, "> 0"),
+                ("wide_silhouettes", lambda v: v >= 1, ">= 1"),
                 ("motion_gate", lambda v: v >= 0, ">= 0")):
             if not ok(getattr(self, name)):
                 raise ValueError(f"{name} must be {bound}, got {getattr(self, name)}")

@@ -21,16 +21,38 @@ import numpy as np
 from pykdtree.kdtree import KDTree
 from scipy.spatial import cKDTree
 
-from cagetrack.geom.mesh import bbox_diagonal
+from cagetrack.geom.mesh import bbox_diagonal, unique_edges
 from cagetrack.track.contour_terms import RimInsets
-from cagetrack.track.contours import Contours
+from cagetrack.track.contours import Contours, contour_views
 from cagetrack.track.correspondences import Cloud
+from cagetrack.track.monitor import SilhouetteGrid, misfit
 from cagetrack.track.options import Level, TrackOptions
-from cagetrack.track.register import Prior, Registration, register
-from cagetrack.track.schedule import schedule
+from cagetrack.track.quality import Judge, best
+from cagetrack.track.reconstruction import pixel_footprint, prepare_points
+from cagetrack.track.register import Prior, register
+from cagetrack.track.schedule import WIDEST_GATE, schedule
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
 from cagetrack.track.system import CageSystem
 from cagetrack.track.terms import FrameTerms
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One frame's observations, prepared for :meth:`Tracker.track` (:meth:`Tracker.observe`).
+
+    Attributes
+    ----------
+    cloud : Cloud or None
+        Its reconstruction.
+    contours : Contours or None
+        Its silhouettes' contours in every camera.
+    grid : SilhouetteGrid or None
+        Its silhouettes on the monitor's grid (None: the fit is not measured).
+    """
+
+    cloud: Cloud | None = None
+    contours: Contours | None = None
+    grid: SilhouetteGrid | None = None
 
 
 @dataclass
@@ -43,18 +65,23 @@ class FrameResult:
     residual : float
         Truncated RMS distance of the frame's last matches to their planes at the first
         level's gate, scene units (:meth:`FrameTerms.at`).
+    fit : float or None
+        Mean over the cameras of the silhouettes' misfit
+        (:func:`cagetrack.track.monitor.misfit`), share of the silhouette; None without
+        silhouettes.
     lost : bool
-        Whether the first attempt's residual jumped past ``loss_factor``.
+        Whether the first attempt was out of line with the recent frames (its residual
+        or its misfit jumped): the frame was then searched for more widely.
     retried : bool
-        Whether it passed ``retry_factor`` (the frame was tracked a second time).
+        Whether the frame was tracked more than once.
     reliable : bool
-        Whether the final residual is back in line with the recent frames'; an
-        unreliable frame is kept out of the next frames' prediction and prior.
+        Whether the kept attempt is back in line with the recent frames; an unreliable
+        frame is kept out of the next frames' prediction and prior.
     steps, factors, contour_matchings : int
         The frame's work, all attempts together: Gauss-Newton steps, normal matrices
         factored, matchings of the rims against the contours.
     levels : int
-        Levels of its coarse-to-fine schedule.
+        Levels of its first attempt's coarse-to-fine schedule.
     miss : float or None
         The samples' largest distance from the frame's prediction to its cage, fraction
         of the template's bounding-box diagonal; None for an unreliable frame.
@@ -62,6 +89,7 @@ class FrameResult:
 
     cage: np.ndarray
     residual: float
+    fit: float | None = None
     lost: bool = False
     retried: bool = False
     reliable: bool = True
@@ -88,6 +116,8 @@ class Tracker:
         The template's bounding-box diagonal, scene units.
     spacing : float
         Median distance between neighbouring tracked samples at rest, scene units.
+    edge : float
+        The template's median edge length, scene units.
     """
 
     def __init__(self, rig, options: TrackOptions = TrackOptions()):
@@ -103,30 +133,77 @@ class Tracker:
                                       rig.template_faces, chosen[order])
         at_rest = self.surface.points(rig.cage_vertices)
         self.spacing = float(np.median(KDTree(at_rest).query(at_rest, k=2)[0][:, 1]))
+        edges = unique_edges(np.asarray(rig.template_faces))
+        v = np.asarray(rig.template_vertices, dtype=np.float64)
+        self.edge = float(np.median(np.linalg.norm(v[edges[:, 0]] - v[edges[:, 1]], axis=1)))
         self._template = (rig.template_vertices, rig.template_faces)
+        self._weights = np.asarray(rig.weights, dtype=np.float32)
         self.system = CageSystem(self.surface.h, rig.laplacian, rig.cage_vertices,
                                  rig.cage_faces, rig.delta)
         self.rest = np.asarray(rig.cage_vertices, dtype=np.float64)
         self.history: list[np.ndarray] = []
+        self.latest: np.ndarray | None = None
         self.residuals: list[float] = []
         self.misses: list[float] = []
+        self.fits: list[float] = []
 
     @cached_property
     def insets(self) -> RimInsets:
         """The samples' rim insets, made when a frame first has silhouettes."""
         return RimInsets.of_template(*self._template, self.surface.samples, self.spacing)
 
-    def start(self, cages: list[np.ndarray], *, residuals: list[float] = (),
-              misses: list[float] = ()) -> None:
+    def start(self, cages: list[np.ndarray], *, latest: np.ndarray | None = None,
+              residuals: list[float] = (), misses: list[float] = (),
+              fits: list[float] = ()) -> None:
         """Set the last reliable frames: their cages (oldest first, (n, 3) each; none: the
-        rest cage), and, to go on as if one run had tracked them, their
-        :attr:`FrameResult.residual` and :attr:`FrameResult.miss` (a previous chunk's)."""
+        rest cage), the last frame's cage if it was not reliable, and, to go on as if one
+        run had tracked them, their :attr:`FrameResult.residual`,
+        :attr:`~FrameResult.miss` and :attr:`~FrameResult.fit` (a previous chunk's)."""
         self.history = [np.asarray(c, dtype=np.float64) for c in cages][-2:]
+        self.latest = None if latest is None else np.asarray(latest, dtype=np.float64)
         self.residuals = [float(r) for r in residuals]
         self.misses = [float(m) for m in misses]
+        self.fits = [float(f) for f in fits]
+
+    def observe(self, *, points: np.ndarray | None = None, normals: np.ndarray | None = None,
+                kind: str = "surface", masks: list[np.ndarray] | None = None,
+                cameras: list = ()) -> Frame:
+        """One frame's observations prepared for :meth:`track` (made ahead, while an
+        earlier frame is tracked).
+
+        Parameters
+        ----------
+        points, normals : (p, 3) float arrays or None, keyword-only
+            The frame's reconstruction, scene units, and its unit normals if known.
+        kind : {"surface", "visual_hull"}, keyword-only
+            What the reconstruction is (:mod:`cagetrack.track.reconstruction`).
+        masks : list of (height, width) bool or None, keyword-only
+            Its silhouettes in ``cameras`` (None: no silhouette terms, no misfit); they
+            also drop the reconstruction's points that fall outside them. No silhouette
+            terms either when ``silhouette_weight`` is 0.
+        cameras : list of cagetrack.capture.cameras.Camera, keyword-only
+        """
+        cloud = contours = grid = None
+        if points is not None:
+            points, normals, oriented = prepare_points(points, normals, kind=kind,
+                                                       masks=masks, cameras=cameras)
+            # A hull is as precise as the silhouettes it was carved from.
+            cloud = Cloud.build(points, normals, samples=self.options.data_samples,
+                                seed=self.options.seed, oriented=oriented,
+                                one_sided=kind == "visual_hull",
+                                margin=pixel_footprint(points, cameras))
+        if masks is not None:
+            template = self._template[0]
+            if self.options.silhouette_weight > 0:
+                contours = contour_views(masks, cameras, reference=template,
+                                         sample_spacing=self.spacing)
+            grid = SilhouetteGrid.build(masks, cameras, edge=self.edge, reference=template)
+            grid = grid if grid.cameras else None
+        return Frame(cloud=cloud, contours=contours, grid=grid)
 
     def predict(self, *, velocity: bool) -> np.ndarray:
-        """The start of the next frame, (n, 3): constant velocity from the last two cages."""
+        """The start of the next frame, (n, 3): constant velocity from the last two
+        reliable cages."""
         if not self.history:
             return self.rest.copy()
         last = self.history[-1]
@@ -141,11 +218,11 @@ class Tracker:
         return schedule(opts.levels, motion_gate=opts.motion_gate,
                         misses=self.misses[-opts.loss_window:] if foreseen else None)
 
-    def prior(self, *, clouds: bool) -> Prior:
+    def prior(self, *, surface: bool) -> Prior:
         """What the priors keep in the next frame: the rest cage's shape blended by
         ``temporal_shape`` with the last cage's; the edge prior's share only in frames
-        without a cloud, which fixes no twist."""
-        share = 0.0 if clouds else self.options.edge_prior
+        without a surface cloud, which alone fixes a limb's twist."""
+        share = 0.0 if surface else self.options.edge_prior
         return Prior(shape=self._kept(self.system.delta, self.system.intrinsic)
                      if share < 1 else None,
                      edges=self._kept(self.system.rest_edges, self.system.intrinsic_edges)
@@ -160,81 +237,89 @@ class Tracker:
             return rest
         return (1.0 - beta) * rest + beta * intrinsic(self.history[-1])
 
-    def cloud(self, points: np.ndarray, normals: np.ndarray | None = None) -> Cloud:
-        """A frame's reconstruction, points (p, 3) in scene units with unit normals
-        (p, 3) or None, prepared for :meth:`track` (it may be made ahead, while an
-        earlier frame is tracked)."""
-        return Cloud.build(points, normals, samples=self.options.data_samples,
-                           seed=self.options.seed)
-
-    def register(self, start: np.ndarray, cloud: Cloud | None,
-                 contours: Contours | None = None, *, levels: tuple[Level, ...] | None = None,
-                 extra_coarse: int = 0) -> FrameResult:
+    def register(self, start: np.ndarray, frame: Frame, *,
+                 levels: tuple[Level, ...] | None = None, extra_coarse: int = 0,
+                 silhouette_weight: float | None = None) -> FrameResult:
         """Coarse-to-fine registration of the cage to one frame's observations.
 
         Parameters
         ----------
         start : (n, 3) float array, scene units
-        cloud : Cloud or None
-            The frame's reconstruction (:meth:`cloud`), if it has one.
-        contours : Contours or None
-            The frame's observed contours (None: no silhouette terms).
+        frame : Frame
         levels : tuple of Level or None, keyword-only
             The schedule (None: the options' ``levels``).
         extra_coarse : int, keyword-only
             Iterations added to the first level.
+        silhouette_weight : float or None, keyword-only
+            Instead of the options' (None: theirs).
         """
         opts = self.options
         levels = opts.levels if levels is None else levels
-        terms = FrameTerms(cloud, contours, options=opts, samples=self.surface.samples.size,
-                           spacing=self.spacing,
+        if silhouette_weight is not None:
+            opts = replace(opts, silhouette_weight=silhouette_weight)
+        terms = FrameTerms(frame.cloud, frame.contours, options=opts,
+                           samples=self.surface.samples.size, spacing=self.spacing,
                            residual_gate=opts.levels[0].gate * self.diagonal,
                            insets=lambda: self.insets)
-        done: Registration = register(
-            self.system, self.surface, start, terms, self.prior(clouds=cloud is not None),
-            levels, options=opts, diagonal=self.diagonal, factor_rows=self.factor_rows,
-            extra_coarse=extra_coarse)
-        return FrameResult(cage=done.cage, residual=done.residual, steps=done.steps,
+        surface = frame.cloud is not None and not frame.cloud.one_sided
+        done = register(self.system, self.surface, start, terms, self.prior(surface=surface),
+                        levels, options=opts, diagonal=self.diagonal,
+                        factor_rows=self.factor_rows, extra_coarse=extra_coarse)
+        fit = None if frame.grid is None else \
+            float(np.mean(misfit(frame.grid, self._weights @ done.cage.astype(np.float32))))
+        return FrameResult(cage=done.cage, residual=done.residual, fit=fit, steps=done.steps,
                            factors=done.factors, contour_matchings=terms.matchings,
                            levels=len(levels))
 
-    def track(self, cloud: Cloud | None = None, contours: Contours | None = None
-              ) -> FrameResult:
+    def judge(self) -> Judge:
+        """The recent reliable frames, to judge the next one against."""
+        opts = self.options
+        return Judge(residuals=self.residuals[-opts.loss_window:],
+                     fits=self.fits[-opts.loss_window:],
+                     residual_floor=0.1 * opts.levels[-1].gate * self.diagonal,
+                     retry_factor=opts.retry_factor, loss_factor=opts.loss_factor,
+                     loss_fit=opts.loss_fit)
+
+    def track(self, frame: Frame) -> FrameResult:
         """Track the next frame and append it to the history.
 
-        Parameters
-        ----------
-        cloud : Cloud or None
-            The frame's reconstruction (:meth:`cloud`), if it has one.
-        contours : Contours or None
-            The frame's observed contours (:func:`cagetrack.track.contours.contour_views`).
+        The first attempt starts from the prediction. An attempt out of line with the
+        recent frames (:class:`cagetrack.track.quality.Judge`) is followed by one from
+        the last frame's cage without velocity, with more coarse iterations; a lost one,
+        also by a wide search from the prediction and the last reliable cage (the
+        schedule from the widest gate, the silhouettes weighted up), and the best
+        attempt is kept (:func:`cagetrack.track.quality.best`). A frame still lost is
+        kept out of the next frames' prediction and prior.
         """
-        if cloud is None and contours is None:
+        if frame.cloud is None and frame.contours is None:
             raise ValueError("a frame needs a cloud or contours to track from")
-        opts = self.options
+        opts, judge = self.options, self.judge()
         levels = self.schedule()
         start = self.predict(velocity=opts.velocity)
-        result = self.register(start, cloud, contours, levels=levels)
-        recent = self.residuals[-opts.loss_window:]
-        # Residuals below a tenth of the finest gate all fit: no jump among them counts.
-        floor = 0.1 * opts.levels[-1].gate * self.diagonal
-        usual = max(float(np.median(recent)), floor) if recent else np.inf
-        limit = opts.loss_factor * usual
-        if result.residual > min(opts.retry_factor, opts.loss_factor) * usual:
-            # The prediction may have thrown it off: start again from the last reliable
-            # cage, with more coarse iterations, and keep the better of the two.
-            retry = self.register(self.predict(velocity=False), cloud, contours,
-                                  levels=levels, extra_coarse=2 * opts.levels[0].iterations)
-            result = replace(
-                min(result, retry, key=lambda r: r.residual), retried=True,
-                lost=result.residual > limit, steps=result.steps + retry.steps,
-                factors=result.factors + retry.factors,
-                contour_matchings=result.contour_matchings + retry.contour_matchings)
-            result.reliable = result.residual <= limit
+        attempts = [self.register(start, frame, levels=levels)]
+        first = attempts[0]
+        if judge.suspicious(first):
+            last = self.predict(velocity=False) if self.latest is None else self.latest
+            attempts.append(self.register(last, frame, levels=levels,
+                                          extra_coarse=2 * opts.levels[0].iterations))
+            if judge.lost(first) and judge.lost(attempts[best(attempts)]):
+                wide = schedule(opts.levels, motion_gate=1.0, misses=[WIDEST_GATE])
+                weight = opts.silhouette_weight * opts.wide_silhouettes
+                anchor = self.history[-1] if self.history else self.rest
+                attempts += [self.register(s, frame, levels=wide, silhouette_weight=weight)
+                             for s in (start, anchor)]
+        result = replace(
+            attempts[best(attempts)], retried=len(attempts) > 1, lost=judge.lost(first),
+            steps=sum(a.steps for a in attempts), factors=sum(a.factors for a in attempts),
+            contour_matchings=sum(a.contour_matchings for a in attempts), levels=len(levels))
+        result.reliable = not judge.lost(result)
+        self.latest = None if result.reliable else result.cage
         if result.reliable:
             moved = np.sqrt(np.square(self.system.h @ (result.cage - start)).sum(axis=1))
             result.miss = float(moved.max()) / self.diagonal
             self.misses.append(result.miss)
             self.history = (self.history + [result.cage])[-2:]
             self.residuals.append(result.residual)
+            if result.fit is not None:
+                self.fits.append(result.fit)
         return result

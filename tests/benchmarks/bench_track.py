@@ -40,7 +40,7 @@ from cagetrack.geom.mesh import bbox_diagonal  # noqa: E402
 from cagetrack.rig.store import read_rig  # noqa: E402
 from cagetrack.synth.points import PointCloudOptions, point_cloud  # noqa: E402
 from cagetrack.track.surface import farthest_point_subsample  # noqa: E402
-from cagetrack.track.tracker import Tracker  # noqa: E402
+from cagetrack.track import Tracker  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 PEER = Path("/work/venvs/peer/bin/python")
@@ -63,7 +63,7 @@ def run_tracker(rig, clouds) -> tuple[np.ndarray, np.ndarray, int]:
     cages, seconds, lost = [], [], 0
     for points, normals in clouds:
         start = time.perf_counter()        # the cloud's preparation counts, as the peer's
-        result = tracker.track(tracker.cloud(points, normals))
+        result = tracker.track(tracker.observe(points=points, normals=normals))
         seconds.append(time.perf_counter() - start)
         cages.append(result.cage)
         lost += result.lost
