@@ -31,6 +31,7 @@ player_images: true         # embed the camera images in the player page
 player_weights: 16          # weights of H kept per vertex in the player page
 track_samples: 1500         # track mode: template vertices tracked per frame
 track_temporal_shape: auto  # track mode: share of the previous frame's shape in the prior
+track_reconstruction: auto  # track mode: the reconstructions are a surface, a visual_hull, or auto
 track_loss_factor: 3.0      # track mode: residual jump (x recent median) that marks a frame lost
 track_silhouette_weight: 1.0 # track mode: weight of the silhouettes' rim terms (0: reconstructions only)
 track_edge_prior: 1.0       # track mode, no reconstructions: share of the prior on the cage's edges

@@ -198,19 +198,13 @@ def previous_track(wildcards):
 
 
 def track_sources(wildcards):
-    """What track reads for a chunk: the frames' reconstructions and, unless the
-    silhouette terms are off, their silhouettes (or the images and backgrounds they are
-    cut from) and the calibration."""
+    """What track reads for a chunk: the frames' reconstructions, their silhouettes (or
+    the images and backgrounds they are cut from) and the calibration."""
     capture, _ = opened_capture(capture_info()["root"])
-    silhouettes = config["track_silhouette_weight"] > 0
-    kinds = ("reconstructions",)
-    if silhouettes:
-        kinds += (
-            ("silhouettes",)
-            if capture.has("silhouettes")
-            else ("images", "backgrounds")
-        )
-    return capture_files(chunk_table()[wildcards.chunk], kinds, calibration=silhouettes)
+    kinds = ("reconstructions",) + (
+        ("silhouettes",) if capture.has("silhouettes") else ("images", "backgrounds")
+    )
+    return capture_files(chunk_table()[wildcards.chunk], kinds, calibration=True)
 
 
 def player_sources(wildcards):

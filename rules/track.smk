@@ -32,10 +32,11 @@ rule track:
         edges=config["track_edge_prior"],
         velocity="--velocity" if config["track_velocity"] else "--no-velocity",
         motion=config["track_motion_gate"],
+        reconstruction=config["track_reconstruction"],
     shell:
         "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture} --rig {input.rig}"
         " --frames {params.frames} {params.previous} --samples {params.samples}"
         " --temporal-shape {params.shape} --loss-factor {params.loss} {params.velocity}"
         " --silhouette-weight {params.silhouettes} --edge-prior {params.edges}"
-        " --motion-gate {params.motion}"
+        " --motion-gate {params.motion} --reconstruction {params.reconstruction}"
         " --out {output} 2> {log}"

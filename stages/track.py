@@ -2,10 +2,11 @@
 
 Each frame is tracked from its reconstruction (a point cloud or a mesh), if the capture
 has them, and from its silhouettes in every camera (or the images cut against the
-backgrounds), unless --silhouette-weight is 0. The first chunk starts from the rig's rest
-cage (the template in the first frame's pose); a later chunk from the last two cages of
-the chunk before (--previous), so the velocity carries over. Ground truth, if the capture
-has any, is never read.
+backgrounds), unless --silhouette-weight is 0; the silhouettes also drop the points of
+the reconstruction outside them and measure how well every frame fits. The first chunk
+starts from the rig's rest cage (the template in the first frame's pose) and decides
+what the reconstructions are (--reconstruction auto); a later chunk goes on from the
+chunk before (--previous). Ground truth, if the capture has any, is never read.
 """
 
 import argparse
@@ -20,86 +21,121 @@ from cagetrack.capture.masks import read_observed
 from cagetrack.capture.observations import read_observation
 from cagetrack.cli import log, number_or_auto, run
 from cagetrack.errors import InputError
+from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.io.ahead import read_ahead
 from cagetrack.io.jsonio import read_json
 from cagetrack.rig.store import read_rig
-from cagetrack.track import Tracker, TrackOptions, auto_temporal_shape, contour_views
+from cagetrack.track import KINDS, Tracker, TrackOptions, auto_temporal_shape, classify
 
 
 def main(args):
     capture = load_capture(read_json(args.capture_json)["root"])
     manifest = capture.root / "capture.yaml"
-    silhouettes = args.silhouette_weight > 0 and (
-        capture.has("silhouettes") or capture.has("images") and capture.has("backgrounds"))
-    if not capture.has("reconstructions") and not silhouettes:
+    silhouettes = capture.has("silhouettes") or (capture.has("images")
+                                                 and capture.has("backgrounds"))
+    clouds = capture.has("reconstructions")
+    if not clouds and not (silhouettes and args.silhouette_weight > 0):
         raise InputError(manifest, "has no reconstructions to track from, and silhouettes "
                                    "are off (track_silhouette_weight 0) or missing")
     frames = parse_frames(args.frames)
     outside = sorted(set(frames) - set(capture.frames))
     if outside:
         raise InputError(manifest, f"has no frame {outside[0]} (--frames)")
+    rig = read_rig(args.rig)
+    cameras = capture.load_cameras() if silhouettes else []
+    previous = None if args.previous is None else read_cage_parameters(args.previous)
+    decision = reconstruction_kind(args, capture, frames, cameras, previous,
+                                   diagonal=bbox_diagonal(rig.template_vertices))
+    surface = clouds and decision["kind"] == "surface"
     shape = args.temporal_shape
     if shape == "auto":
-        shape = auto_temporal_shape(clouds=capture.has("reconstructions"))
+        shape = auto_temporal_shape(clouds=surface)
     try:
         options = TrackOptions(samples=args.samples, data_samples=args.data_samples,
-                               temporal_shape=shape,
-                               loss_factor=args.loss_factor, velocity=args.velocity,
-                               silhouette_weight=args.silhouette_weight,
+                               temporal_shape=shape, loss_factor=args.loss_factor,
+                               velocity=args.velocity, silhouette_weight=args.silhouette_weight,
                                edge_prior=args.edge_prior, motion_gate=args.motion_gate)
     except ValueError as exc:
         parser.error(str(exc))
-    rig = read_rig(args.rig)
     tracker = Tracker(rig, options)
+    start_tracker(tracker, args, capture, frames, previous)
+
+    def observe(frame):
+        points = normals = None
+        if clouds:
+            points, normals = read_observation(capture.reconstruction_path(frame))
+        masks = [read_observed(capture, c, frame) for c in cameras] if cameras else None
+        observed = tracker.observe(points=points, normals=normals, kind=decision["kind"],
+                                   masks=masks, cameras=cameras)
+        if observed.cloud is None and observed.contours is None:
+            raise InputError(manifest, f"frame {frame}: no silhouette has a contour inside "
+                                       "its image, and there is no reconstruction")
+        return observed
+
+    results = []
+    for frame, observed in zip(frames, read_ahead(observe, frames)):
+        result = tracker.track(observed)
+        results.append(result)
+        log.info("frame %d: residual %.3g (%.3f%% of the diagonal)%s%s", frame,
+                 result.residual, 100 * result.residual / tracker.diagonal,
+                 "" if result.fit is None else f", silhouette misfit {100 * result.fit:.2f}%",
+                 "" if not result.retried else ", tracked again" if not result.lost
+                 else ", lost and found again" if result.reliable
+                 else ", lost (not used for the next frames)")
+    params = {"source": "track", "options": tracker.options.as_dict(),
+              "reconstruction": decision,
+              **{key: [getattr(r, key) for r in results]
+                 for key in ("residual", "fit", "lost", "reliable", "miss")}}
+    write_cages(args.out, frames, np.stack([r.cage for r in results]), params)
+    lost = [r.lost for r in results]
+    log.info("tracked %d frames (%d..%d), %d lost, %d of them found again", len(frames),
+             frames[0], frames[-1], sum(lost),
+             sum(r.lost and r.reliable for r in results))
+
+
+def reconstruction_kind(args, capture, frames, cameras, previous, *, diagonal) -> dict:
+    """What the reconstructions are (``KindDecision.as_dict()`` with ``"source"``): as
+    set, as the chunk before decided, or decided from up to three of the chunk's frames
+    against their silhouettes."""
+    if args.reconstruction != "auto" or not capture.has("reconstructions"):
+        kind = "surface" if args.reconstruction == "auto" else args.reconstruction
+        return {"kind": kind, "share_off_cones": None, "points": 0, "source": "setting"}
+    if previous is not None and "reconstruction" in previous:
+        return previous["reconstruction"]
+    if not cameras:
+        return {"kind": "surface", "share_off_cones": None, "points": 0,
+                "source": "auto (no silhouettes)"}
+    seen = [(read_observation(capture.reconstruction_path(f))[0],
+             [read_observed(capture, c, f) for c in cameras]) for f in frames[:3]]
+    decision = classify(seen, cameras, diagonal=diagonal).as_dict()
+    log.info("the reconstructions are %s (auto: %.1f%% of their points off the "
+             "silhouettes' cones)", decision["kind"].replace("_", " "),
+             100 * decision["share_off_cones"])
+    return {**decision, "source": "auto"}
+
+
+def start_tracker(tracker, args, capture, frames, previous) -> None:
+    """Start from the rest cage (the first chunk) or from the chunk before's reliable
+    frames, as one run over both chunks would have kept them."""
+    manifest = capture.root / "capture.yaml"
     if args.previous is None:
         if frames[0] != capture.frames[0]:
             raise InputError(manifest, f"frame {frames[0]} is not the first frame: "
                                        "--previous must give the cages before it")
         tracker.start([])
-    else:
-        before, cages = read_cages(args.previous)
-        if before.size == 0 or capture.frames.index(frames[0]) == 0 or \
-                before[-1] != capture.frames[capture.frames.index(frames[0]) - 1]:
-            raise InputError(args.previous, f"does not end just before frame {frames[0]}")
-        # Its reliable frames, as one run over both chunks would have kept them (none
-        # reliable: its last two cages all the same, closer than the rest cage).
-        done = read_cage_parameters(args.previous)
-        kept = np.flatnonzero(done["reliable"])
-        tracker.start(list(cages[kept] if kept.size else cages[-2:]),
-                      residuals=np.take(done["residual"], kept),
-                      misses=[m for m in done.get("miss", []) if m is not None])
-    tracked, residuals, lost, reliable, misses = [], [], [], [], []
-    cameras = capture.load_cameras() if silhouettes else []
-
-    def observe(frame):
-        cloud = None
-        if capture.has("reconstructions"):
-            cloud = tracker.cloud(*read_observation(capture.reconstruction_path(frame)))
-        contours = contour_views([read_observed(capture, c, frame) for c in cameras],
-                                 cameras, reference=rig.template_vertices,
-                                 sample_spacing=tracker.spacing)
-        if cloud is None and contours is None:
-            raise InputError(manifest, f"frame {frame}: no silhouette has a contour inside "
-                                       "its image, and there is no reconstruction")
-        return cloud, contours
-
-    for frame, (cloud, contours) in zip(frames, read_ahead(observe, frames)):
-        result = tracker.track(cloud, contours)
-        tracked.append(result.cage)
-        residuals.append(result.residual)
-        lost.append(result.lost)
-        reliable.append(result.reliable)
-        misses.append(result.miss)
-        log.info("frame %d: residual %.3g (%.3f%% of the diagonal)%s", frame, result.residual,
-                 100 * result.residual / tracker.diagonal,
-                 "" if not result.retried else ", tracked again from the last cage"
-                 if not result.lost else ", lost and tracked again" if result.reliable
-                 else ", lost (not used for the next frames)")
-    params = {"source": "track", "options": tracker.options.as_dict(),
-              "residual": residuals, "lost": lost, "reliable": reliable, "miss": misses}
-    write_cages(args.out, frames, np.stack(tracked), params)
-    log.info("tracked %d frames (%d..%d), %d lost, %d of them recovered", len(frames),
-             frames[0], frames[-1], sum(lost), sum(a and b for a, b in zip(lost, reliable)))
+        return
+    before, cages = read_cages(args.previous)
+    at = capture.frames.index(frames[0])
+    if before.size == 0 or at == 0 or before[-1] != capture.frames[at - 1]:
+        raise InputError(args.previous, f"does not end just before frame {frames[0]}")
+    # None reliable: its last two cages all the same, closer than the rest cage.
+    kept = np.flatnonzero(previous["reliable"])
+    tracker.start(list(cages[kept] if kept.size else cages[-2:]),
+                  latest=None if previous["reliable"][-1] else cages[-1],
+                  residuals=np.take(previous["residual"], kept),
+                  misses=[m for m in previous.get("miss", []) if m is not None],
+                  fits=[f for f, ok in zip(previous.get("fit", []), previous["reliable"])
+                        if ok and f is not None])
 
 
 parser = argparse.ArgumentParser(prog="track", description=__doc__)
@@ -133,6 +169,10 @@ parser.add_argument("--motion-gate", type=float, default=_defaults.motion_gate,
                     help="coarser levels first until the first gate is this many times the "
                          "recent frames' largest prediction miss, 0: the fixed levels "
                          "(default %(default)s)")
+parser.add_argument("--reconstruction", choices=("auto",) + KINDS, default="auto",
+                    help="what the reconstructions are: a surface (stereo, a scan), a visual "
+                         "hull, or auto: decided from the first frames against the "
+                         "silhouettes (default %(default)s)")
 parser.add_argument("--velocity", action=argparse.BooleanOptionalAction,
                     default=_defaults.velocity,
                     help="start each frame from a constant-velocity prediction")

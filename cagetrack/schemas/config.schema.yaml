@@ -152,13 +152,17 @@ properties:
         maximum: 1
       - const: auto
     default: auto
+  track_reconstruction:
+    description: "Track mode: what the capture's reconstructions are. surface: points on the body with noise, holes and outliers (multi-view stereo, scans, meshes); visual_hull: the silhouettes' cones intersected, which contain the body and touch it only along the rims, so they only hold the tracked surface inside; auto: decided from the first frames against the silhouettes (a hull's points lie on the silhouettes' cones), and the summary says what was decided."
+    enum: [auto, surface, visual_hull]
+    default: auto
   track_loss_factor:
-    description: "Track mode: a frame whose data residual exceeds this multiple of the recent frames' median is lost: it is tracked again from the previous cage without velocity, and not used to predict the next frames if it stays bad."
+    description: "Track mode: a frame whose data residual exceeds this multiple of the recent frames' median is lost: it is searched for again more widely (from the previous cage, with wider gates and the silhouettes weighted up), and not used to predict the next frames if it stays bad. A frame whose silhouettes disagree with the tracked mesh by 1% of their area more than the recent frames' is lost too."
     type: number
     exclusiveMinimum: 1
     default: 3.0
   track_silhouette_weight:
-    description: "Track mode: weight of the silhouette terms (the tracked surface's rim against the observed contour in every camera) against a reconstruction's; 0 tracks from the reconstructions alone. A capture without reconstructions is tracked from its silhouettes (or images and backgrounds) alone, which needs a weight above 0."
+    description: "Track mode: weight of the silhouette terms (the tracked surface's rim against the observed contour in every camera) against a reconstruction's; 0 tracks from the reconstructions alone (the silhouettes still drop the reconstructions' points outside them and measure the fit). A capture without reconstructions is tracked from its silhouettes (or images and backgrounds) alone, which needs a weight above 0."
     type: number
     minimum: 0
     default: 1.0
