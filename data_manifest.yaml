@@ -46,3 +46,28 @@ datasets:
       - pattern: README.md
         count: 1
         sha256: 5115ea204ab4806f5efd56bef8ee35ebd3f0ea87e6f3d5d2037faf693fb09a60
+  - name: pdance
+    kind: mesh sequence
+    description: >
+      A dance performance from the mesh-animation compression literature (Briceno,
+      Sander, McMillan, Gortler and Hoppe, Geometry Videos: A New Representation for 3D
+      Animations, SCA 2003; their dance.tar.gz), a second performer and motion beside
+      crane: 201 frames, each 7061 vertices and 14118 triangles in full correspondence,
+      metres (about 1.9 m tall), y up; frame 0 is the template. Faster than crane (up to
+      2 % of the bounding-box diagonal a frame). Only the meshes: captures built on it
+      get a synthetic camera rig (`python stages/synth_capture.py --meshes
+      ../shared/data/pdance/meshes --out DIR --cameras 8 --width 800 --height 600`).
+    location: ../shared/data/pdance (read-only)
+    provenance: >
+      Distributed as dance.tar.gz on the Geometry Videos project page (Briceno et al.);
+      these copies come from the public repository CraGL/Hyperspectral-Inverse-Skinning
+      (models/pdance/, which credits that page), frames 1-201 renumbered from 0,
+      coordinates rounded to 6 decimals.
+    license: research use; no licence is stated by the source or by that repository
+    files:
+      - pattern: meshes/mesh_*.obj
+        count: 201
+        sha256: 5fb7dcdebe42879be3c9d316040bc48ebf98cc5d950ea88f309b5c87ed42d59c
+      - pattern: README.md
+        count: 1
+        sha256: badbbd6736143cb23351ea60c360d659d36c2a5f3cd0bd576d82db5a54924b8b
