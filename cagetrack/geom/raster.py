@@ -1,10 +1,10 @@
-"""Rasterize projected triangle meshes: silhouettes and flat-shaded synthetic images.
+"""Rasterize projected triangle meshes: silhouettes, depth buffers and flat-shaded images.
 
 A pixel belongs to a triangle when its centre lies inside the closed triangle (OpenCV
 pixel convention: pixel ``(x, y)`` has its centre at ``(x, y)``). The silhouette is the
 union over all triangles, however they overlap.
 
-Both functions scan-convert all triangles at once with numpy: per triangle and pixel row,
+All three scan-convert all triangles at once with numpy: per triangle and pixel row,
 the span between its two edges. OpenCV is avoided on purpose: ``cv2.fillPoly`` with many
 triangles fills by the even-odd rule and punches holes where triangles overlap, and
 ``cv2.fillConvexPoly`` also paints every pixel its outline touches, growing each
@@ -144,6 +144,55 @@ def render_shaded(uv: np.ndarray, depth: np.ndarray, normals: np.ndarray | None,
     covered = owner >= 0
     image.reshape(-1, 3)[covered] = face_color[order[owner[covered]]]
     return image
+
+
+def rasterize_depth(uv: np.ndarray, depth: np.ndarray, faces: np.ndarray, *, width: int,
+                    height: int) -> np.ndarray:
+    """Depth buffer: at each pixel centre, the camera-space z of the nearest triangle.
+
+    Of a mesh in front of the camera, covers exactly the pixels
+    :func:`rasterize_silhouette` sets. Depth is interpolated
+    perspective-correctly (``1 / z`` is linear in the image). Triangles with a vertex at
+    depth <= 0 are skipped.
+
+    Parameters
+    ----------
+    uv : (n, 2) float64, pixels
+        Projected vertex positions.
+    depth : (n,) float64, scene units
+        Camera-space z of the vertices.
+    faces : (f, 3) int
+        Vertex indices of each triangle; winding does not matter.
+    width, height : int
+        Image size in pixels.
+
+    Returns
+    -------
+    (height, width) float64, scene units
+        Depth of the nearest surface at each pixel centre; ``inf`` where none.
+    """
+    uv, faces = _checked(uv, faces, width, height)
+    depth = np.asarray(depth, dtype=np.float64)
+    if depth.shape != (uv.shape[0],):
+        raise ValueError(f"depth must be ({uv.shape[0]},), got {depth.shape}")
+    faces = faces[(depth[faces] > 0.0).all(axis=1)]
+    _check_finite(uv, faces)
+    # Per triangle, 1/z = gx x + gy y + g0 over the image (Cramer's rule on its corners).
+    (xa, ya), (xb, yb), (xc, yc) = (uv[faces[:, k]].T for k in range(3))
+    wa, wb, wc = (1.0 / depth[faces[:, k]] for k in range(3))
+    det = (xb - xa) * (yc - ya) - (xc - xa) * (yb - ya)
+    det = np.where(det == 0.0, np.inf, det)        # degenerate: no pixel centre inside
+    gx = ((wb - wa) * (yc - ya) - (wc - wa) * (yb - ya)) / det
+    gy = ((xb - xa) * (wc - wa) - (xc - xa) * (wb - wa)) / det
+    g0 = wa - gx * xa - gy * ya
+    inverse = np.zeros(height * width)             # 1/z; 0 is infinitely far
+    for tri, start, length in _spans(uv, faces, width, height):
+        pixel = _expand(start, length)
+        t = np.repeat(tri, length)
+        w = gx[t] * (pixel % width) + gy[t] * (pixel // width) + g0[t]
+        np.maximum.at(inverse, pixel, np.maximum(w, np.finfo(float).tiny))
+    with np.errstate(divide="ignore"):
+        return (1.0 / inverse).reshape(height, width)
 
 
 def _checked(uv, faces, width, height) -> tuple[np.ndarray, np.ndarray]:
