@@ -1,16 +1,27 @@
-"""Write a synthetic capture folder.
+r"""Write a synthetic capture folder.
 
 Procedural (the tiny default capture):
     python stages/synth_capture.py --out DIR
 From a mesh sequence on disk (mesh_NNNN.obj files), e.g. the MIT crane meshes:
     python stages/synth_capture.py --meshes ../shared/data/crane/meshes --out DIR \
         --cameras 8 --width 1600 --height 1200
-A capture to track (no meshes in correspondence; they become its ground truth), from
-point clouds sampled on every frame's surface or from the silhouettes alone:
-    python stages/synth_capture.py --meshes DIR --out DIR --track-from points
+A capture to track (no meshes in correspondence; they become its ground truth, and the
+first frame its template), with silhouettes and a point cloud per frame of one kind:
+    python stages/synth_capture.py --meshes DIR --out DIR --track-from KIND
+  points       ideal: uniform on the true surface, with normals, 0.1 % noise, 1 % outliers
+               spread in the bounding box;
+  silhouettes  no point clouds: the silhouettes alone;
+  visual-hull  on the surface of the hull carved from the silhouettes (--hull-voxels
+               along the diagonal), no normals, no noise: it contains the body and bulges
+               out between the legs, in concavities, where few cameras look;
+  stereo       multi-view-stereo-like: the true surface only where two cameras see it
+               (holes elsewhere), no normals, 0.15 % noise (3 mm on a 2 m diagonal), 1 %
+               outliers in a few clusters floating off the surface.
+Frame f's cloud depends only on (--seed, f).
 """
 
 import argparse
+import dataclasses
 import re
 from pathlib import Path
 
@@ -20,13 +31,17 @@ from cagetrack.cli import log, run
 from cagetrack.errors import InputError
 from cagetrack.io.meshio import read_mesh
 from cagetrack.synth import capture as synth
-from cagetrack.synth.points import PointCloudOptions
+from cagetrack.synth.reconstruction import DEFAULTS
 
 
 def main(args):
+    given = {key: value for key, value in (("points", args.points_per_frame),
+                                            ("noise", args.point_noise),
+                                            ("outliers", args.outliers),
+                                            ("voxels", args.hull_voxels)) if value is not None}
     try:
-        points = PointCloudOptions(points=args.points_per_frame, noise=args.point_noise,
-                                   outliers=args.outliers)
+        points = dataclasses.replace(DEFAULTS.get(args.track_from, DEFAULTS["points"]),
+                                     **given)
     except ValueError as exc:
         parser.error(str(exc))
     tracking = {"track_from": args.track_from, "points": points, "seed": args.seed}
@@ -71,18 +86,23 @@ parser.add_argument("--frames", type=int,
                     help="number of frames (procedural 6; from meshes: the first N)")
 parser.add_argument("--fps", type=float, default=30.0, help="frame rate for a mesh sequence")
 parser.add_argument("--no-images", action="store_true", help="write silhouettes only")
-_cloud = PointCloudOptions()
 parser.add_argument("--track-from", choices=synth.TRACK_SOURCES,
-                    help="write a capture to track (template, ground truth, and per-frame "
-                         "point clouds for 'points'); default: a fit capture with meshes")
-parser.add_argument("--points-per-frame", type=int, default=_cloud.points,
-                    help="points per frame's cloud, outliers included (default %(default)s)")
-parser.add_argument("--point-noise", type=float, default=_cloud.noise,
+                    help="write a capture to track from the silhouettes and point clouds of "
+                         "this kind (see above); default: a fit capture with meshes")
+parser.add_argument("--points-per-frame", type=int,
+                    help=f"points per frame's cloud, outliers included (default "
+                         f"{DEFAULTS['points'].points})")
+parser.add_argument("--point-noise", type=float,
                     help="Gaussian noise per coordinate, fraction of the frame's bounding-box "
-                         "diagonal (default %(default)s)")
-parser.add_argument("--outliers", type=float, default=_cloud.outliers,
-                    help="fraction of the points spread in the bounding box (default "
-                         "%(default)s)")
+                         "diagonal (default " + ", ".join(
+                             f"{o.noise:g} for {k}" for k, o in DEFAULTS.items()) + ")")
+parser.add_argument("--outliers", type=float,
+                    help="fraction of the points that are outliers: spread in the bounding "
+                         "box for points, in clusters otherwise (default " + ", ".join(
+                             f"{o.outliers:g} for {k}" for k, o in DEFAULTS.items()) + ")")
+parser.add_argument("--hull-voxels", type=int,
+                    help=f"visual-hull grid cells along the frame's bounding-box diagonal "
+                         f"(default {DEFAULTS['visual-hull'].voxels})")
 parser.add_argument("--seed", type=int, default=0, help="seed of the point clouds")
 
 if __name__ == "__main__":

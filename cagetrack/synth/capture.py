@@ -25,10 +25,12 @@ from cagetrack.io.meshio import write_mesh
 from cagetrack.io.pointcloud import write_points
 from cagetrack.synth.cameras import ring_cameras
 from cagetrack.synth.figures import bend, capsule
-from cagetrack.synth.points import PointCloudOptions, point_cloud
+from cagetrack.synth.points import PointCloudOptions
+from cagetrack.synth.reconstruction import DEFAULTS, KINDS, reconstruct
 
-# What a tracking capture is tracked from (``write_capture``'s ``track_from``).
-TRACK_SOURCES = ("points", "silhouettes")
+# What a tracking capture is tracked from (``write_capture``'s ``track_from``): a
+# reconstruction of one of these kinds, or the silhouettes alone.
+TRACK_SOURCES = ("points", "silhouettes", "visual-hull", "stereo")
 
 
 def ring_rig(frames: np.ndarray, *, cameras: int, width: int, height: int,
@@ -75,16 +77,18 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
                   sequence: np.ndarray, faces: np.ndarray, cameras: list[Camera],
                   mesh_sources: list[Path] | None = None, mit_layout: bool = False,
                   images: bool = True, fps: float = 30.0, units: str = "m",
-                  track_from: str | None = None,
-                  points: PointCloudOptions = PointCloudOptions(), seed: int = 0,
-                  progress=None) -> Path:
+                  track_from: str | None = None, points: PointCloudOptions | None = None,
+                  seed: int = 0, progress=None) -> Path:
     """Write a complete capture folder: meshes, cameras, silhouettes, images, manifest.
 
     By default the meshes are the capture's frames (fit mode). With ``track_from`` the
     capture is one to track: the first frame's mesh is the ``template``, the meshes are
-    only its ``ground_truth``, and with ``"points"`` every frame has a reconstruction,
-    a point cloud sampled on its surface (:func:`cagetrack.synth.points.point_cloud`,
-    with normals) under ``recon/points_NNNN.ply``.
+    only its ``ground_truth``, and (but with ``"silhouettes"``) every frame has a
+    reconstruction under ``recon/points_NNNN.ply``, a point cloud of the kind
+    :func:`cagetrack.synth.reconstruction.reconstruct` makes: ``"points"`` sampled on
+    its surface, with normals; ``"visual-hull"`` on the hull carved from the very
+    silhouettes written, ``"stereo"`` where two cameras see the surface, both without
+    normals.
 
     Parameters
     ----------
@@ -109,10 +113,11 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
         with K, R, t and ``{camera}/…`` folders.
     images : bool, keyword-only
         Also render shaded images over a static background (and write the backgrounds).
-    track_from : {None, "points", "silhouettes"}, keyword-only
+    track_from : {None, "points", "silhouettes", "visual-hull", "stereo"}, keyword-only
         Write a tracking capture (see above); None: a fit capture.
-    points : PointCloudOptions, keyword-only
-        How the reconstructions are sampled (``track_from="points"``).
+    points : PointCloudOptions or None, keyword-only
+        How the reconstructions are made; None: the kind's
+        :data:`cagetrack.synth.reconstruction.DEFAULTS`.
     seed : int, keyword-only
         Seed of the reconstructions; frame f's cloud depends only on (seed, f).
     progress : callable(str) or None, keyword-only
@@ -140,8 +145,9 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
     else:
         manifest["template"] = "template.obj"
         write_mesh(out / manifest["template"], seq[0], faces)
-        if track_from == "points":
+        if track_from in KINDS:
             manifest["reconstructions"] = "recon/points_{frame:04d}.ply"
+            options = DEFAULTS[track_from] if points is None else points
         manifest["ground_truth"] = meshes
     if mit_layout:
         manifest["cameras"] = {"pmat": "calibration/Camera{camera}.Pmat.cal", "names": names,
@@ -171,22 +177,23 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
         else:
             mesh_path.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(mesh_sources[k], mesh_path)
-        if "reconstructions" in manifest:
-            cloud, cloud_normals, _ = point_cloud(seq[k], faces, points,
-                                                  np.random.default_rng([seed, frame]))
-            write_points(out / manifest["reconstructions"].format(frame=frame), cloud,
-                         cloud_normals)
         tri = seq[k][faces]
         normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])   # world frame
+        masks = []
         for cam, n, bg in zip(cameras, names, backgrounds):
             uv = cam.project(seq[k])
-            mask = rasterize_silhouette(uv, faces, width=cam.width, height=cam.height)
-            write_image(out / manifest["silhouettes"].format(camera=n, frame=frame), mask)
+            masks.append(rasterize_silhouette(uv, faces, width=cam.width, height=cam.height))
+            write_image(out / manifest["silhouettes"].format(camera=n, frame=frame), masks[-1])
             if images:
                 shaded = render_shaded(uv, cam.depth(seq[k]), normals, faces, width=cam.width,
                                        height=cam.height, background=bg,
                                        light_dir=cam.center - seq[k].mean(axis=0))
                 write_image(out / manifest["images"].format(camera=n, frame=frame), shaded)
+        if "reconstructions" in manifest:
+            cloud, cloud_normals = reconstruct(track_from, seq[k], faces, cameras, masks,
+                                               options, np.random.default_rng([seed, frame]))
+            write_points(out / manifest["reconstructions"].format(frame=frame), cloud,
+                         cloud_normals)
         if progress is not None:
             progress(f"frame {frame} ({k + 1}/{len(frames)}) written")
     path = out / "capture.yaml"
@@ -197,8 +204,7 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
 def default_capture(out: str | os.PathLike, *, name: str = "synthetic", frames: int = 6,
                     cameras: int = 4, width: int = 160, height: int = 120,
                     max_angle_deg: float = 70.0, track_from: str | None = None,
-                    points: PointCloudOptions = PointCloudOptions(),
-                    seed: int = 0) -> Path:
+                    points: PointCloudOptions | None = None, seed: int = 0) -> Path:
     """The tiny procedural capture the workflow runs on by default (and CI tests).
 
     A capsule limb (818 vertices) bending at its middle from 0 to ``max_angle_deg``
