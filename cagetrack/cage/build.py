@@ -58,7 +58,6 @@ import logging
 
 import numpy as np
 import pymeshlab
-from scipy.spatial import cKDTree
 
 from cagetrack.cage.check import check_cage
 from cagetrack.cage.clearance import (_VERTEX_TOLERANCE, _fit_clearance, _guarded,
@@ -70,6 +69,7 @@ from cagetrack.coords.mean_value import mean_value_coordinates
 from cagetrack.coords.subspace import subspace_projection
 from cagetrack.errors import InputError
 from cagetrack.geom.distance import self_intersecting_faces
+from cagetrack.geom.kdtree import KDTree
 
 log = logging.getLogger(__name__)
 
@@ -167,7 +167,7 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
             cage_v, cage_f = _decimate(wrap_v, wrap_f, target_vertices, None)
         else:
             cage_v, cage_f = _best_weighted_decimation(
-                wrap_v, wrap_f, target_vertices, residual[cKDTree(vertices).query(wrap_v)[1]],
+                wrap_v, wrap_f, target_vertices, residual[KDTree(vertices).query(wrap_v)[1]],
                 vertices, frames)
         try:
             cage_v = _fit_clearance(cage_v, cage_f, vertices, local, clearance)

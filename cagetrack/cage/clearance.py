@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 from scipy.optimize import linprog
-from scipy.spatial import cKDTree
 
 from cagetrack.geom.distance import closest_weights, self_intersecting_faces, signed_distance
+from cagetrack.geom.kdtree import KDTree
 
 # Fit: aim a little beyond the clearance so it ends in a few passes, not asymptotically.
 _OVERSHOOT = 1.2
@@ -109,7 +109,7 @@ def _edge_edge_contacts(cage_v, cage_f, radius):
                                               cage_f[:, [2, 0]]]), axis=1), axis=0)
     # Segments closer than radius have midpoints closer than radius plus both half-lengths.
     reach = radius + np.linalg.norm(cage_v[edges[:, 0]] - cage_v[edges[:, 1]], axis=1).max()
-    pairs = cKDTree(cage_v[edges].mean(axis=1)).query_pairs(reach, output_type="ndarray")
+    pairs = KDTree(cage_v[edges].mean(axis=1)).query_pairs(reach)
     pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]  # a fixed row order for the LP
     e1, e2 = edges[pairs[:, 0]], edges[pairs[:, 1]]
     apart = ~((e1[:, :, None] == e2[:, None, :]).any(axis=(1, 2)))

@@ -9,9 +9,9 @@ moves away from), measured on at most 35 evenly spaced frames.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from cagetrack.capture.frames import evenly_spaced_indices
+from cagetrack.geom.kdtree import KDTree
 
 # Motion weights: RMS rigid-fit residual of the _NEIGHBOURS template vertices nearest to
 # each of about _SAMPLES sample vertices, over at most _FRAMES evenly spaced frames.
@@ -77,7 +77,7 @@ def motion_nonrigidity(vertices: np.ndarray, frames: np.ndarray) -> np.ndarray:
     picks = motion_frames(frames.shape[0])
     samples = np.arange(0, m, max(1, m // _SAMPLES))
     k = min(_NEIGHBOURS, m)
-    _, hood = cKDTree(vertices).query(vertices[samples], k=k)            # (s, k)
+    _, hood = KDTree(vertices).query(vertices[samples], k=k)            # (s, k)
     rest = vertices[hood] - vertices[hood].mean(axis=1, keepdims=True)   # (s, k, 3)
     moved = frames[picks][:, hood]                                       # (t, s, k, 3)
     moved -= moved.mean(axis=2, keepdims=True)
@@ -87,7 +87,7 @@ def motion_nonrigidity(vertices: np.ndarray, frames: np.ndarray) -> np.ndarray:
     squared = ((rest**2).sum(axis=(1, 2)) + (moved**2).sum(axis=(2, 3))
                - 2.0 * singular.sum(axis=2))                             # (t, s)
     residual = np.sqrt(np.maximum(squared, 0.0).mean(axis=0) / k)
-    _, nearest = cKDTree(vertices[samples]).query(vertices)
+    _, nearest = KDTree(vertices[samples]).query(vertices)
     return residual[nearest]
 
 
@@ -114,7 +114,7 @@ def limb_contacts(frames: np.ndarray) -> np.ndarray:
     near = _CONTACT_NEAR * float(np.median(np.linalg.norm(np.ptp(frames, axis=1), axis=1)))
     counts = np.zeros(frames.shape[0], dtype=np.int64)
     for k, frame in enumerate(points):    # one cKDTree per frame; the pairs are vectorized
-        pairs = cKDTree(frame).query_pairs(near, output_type="ndarray")
+        pairs = KDTree(frame).query_pairs(near)
         apart = np.linalg.norm(points[:, pairs[:, 0]] - points[:, pairs[:, 1]], axis=2)
         counts[k] = int((apart.max(axis=0) > _CONTACT_APART * near).sum())
     return counts
@@ -145,7 +145,7 @@ def parting_pairs(vertices: np.ndarray, frames: np.ndarray,
     gaps : (p,) float64 array
         Their distance in ``vertices``, model units.
     """
-    pairs = cKDTree(vertices).query_pairs(radius, output_type="ndarray")       # (p, 2)
+    pairs = KDTree(vertices).query_pairs(radius)       # (p, 2)
     rest = np.linalg.norm(vertices[pairs[:, 0]] - vertices[pairs[:, 1]], axis=1)
     farthest = np.zeros_like(rest)
     for frame in frames[motion_frames(frames.shape[0])]:  # (p,) per frame, not (t, p, 3)

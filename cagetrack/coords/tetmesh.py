@@ -21,10 +21,10 @@ import tempfile
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from cagetrack.errors import InputError
 from cagetrack.geom.distance import surface_distance
+from cagetrack.geom.kdtree import KDTree
 from cagetrack.geom.mesh import tet_signed_volumes
 
 log = logging.getLogger(__name__)
@@ -247,7 +247,7 @@ def _snapped(verts, tets, cv, cf):
     # moves a vertex up to half a tet edge; corners whose pin would invert a tet (or that
     # share their nearest vertex with another corner) stay unpinned.
     n = cv.shape[0]
-    _, nearest = cKDTree(projected).query(cv)
+    _, nearest = KDTree(projected).query(cv)
     corner_face = np.empty(n, dtype=np.int64)
     corner_face[cf.ravel()] = np.repeat(np.arange(cf.shape[0]), 3)   # any face at the corner
     corner_bary = (cf[corner_face] == np.arange(n)[:, None]).astype(float)

@@ -20,9 +20,9 @@ import os
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from cagetrack.errors import InputError
+from cagetrack.geom.kdtree import KDTree
 
 STRATEGIES = ("random", "even")
 
@@ -123,14 +123,13 @@ def farthest_points(points: np.ndarray, count: int, *, first: int) -> np.ndarray
     p = np.asarray(points, dtype=np.float64)
     if not 1 <= count <= p.shape[0]:
         raise ValueError(f"count must be in 1..{p.shape[0]}, got {count}")
-    tree = cKDTree(p)
+    tree = KDTree(p)
     chosen = np.empty(count, dtype=np.int64)
     dist = np.full(p.shape[0], np.inf)
     j = first
     for k in range(count):
         chosen[k] = j
-        near = np.asarray(tree.query_ball_point(p[j], r=dist[j] if k else np.inf),
-                          dtype=np.int64)
+        near = tree.query_ball_point(p[j], dist[j] if k else np.inf)
         dist[near] = np.minimum(dist[near], np.linalg.norm(p[near] - p[j], axis=1))
         j = int(np.argmax(dist))
     return chosen

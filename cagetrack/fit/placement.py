@@ -15,13 +15,13 @@ cage each) for a 1-4 % higher RMS (docs/benchmarks.md).
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from cagetrack.coords.deform import frames_product
 from cagetrack.fit import constraints
 from cagetrack.fit.constraints import constraint_count, even_order
 from cagetrack.fit.solver import CageFitter, FitOptions
 from cagetrack.fit.weight import choose_weight
+from cagetrack.geom.kdtree import KDTree
 
 # Every strategy the fit offers: select_constraints' and this module's.
 STRATEGIES = (*constraints.STRATEGIES, "adaptive")
@@ -66,7 +66,7 @@ def adaptive_constraints(rig, frames: np.ndarray, *, fraction: float, seed: int,
         return np.sort(chosen)
     # Farther than this from every constraint no vertex is: new ones closer to each other
     # than that would crowd one place.
-    radius = float(cKDTree(vertices[chosen]).query(vertices)[0].max())
+    radius = float(KDTree(vertices[chosen]).query(vertices)[0].max())
     if weight is None:
         weight = choose_weight(rig, chosen, v[:, chosen], options=options, frames=v)[1]
     for batch in np.array_split(np.arange(extra), ROUNDS):

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from pykdtree.kdtree import KDTree
+
+from cagetrack.geom.kdtree import KDTree
 
 
 def tet_signed_volumes(vertices: np.ndarray, tets: np.ndarray) -> np.ndarray:
