@@ -64,3 +64,55 @@ def test_write_is_atomic_on_error(tmp_path):
         write_mesh(path, TET_V[:, :2], TET_F)
     np.testing.assert_array_equal(read_mesh(path)[0], TET_V)
     assert [p.name for p in tmp_path.iterdir()] == ["m.obj"]
+
+
+def _plyfile_mesh(path, vertices, polygons, *, text=False, byte_order="<",
+                  list_name="vertex_indices"):
+    """A PLY mesh written by plyfile itself (not by cagetrack), with doubles and a
+    colour property the reader must ignore."""
+    from plyfile import PlyData, PlyElement
+
+    vert = np.empty(len(vertices), dtype=[("x", "f8"), ("y", "f8"), ("z", "f8"),
+                                          ("red", "u1")])
+    vert["x"], vert["y"], vert["z"] = vertices.T
+    vert["red"] = 7
+    face = np.empty(len(polygons), dtype=[(list_name, "O")])
+    face[list_name] = [np.asarray(p, dtype=np.int32) for p in polygons]
+    PlyData([PlyElement.describe(vert, "vertex"), PlyElement.describe(face, "face")],
+            text=text, byte_order=byte_order).write(str(path))
+
+
+@pytest.mark.parametrize("text,byte_order", [(False, ">"), (False, "<"), (True, "=")],
+                         ids=["big-endian", "little-endian", "ascii"])
+@pytest.mark.parametrize("polygons,triangles", [
+    (TET_F.tolist(), TET_F.tolist()),
+    ([[0, 1, 2, 3], [0, 1, 3]], [[0, 1, 2], [0, 2, 3], [0, 1, 3]]),   # a quad is fanned
+], ids=["triangles", "quad"])
+def test_ply_in_every_format(tmp_path, text, byte_order, polygons, triangles):
+    path = tmp_path / "m.ply"
+    v = np.random.default_rng(1).normal(size=(4, 3))
+    _plyfile_mesh(path, v, polygons, text=text, byte_order=byte_order)
+    if byte_order == ">":
+        assert b"binary_big_endian" in path.read_bytes()[:40]
+    v2, f2 = read_mesh(path)
+    # Doubles in the file: every digit survives (ASCII through plyfile's %.18g).
+    np.testing.assert_array_equal(v2, v)
+    np.testing.assert_array_equal(f2, triangles)
+
+
+def test_ply_face_list_named_vertex_index(tmp_path):
+    path = tmp_path / "m.ply"
+    _plyfile_mesh(path, TET_V, TET_F.tolist(), list_name="vertex_index")
+    np.testing.assert_array_equal(read_mesh(path)[1], TET_F)
+
+
+def test_malformed_ply_is_named(tmp_path):
+    path = tmp_path / "bad.ply"
+    path.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 4\n"
+                     b"property float x\nproperty float y\nproperty float z\nend_header\n"
+                     + b"\0" * 20)                              # 48 bytes promised
+    with pytest.raises(InputError, match=r"bad\.ply: malformed PLY file \(.*early end"):
+        read_mesh(path)
+    path.write_bytes(b"not a ply\n")
+    with pytest.raises(InputError, match=r"bad\.ply: malformed PLY file"):
+        read_mesh(path)

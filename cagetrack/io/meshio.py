@@ -1,4 +1,4 @@
-"""Read and write triangle meshes: Wavefront OBJ and PLY (ASCII and binary little-endian).
+"""Read and write triangle meshes: Wavefront OBJ and PLY (ASCII or binary, either byte order).
 
 Only what a mesh sequence in correspondence needs: vertex positions and triangle faces.
 Polygons with more than three corners are fanned into triangles, so a quad mesh reads
@@ -16,14 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from cagetrack.errors import InputError
-from cagetrack.io.atomic import atomic_path
-
-PLY_TYPES = {
-    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
-    "short": "i2", "int16": "i2", "ushort": "u2", "uint16": "u2",
-    "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
-    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
-}
+from cagetrack.io.atomic import write_bytes
+from cagetrack.io.ply import face_polygons, read_ply, vertex_columns, write_ply
 
 
 def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
@@ -52,13 +46,13 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     if suffix not in (".obj", ".ply"):
         raise InputError(path, f"unknown mesh format {suffix!r} (expected .obj or .ply)")
     try:
-        data = path.read_bytes()
+        if suffix == ".obj":
+            vertices, faces = _parse_obj(path.read_bytes())
+        else:
+            ply = read_ply(path)
+            vertices, faces = vertex_columns(ply, ("x", "y", "z")), _fan(face_polygons(ply))
     except OSError as exc:
         raise InputError(path, f"cannot read mesh ({exc.strerror or exc})") from None
-    try:
-        vertices, faces = (_parse_obj if suffix == ".obj" else _parse_ply)(data)
-    except InputError:
-        raise
     except (ValueError, IndexError, KeyError, UnicodeDecodeError) as exc:
         raise InputError(path, f"malformed {suffix[1:].upper()} file ({exc})") from None
     return _checked(path, vertices, faces)
@@ -84,6 +78,8 @@ def _checked(path, vertices, faces):
 
 def _fan(polygons: list[np.ndarray]) -> np.ndarray:
     """Triangulate (k, p) arrays of p-gons as fans around their first corner."""
+    if len(polygons) == 1 and polygons[0].shape[1] == 3:          # triangles only
+        return polygons[0]
     tris = [poly[:, [0, j, j + 1]] for poly in polygons for j in range(1, poly.shape[1] - 1)]
     return np.concatenate(tris) if tris else np.empty((0, 3), np.int64)
 
@@ -144,80 +140,6 @@ def _parse_obj(data: bytes) -> tuple[np.ndarray, np.ndarray]:
     return vertices, _fan(polygons)
 
 
-def _parse_ply(data: bytes) -> tuple[np.ndarray, np.ndarray]:
-    end = data.find(b"end_header")
-    if not data.startswith(b"ply") or end < 0:
-        raise ValueError("missing 'ply' magic or 'end_header'")
-    body_start = data.index(b"\n", end) + 1
-    header = data[:end].decode("ascii").splitlines()
-    fmt = None
-    elements: list[dict] = []
-    for line in header:
-        words = line.split()
-        if not words:
-            continue
-        if words[0] == "format":
-            fmt = words[1]
-        elif words[0] == "element":
-            elements.append({"name": words[1], "count": int(words[2]), "props": []})
-        elif words[0] == "property":
-            if words[1] == "list":
-                elements[-1]["props"].append((words[4], "list", words[2], words[3]))
-            else:
-                elements[-1]["props"].append((words[2], "scalar", words[1], None))
-    if fmt not in ("ascii", "binary_little_endian"):
-        raise ValueError(f"unsupported PLY format {fmt!r}")
-    body = data[body_start:]
-    vertices = np.empty((0, 3))
-    faces = np.empty((0, 3), np.int64)
-    if fmt == "ascii":
-        tokens = np.array(body.split(), dtype=np.float64)
-        pos = 0
-        for el in elements:
-            if el["name"] == "vertex":
-                width = len(el["props"])
-                block = tokens[pos:pos + el["count"] * width].reshape(el["count"], width)
-                pos += el["count"] * width
-                names = [p[0] for p in el["props"]]
-                vertices = block[:, [names.index(a) for a in "xyz"]]
-            elif el["name"] == "face":
-                rows = []
-                for _ in range(el["count"]):
-                    k = int(tokens[pos])
-                    rows.append(tokens[pos + 1:pos + 1 + k].astype(np.int64))
-                    pos += 1 + k
-                by_size: dict[int, list] = {}
-                for r in rows:
-                    by_size.setdefault(r.size, []).append(r)
-                faces = _fan([np.array(v) for v in by_size.values()])
-            else:
-                raise ValueError(f"unsupported ASCII PLY element {el['name']!r}")
-        return vertices, faces
-    pos = 0
-    for el in elements:
-        scalars = [p for p in el["props"] if p[1] == "scalar"]
-        lists = [p for p in el["props"] if p[1] == "list"]
-        if not lists:
-            dtype = np.dtype([(p[0], "<" + PLY_TYPES[p[2]]) for p in scalars])
-            block = np.frombuffer(body, dtype=dtype, count=el["count"], offset=pos)
-            pos += dtype.itemsize * el["count"]
-            if el["name"] == "vertex":
-                vertices = np.stack([block[a].astype(np.float64) for a in "xyz"], axis=1)
-        elif el["name"] == "face" and len(el["props"]) == 1:
-            # Fast path: every face a triangle (what we and most tools write).
-            _, _, count_t, index_t = lists[0]
-            dtype = np.dtype([("k", "<" + PLY_TYPES[count_t]),
-                              ("i", "<" + PLY_TYPES[index_t], (3,))])
-            block = np.frombuffer(body, dtype=dtype, count=el["count"], offset=pos)
-            if el["count"] and not (block["k"] == 3).all():
-                raise ValueError("binary PLY faces must be triangles")
-            pos += dtype.itemsize * el["count"]
-            faces = block["i"].astype(np.int64)
-        else:
-            raise ValueError(f"unsupported binary PLY element {el['name']!r}")
-    return vertices, faces
-
-
 def write_mesh(path: str | os.PathLike, vertices: np.ndarray, faces: np.ndarray) -> None:
     """Write a triangle mesh atomically; the format follows the suffix.
 
@@ -242,18 +164,8 @@ def write_mesh(path: str | os.PathLike, vertices: np.ndarray, faces: np.ndarray)
         buf = io.StringIO()
         np.savetxt(buf, vertices, fmt="v %.17g %.17g %.17g")  # round-trips float64
         np.savetxt(buf, faces + 1, fmt="f %d %d %d")
-        payload = buf.getvalue().encode("ascii")
+        write_bytes(path, buf.getvalue().encode("ascii"))
     elif suffix == ".ply":
-        header = ("ply\nformat binary_little_endian 1.0\n"
-                  f"element vertex {vertices.shape[0]}\n"
-                  "property float x\nproperty float y\nproperty float z\n"
-                  f"element face {faces.shape[0]}\n"
-                  "property list uchar int vertex_indices\nend_header\n").encode("ascii")
-        tri = np.empty(faces.shape[0], dtype=[("k", "u1"), ("i", "<i4", (3,))])
-        tri["k"] = 3
-        tri["i"] = faces
-        payload = header + vertices.astype("<f4").tobytes() + tri.tobytes()
+        write_ply(path, dict(zip("xyz", vertices.T)), faces)
     else:
         raise ValueError(f"unknown mesh format {suffix!r} (expected .obj or .ply)")
-    with atomic_path(path) as tmp:
-        tmp.write_bytes(payload)
