@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from cagetrack.geom.kdtree import KDTree
 
@@ -16,10 +17,11 @@ def brute(points, queries):
     return np.linalg.norm(queries[:, None] - points[None], axis=2)       # (q, n)
 
 
+@pytest.mark.parametrize("fast", [False, True])
 @pytest.mark.parametrize("k", [1, 5])
-def test_query_gives_the_k_nearest_in_order(cloud, k):
+def test_query_gives_the_k_nearest_in_order(cloud, k, fast):
     points, queries = cloud
-    dist, index = KDTree(points).query(queries, k=k)
+    dist, index = KDTree(points, fast=fast).query(queries, k=k)
     full = brute(points, queries)
     expect = np.argsort(full, axis=1)[:, :k]
     assert index.dtype == np.intp
@@ -28,10 +30,25 @@ def test_query_gives_the_k_nearest_in_order(cloud, k):
                                np.take_along_axis(full, expect, axis=1), rtol=1e-12)
 
 
+def test_equidistant_neighbours_are_scipys_unless_fast():
+    # A grid: most queries at grid centres have 8 neighbours at the same distance. The
+    # default keeps scipy's choice among them (what the library's results were made
+    # with); fast may choose others, at the same distances.
+    axis = np.arange(6.0)
+    grid = np.stack(np.meshgrid(axis, axis, axis, indexing="ij"), -1).reshape(-1, 3)
+    centres = grid[:50] + 0.5
+    expect = cKDTree(grid).query(centres, k=3)
+    got = KDTree(grid).query(centres, k=3)
+    np.testing.assert_array_equal(got[1], expect[1])
+    np.testing.assert_array_equal(got[0], expect[0])
+    np.testing.assert_allclose(KDTree(grid, fast=True).query(centres, k=3)[0], expect[0],
+                               rtol=1e-15)
+
+
 def test_float32_tree_and_upper_bound(cloud):
     points, queries = cloud
     tree = KDTree(points, float32=True)
-    assert tree.points.dtype == np.float32
+    assert tree.points.dtype == np.float32 and tree.fast and tree.n == len(points)
     bound = 0.2
     dist, index = tree.query(queries, distance_upper_bound=bound)
     assert dist.dtype == np.float32

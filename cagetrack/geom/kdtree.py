@@ -1,9 +1,9 @@
 """The library's one k-d tree: nearest neighbours, pairs and balls of points.
 
-Nearest-neighbour queries run on pykdtree (about twice as fast as scipy's cKDTree on
-them, and with float32 trees for large clouds); pairs, balls and the leaf order on
-scipy's cKDTree. Each is built on first use, so a tree used only for queries never
-builds the other.
+Built on scipy's cKDTree and, for fast nearest-neighbour queries, pykdtree (about twice
+as fast on them, and float32 trees for large clouds). The two agree on every distance;
+among equidistant neighbours they may pick different ones, so a tree keeps to one of
+them for its queries. Each is built on first use.
 """
 
 from __future__ import annotations
@@ -21,21 +21,27 @@ class KDTree:
     points : (n, d) float array
         The points, any units; kept as given when float32 or float64, else as float64.
     float32 : bool
-        Keep the points (and answer the queries) in float32: half the memory and
-        faster queries, for large point clouds where seven digits are enough.
+        Keep the points (and answer the queries) in float32: half the memory, for large
+        point clouds where seven digits are enough. Implies ``fast``.
+    fast : bool
+        Answer :meth:`query` with pykdtree rather than cKDTree.
 
     Attributes
     ----------
     points : (n, d) C-contiguous float32 or float64 array
         The tree's points, in their original order (indices refer to this order).
+    n : int
+        How many points.
     """
 
-    def __init__(self, points: np.ndarray, *, float32: bool = False):
+    def __init__(self, points: np.ndarray, *, float32: bool = False, fast: bool = False):
         dtype = np.float32 if float32 else np.float64
+        self.fast = fast or float32
         self.points = np.ascontiguousarray(points, dtype=dtype)
         if self.points.ndim != 2 or self.points.shape[0] == 0:
             raise ValueError(f"points must be a non-empty (n, d) array, got "
                              f"{self.points.shape}")
+        self.n = self.points.shape[0]
         self._query_tree = None
         self._scipy_tree = None
 
@@ -60,14 +66,17 @@ class KDTree:
 
         Returns
         -------
-        distances : (q,) or (q, k) array of the tree's float type
-            ``(q,)`` when ``k == 1``.
+        distances : (q,) or (q, k) array
+            ``(q,)`` when ``k == 1``; float32 for a float32 tree, else float64.
         indices : (q,) or (q, k) intp array
             Row indices into ``points``.
         """
+        q = np.ascontiguousarray(queries, dtype=self.points.dtype)
+        if not self.fast:
+            dist, index = self._scipy().query(q, k=k, distance_upper_bound=distance_upper_bound)
+            return dist, index.astype(np.intp)
         if self._query_tree is None:
             self._query_tree = _QueryTree(self.points)
-        q = np.ascontiguousarray(queries, dtype=self.points.dtype)
         dist, index = self._query_tree.query(q, k=k, distance_upper_bound=distance_upper_bound)
         return dist, index.astype(np.intp)
 

@@ -110,7 +110,7 @@ def locate_in_tets(points: np.ndarray, vertices: np.ndarray, tets: np.ndarray,
     t = np.asarray(tets, dtype=np.int64)
     corners = v[t]                                              # (t, 4, 3)
     k = min(candidates, t.shape[0])
-    tree = KDTree(corners.mean(axis=1))
+    tree = KDTree(corners.mean(axis=1), fast=True)
     tet = np.empty(q.shape[0], dtype=np.int64)
     b = np.empty((q.shape[0], 4))
     for s in range(0, q.shape[0], chunk):
