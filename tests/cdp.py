@@ -181,7 +181,7 @@ class Chromium:
 
 
 def player_frame_rate(page: Chromium, seconds: float = 5.0) -> tuple[float, float, list]:
-    """Frames the animation player (cagetrack/report/player_template.html) draws per
+    """Frames the animation player (cagetrack/report/templates/player.html) draws per
     second while it plays, from its requestAnimationFrame timings over at least
     ``seconds``; the player must be playing already.
 

@@ -209,10 +209,11 @@ def test_report_page_has_every_section_and_only_inline_images(tmp_path):
 def test_report_grid_shows_evenly_spaced_frames(tmp_path):
     figures = render_figures(frame_rows(), camera_rows(), units="m", camera_names=CAMERAS,
                              worst=[], grid=grid_files(tmp_path, FRAMES), max_grid_frames=3)
-    shown = re.findall(r'<th rowspan="2">frame (\d+)</th>', figures["overlays"])
+    page = render_report(make_summary(), CAPTURE, frame_rows(), figures)
+    shown = re.findall(r'<th rowspan="2">frame (\d+)</th>', page)
     assert shown == ["0", "2", "5"]
-    assert "3 of the 6 overlay frames are shown" in figures["overlays"]
-    assert "No worst views were requested" in figures["worst"]
+    assert "3 of the 6 overlay frames are shown" in page
+    assert "No worst views were requested" in page
 
 
 def test_report_names_an_unreadable_overlay(tmp_path):
@@ -262,3 +263,34 @@ def test_a_view_left_unscored_is_a_hole_in_the_grid():
     assert cameras == ["a", "b"]
     np.testing.assert_allclose(errors, [[0.04, 0.05, 0.06], [1.04, np.nan, 1.06]])
     assert view_heatmap(rows).startswith(b"\x89PNG")
+
+
+def test_report_escapes_what_it_is_given(tmp_path):
+    # A capture and camera name with markup in them reach the page as text.
+    s = make_summary()
+    s["capture"] = "<b>toy</b> & co"
+    s["camera_names"] = ['1"><script>x</script>', "2"]
+    page = render_report(s, CAPTURE, frame_rows(), render_figures(
+        frame_rows(), camera_rows(), units="m", camera_names=CAMERAS, worst=[], grid={}))
+    assert "<b>toy</b>" not in page and "&lt;b&gt;toy&lt;/b&gt; &amp; co" in page
+    assert "<script>x</script>" not in page and "&lt;script&gt;x&lt;/script&gt;" in page
+
+
+def test_one_jpeg_encoder_keeps_rgb_order_and_size():
+    import base64
+
+    import cv2
+
+    from cagetrack.report.datauri import data_uri, jpeg_data_uri
+
+    assert data_uri(b"\x00\xff", "image/png") == "data:image/png;base64,AP8="
+    rgb = np.zeros((40, 60, 3), np.uint8)
+    rgb[..., 0] = 200                                          # red
+    for image, size in [(rgb, None), (rgb / 255.0, (30, 20))]:
+        uri = jpeg_data_uri(image, size, quality=95)
+        assert uri.startswith("data:image/jpeg;base64,")
+        raw = np.frombuffer(base64.b64decode(uri.split(",", 1)[1]), np.uint8)
+        back = cv2.cvtColor(cv2.imdecode(raw, cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+        assert back.shape == ((40, 60, 3) if size is None else (20, 30, 3))
+        # A flat colour survives JPEG within a few levels.
+        np.testing.assert_allclose(back.reshape(-1, 3).mean(axis=0), [200, 0, 0], atol=3)

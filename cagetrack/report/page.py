@@ -10,16 +10,15 @@ other file and opens anywhere.
 
 from __future__ import annotations
 
-import base64
-import html
 import os
 from pathlib import Path
 
 import cv2
-import numpy as np
 
 from cagetrack.errors import InputError
+from cagetrack.report.datauri import data_uri, jpeg_data_uri
 from cagetrack.report.plots import metric_plots, view_heatmap
+from cagetrack.report.templates import render
 
 SECTIONS = (("settings", "Capture and settings"), ("summary", "Summary"),
             ("curves", "Per-frame metrics (Fig. 6)"),
@@ -39,9 +38,9 @@ _CAPTIONS = {"cage": "cage over the regenerated mesh",
 def render_figures(frame_rows: list[dict], camera_rows: list[dict], *, units: str,
                    camera_names: list[str], worst: list[tuple[dict, dict]],
                    grid: dict[tuple[int, str], dict[str, Path]], max_grid_frames: int = 6
-                   ) -> dict[str, str]:
-    """The page's plots and pictures as HTML fragments: the slow part of the report,
-    done before the report's own time is taken for :func:`render_report`.
+                   ) -> dict:
+    """The page's plots and pictures, encoded: the slow part of the report, done before
+    the report's own time is taken for :func:`render_report`.
 
     Parameters
     ----------
@@ -62,8 +61,10 @@ def render_figures(frame_rows: list[dict], camera_rows: list[dict], *, units: st
 
     Returns
     -------
-    dict of str
-        ``curves``, ``heatmap``, ``worst``, ``overlays``.
+    dict
+        ``curves`` and ``heatmap`` (pictures: ``uri`` a data URI, ``size`` None), ``worst`` (per
+        view its frame, camera, error text and pictures) and ``overlays`` (the grid's
+        cameras, rows of pictures and how many overlay frames there are).
 
     Raises
     ------
@@ -71,16 +72,16 @@ def render_figures(frame_rows: list[dict], camera_rows: list[dict], *, units: st
         If an overlay file cannot be read.
     """
     return {
-        "curves": _img(_png_uri(metric_plots(frame_rows, camera_rows, units)),
-                       "per-frame metrics"),
-        "heatmap": _img(_png_uri(view_heatmap(camera_rows)), "silhouette overlap error per view"),
+        "curves": {"uri": data_uri(metric_plots(frame_rows, camera_rows, units), "image/png"),
+                   "size": None},
+        "heatmap": {"uri": data_uri(view_heatmap(camera_rows), "image/png"), "size": None},
         "worst": _worst_pictures(worst),
         "overlays": _grid_section(camera_names, grid, max_grid_frames),
     }
 
 
 def render_report(summary: dict, capture: dict, frame_rows: list[dict],
-                  figures: dict[str, str], *, player: dict | None = None) -> str:
+                  figures: dict, *, player: dict | None = None) -> str:
     """The HTML page of a run.
 
     Parameters
@@ -91,7 +92,7 @@ def render_report(summary: dict, capture: dict, frame_rows: list[dict],
         capture.json of the check stage (for the capture's folder).
     frame_rows : list of dict
         ``frame_metrics`` rows.
-    figures : dict of str
+    figures : dict
         :func:`render_figures` of the run.
     player : dict, keyword-only, optional
         The player page's statistics (``bytes``, ``k``, ``rms``, ``max``, ``diagonal``,
@@ -102,84 +103,34 @@ def render_report(summary: dict, capture: dict, frame_rows: list[dict],
     -------
     str
     """
-    name = html.escape(summary["capture"])
-    body = {
-        "settings": _table(_settings_rows(summary, capture)),
-        "summary": _player_link(player) + _table(_summary_rows(summary)),
-        "curves": _curves_section(summary, figures),
-        "worst": "<h3>Worst frames per metric</h3>"
-                 + _table(_worst_frames_rows(frame_rows), ("metric", "frames (value), worst first"))
-                 + figures["worst"],
-        "overlays": figures["overlays"],
-        "storage": _table(_storage_rows(summary), ("", "size", "against the input files")),
-        "timings": _timings_section(summary),
-    }
-    nav = " · ".join(f'<a href="#{key}">{html.escape(title)}</a>' for key, title in SECTIONS)
-    sections = "\n".join(f'<section id="{key}"><h2>{html.escape(title)}</h2>{body[key]}'
-                         "</section>" for key, title in SECTIONS)
-    return f"""<!doctype html>
-<html lang="en"><head><meta charset="utf-8">
-<meta name="viewport" content="width=device-width, initial-scale=1">
-<title>cagetrack report: {name}</title>
-<style>
-body {{ font-family: system-ui, sans-serif; margin: 1.5em 2em; max-width: 96em; color: #222; }}
-nav {{ margin-bottom: 1em; }}
-table {{ border-collapse: collapse; margin: 0.5em 0 1.2em; }}
-th, td {{ border: 1px solid #ccc; padding: 0.2em 0.6em; text-align: left; vertical-align: top; }}
-td.num {{ text-align: right; font-variant-numeric: tabular-nums; }}
-figure {{ display: inline-block; margin: 0.3em; vertical-align: top; }}
-figcaption {{ font-size: 0.8em; color: #555; }}
-.row {{ display: flex; flex-wrap: wrap; align-items: flex-start; gap: 0.3em; }}
-.note {{ color: #555; font-size: 0.9em; }}
-table.grid td, table.grid th {{ border: none; padding: 2px; text-align: center; }}
-</style></head><body>
-<h1>cagetrack report: {name}</h1>
-<nav>{nav}</nav>
-{sections}
-</body></html>
-"""
+    return render(
+        "report.html", name=summary["capture"], sections=SECTIONS, figures=figures,
+        settings_rows=_settings_rows(summary, capture),
+        summary_rows=_summary_rows(summary), player=_player_link(player),
+        camera_rows=[(f"camera {c}", f"{100 * e:.2f}%") for c, e in
+                     summary["silhouette_overlap_error_per_camera"].items()],
+        worst_frames_rows=_worst_frames_rows(frame_rows),
+        storage_rows=_storage_rows(summary), timing_rows=_timing_rows(summary))
 
 
-def _img(uri: str, alt: str, size: tuple[int, int] | None = None) -> str:
-    dims = f' width="{size[0]}" height="{size[1]}"' if size else ""
-    return f'<img src="{uri}" alt="{html.escape(alt)}"{dims}>'
+def _fit_height(width: int, height: int, most: int) -> tuple[int, int]:
+    """(width, height) scaled down to ``most`` px high (never up)."""
+    if height <= most:
+        return width, height
+    return max(1, round(width * most / height)), most
 
 
-def _png_uri(data: bytes) -> str:
-    return "data:image/png;base64," + base64.b64encode(data).decode("ascii")
+def _thumbnail(rgb, height: int) -> dict:
+    """A picture scaled down to ``height`` px: its JPEG data URI and size."""
+    size = _fit_height(rgb.shape[1], rgb.shape[0], height)
+    return {"uri": jpeg_data_uri(rgb, size, _JPEG_QUALITY), "size": size}
 
 
-def _thumbnail(bgr: np.ndarray, height: int) -> tuple[str, tuple[int, int]]:
-    """A JPEG data URI of an image scaled down to ``height`` px (never up), and its size."""
-    h, w = bgr.shape[:2]
-    if h > height:
-        w, h = max(1, round(w * height / h)), height
-        bgr = cv2.resize(bgr, (w, h), interpolation=cv2.INTER_AREA)
-    ok, data = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, _JPEG_QUALITY])
-    if not ok:
-        raise ValueError(f"cannot encode a {bgr.shape} image as JPEG")
-    return "data:image/jpeg;base64," + base64.b64encode(data.tobytes()).decode("ascii"), (w, h)
-
-
-def _file_thumbnail(path: str | os.PathLike, height: int) -> tuple[str, tuple[int, int]]:
+def _file_thumbnail(path: str | os.PathLike, height: int) -> dict:
     bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if bgr is None:
         raise InputError(path, "cannot read overlay picture")
-    return _thumbnail(bgr, height)
-
-
-def _table(rows: list[tuple], header: tuple | None = None) -> str:
-    """An HTML table; cells are escaped, numbers right-aligned."""
-    def cell(tag, value):
-        cls = ' class="num"' if isinstance(value, (int, float)) else ""
-        text = f"{value:.4g}" if isinstance(value, float) else str(value)
-        return f"<{tag}{cls}>{html.escape(text)}</{tag}>"
-
-    head = "<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in header) + "</tr>" \
-        if header else ""
-    body = "".join("<tr>" + cell("th", r[0]) + "".join(cell("td", v) for v in r[1:]) + "</tr>"
-                   for r in rows)
-    return f"<table>{head}{body}</table>"
+    return _thumbnail(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), height)
 
 
 def _settings_rows(s: dict, capture: dict) -> list[tuple]:
@@ -258,15 +209,13 @@ def _summary_rows(s: dict) -> list[tuple]:
     ]
 
 
-def _player_link(player: dict | None) -> str:
+def _player_link(player: dict | None) -> dict | None:
+    """What the summary says of the player page, as text."""
     if player is None:
-        return ""
+        return None
     d = player["diagonal"]
-    return (f'<p><a href="player.html"><b>Play the animation</b></a> (player.html, '
-            f"{_mb(player['bytes'])}, one self-contained page): every frame regenerated in "
-            f"the browser from the cages and H kept at {player['k']} weights per vertex, "
-            f"which costs {100 * player['rms'] / d:.3f}% of the diagonal RMS and "
-            f"{100 * player['max'] / d:.3f}% at most against export/cage_animation.h5.</p>")
+    return {"size": _mb(player["bytes"]), "k": player["k"],
+            "rms": f"{100 * player['rms'] / d:.3f}%", "max": f"{100 * player['max'] / d:.3f}%"}
 
 
 def _vertex_error_rows(s: dict) -> list[tuple]:
@@ -279,18 +228,6 @@ def _vertex_error_rows(s: dict) -> list[tuple]:
                               f"tenth of the frames, {drift['last_tenth']:.3f}% in the last "
                               f"({drift['slope_per_100_frames']:+.3f}% per 100 frames)"))
     return rows
-
-
-def _curves_section(s: dict, figures: dict[str, str]) -> str:
-    return (figures["curves"]
-            + '<p class="note">Silhouette overlap error: |observed XOR rendered| / |observed| '
-              "per camera. Edge-length variation: mean over edges of |l − l*| / l*. Volume "
-              "variation: (V − V*) / V*. All against the input frames.</p>"
-            + "<h3>Silhouette overlap error of every view</h3>" + figures["heatmap"]
-            + "<h3>Per camera</h3>"
-            + _table([(f"camera {c}", f"{100 * e:.2f}%") for c, e in
-                      s["silhouette_overlap_error_per_camera"].items()],
-                     ("camera", "mean silhouette overlap error")))
 
 
 def _worst_frames_rows(frame_rows: list[dict]) -> list[tuple]:
@@ -308,61 +245,38 @@ def _worst_frames_rows(frame_rows: list[dict]) -> list[tuple]:
     return rows
 
 
-def _worst_pictures(worst: list[tuple[dict, dict]]) -> str:
-    if not worst:
-        return "<p>No worst views were requested (config report_worst_views = 0).</p>"
-    parts = ['<p class="note">The views with the largest silhouette overlap error, at '
-             "most one per frame. Orange: the fitted cage over the flat-shaded "
-             "regenerated mesh (Fig. 4a–b); green: the regenerated mesh on the camera "
-             "image (Fig. 4c); overlap: green = agreement, red = observed only "
-             "(missing), blue = rendered only (extra) (Fig. 4d).</p>"]
-    for rank, (view, pictures) in enumerate(worst, start=1):
-        figures = []
+def _worst_pictures(worst: list[tuple[dict, dict]]) -> list[dict]:
+    """Per worst view: frame, camera, error text and its pictures (Fig. 4)."""
+    views = []
+    for view, pictures in worst:
+        shown = []
         for kind in ("cage", "wireframe", "overlap"):
             if kind in pictures:
-                uri, size = _thumbnail(cv2.cvtColor(pictures[kind], cv2.COLOR_RGB2BGR),
-                                       _WORST_HEIGHT)
-                alt = f"frame {view['frame']} camera {view['camera']} {kind}"
-                figures.append(f"<figure>{_img(uri, alt, size)}<figcaption>"
-                               f"{html.escape(_CAPTIONS[kind])}</figcaption></figure>")
-        parts.append(f"<h3>{rank}. frame {view['frame']}, camera {html.escape(view['camera'])}: "
-                     f"{100 * view['silhouette_overlap_error']:.2f}%</h3>"
-                     f'<div class="row">{"".join(figures)}</div>')
-    return "".join(parts)
+                shown.append({**_thumbnail(pictures[kind], _WORST_HEIGHT),
+                              "alt": f"frame {view['frame']} camera {view['camera']} {kind}",
+                              "caption": _CAPTIONS[kind]})
+        views.append({"frame": view["frame"], "camera": view["camera"],
+                      "error": f"{100 * view['silhouette_overlap_error']:.2f}%",
+                      "pictures": shown})
+    return views
 
 
-def _grid_section(camera_names: list[str], grid: dict, max_frames: int) -> str:
-    """Fig. 7: per frame a row of wireframes and a row of overlaps, a column per camera."""
+def _grid_section(camera_names: list[str], grid: dict, max_frames: int) -> dict:
+    """Fig. 7: per shown frame a row of wireframes and a row of overlaps (a picture or
+    None per camera), and how many overlay frames there are."""
     frames = sorted({frame for frame, _ in grid})
-    if not frames:
-        return "<p>No overlays were requested (config overlay_frames = 0).</p>"
     count = min(max_frames, len(frames))
     shown = [frames[round(i * (len(frames) - 1) / max(count - 1, 1))] for i in range(count)]
     cameras = [c for c in camera_names if any((f, c) in grid for f in frames)]
-    parts = ['<p class="note">Per frame: the regenerated mesh\'s wireframe on the camera '
-             "image, then the silhouette overlap (green = agreement, red = observed only, "
-             "blue = rendered only), one column per camera, as in the paper's Fig. 7. "
-             "Full-size pictures are in scores/&lt;chunk&gt;/overlays/.</p>"]
-    if len(shown) < len(frames):
-        parts.append(f'<p class="note">{len(shown)} of the {len(frames)} overlay frames are '
-                     "shown.</p>")
-    rows = ["<tr><th></th>" + "".join(f"<th>camera {html.escape(c)}</th>" for c in cameras)
-            + "</tr>"]
+    rows = []
     for frame in shown:
+        row = {"frame": frame}
         for kind in ("wireframe", "overlap"):
-            label = (f'<th rowspan="2">frame {frame}</th>' if kind == "wireframe" else "")
-            cells = []
-            for camera in cameras:
-                path = grid.get((frame, camera), {}).get(kind)
-                if path is None:
-                    cells.append("<td></td>")
-                    continue
-                uri, size = _file_thumbnail(path, _GRID_HEIGHT)
-                cells.append(f"<td>{_img(uri, f'frame {frame} camera {camera} {kind}', size)}"
-                             "</td>")
-            rows.append(f"<tr>{label}{''.join(cells)}</tr>")
-    parts.append(f'<table class="grid">{"".join(rows)}</table>')
-    return "".join(parts)
+            paths = [grid.get((frame, camera), {}).get(kind) for camera in cameras]
+            row[kind] = [None if path is None else _file_thumbnail(path, _GRID_HEIGHT)
+                         for path in paths]
+        rows.append(row)
+    return {"frames": len(frames), "cameras": cameras, "rows": rows}
 
 
 def _mb(n: float) -> str:
@@ -388,7 +302,7 @@ def _storage_rows(s: dict) -> list[tuple]:
     ]
 
 
-def _timings_section(s: dict) -> str:
+def _timing_rows(s: dict) -> list[tuple]:
     rows = []
     for stage, t in s["jobs"].items():
         rss = t["max_rss_mb"]
@@ -397,9 +311,4 @@ def _timings_section(s: dict) -> str:
     total = sum(s["seconds"].values())
     rows.append(("all stages", sum(t["jobs"] for t in s["jobs"].values()), round(total, 2),
                  "", ""))
-    return (_table(rows, ("stage", "jobs", "seconds (all jobs)", "slowest job (s)",
-                          "peak memory (MB)"))
-            + '<p class="note">Wall-clock seconds from Snakemake\'s benchmark files; jobs of '
-              "one stage run in parallel, so the run takes less than the sum. The report's "
-              "own time stops before this page is written.</p>")
-
+    return rows

@@ -2,35 +2,36 @@
 
 The page carries the rest cage, the per-frame cages and a compressed H, and regenerates
 every frame's mesh in JavaScript (``H @ cages[k]``, eq. 2) as the paper's player did; it
-draws with WebGL2 (``player_template.html`` beside this module, format ``FORMAT`` version
-``FORMAT_VERSION`` in its data block). Compression keeps the ``k`` largest weights of
-each vertex, still a partition of unity and refitted to the animation's frames, as
-16-bit fixed point (:func:`compress_weights`); :func:`regeneration_error` measures what
-that costs against the full H. The arrays travel as one gzip block that the browser's
-own DecompressionStream unpacks. Camera images are embedded as JPEG: for each camera one
-full picture of the first frame and, per frame, only the rectangle the subject ever
-covers in that camera (outside it every frame shows the same static scene), so the file
-grows with the subject's size in the images, not theirs.
+draws with WebGL2 (the template ``templates/player.html`` beside this module, format
+``FORMAT`` version ``FORMAT_VERSION`` in its data block). Compression keeps the ``k``
+largest weights of each vertex, still a partition of unity and refitted to the
+animation's frames, as 16-bit fixed point (:func:`compress_weights`);
+:func:`regeneration_error` measures what that costs against the full H. The arrays
+travel as one gzip block that the browser's own DecompressionStream unpacks. Camera
+images are embedded as JPEG: for each camera one full picture of the first frame and,
+per frame, only the rectangle the subject ever covers in that camera (outside it every
+frame shows the same static scene), so the file grows with the subject's size in the
+images, not theirs.
 """
 
 from __future__ import annotations
 
 import base64
 import gzip
-import html
 import json
-import re
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
-import cv2
 import numpy as np
 import scipy.sparse as sp
+from markupsafe import Markup
+
+from cagetrack.geom.mesh import unique_edges
+from cagetrack.report.datauri import jpeg_data_uri
+from cagetrack.report.templates import render
 
 FORMAT = "cagetrack_player"
 FORMAT_VERSION = 1
-TEMPLATE = Path(__file__).with_name("player_template.html")
 _INT16_MAX = 32767
 ERROR_LEVELS = 31  # colours of the per-vertex error (0 .. 31)
 
@@ -231,28 +232,6 @@ def subject_rect(camera, points: np.ndarray, *, margin: float = 0.1) -> tuple[in
     return int(lo[0]), int(lo[1]), int(hi[0]), int(hi[1])
 
 
-def jpeg_data_uri(image: np.ndarray, size: tuple[int, int], quality: int) -> str:
-    """An image downscaled to ``size`` (width, height) as a JPEG data URI.
-
-    Parameters
-    ----------
-    image : (h, w, 3) float in [0, 1] or uint8, RGB; or (h, w) / (h, w, 1) grey
-    size : (width, height), pixels
-    quality : int
-        JPEG quality, 1-100.
-    """
-    img = np.asarray(image)
-    if img.dtype != np.uint8:
-        img = np.clip(np.rint(img * 255.0), 0, 255).astype(np.uint8)
-    if img.ndim == 3 and img.shape[2] == 3:
-        img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
-    img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
-    ok, data = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
-    if not ok:
-        raise ValueError("JPEG encoding failed")
-    return "data:image/jpeg;base64," + base64.b64encode(data.tobytes()).decode("ascii")
-
-
 def camera_views(cameras: Sequence, frames: Sequence[int], positions: np.ndarray,
                  image: Callable[[str, int], np.ndarray] | None, *, image_width: int,
                  quality: int, threads: int = 1,
@@ -387,8 +366,6 @@ def build_player(animation: dict, *, k: int = 16, cameras: Sequence = (),
         ``k``, ``bytes``, ``image_bytes``, ``diagonal`` (scene units) and the compression's
         regeneration error ``rms`` and ``max`` (scene units) against the full H.
     """
-    from cagetrack.geom.mesh import unique_edges
-
     H = np.asarray(animation["H"], dtype=np.float64)
     cages = np.asarray(animation["cages"], dtype=np.float32)
     frames = np.asarray(animation["frames"], dtype=np.int64)
@@ -439,11 +416,8 @@ def build_player(animation: dict, *, k: int = 16, cameras: Sequence = (),
             "high": full.max(axis=(0, 1)).tolist(), "figure": float(figure),
             "compression_error": error, "vertex_error": vertex_error, "arrays": table,
             "cameras": views}
-    fill = {"TITLE": html.escape(f"cagetrack player: {meta['capture']}"),
-            "META": _script_json(meta), "DATA": data}
-    # One pass, so that no filled-in text is itself searched for placeholders.
-    page = re.sub(r"\{\{(TITLE|META|DATA)\}\}", lambda mo: fill[mo.group(1)],
-                  TEMPLATE.read_text(encoding="utf-8"))
+    page = render("player.html", title=f"cagetrack player: {meta['capture']}",
+                  meta=Markup(_script_json(meta)), data=data)
     image_bytes = sum(len(v.get("full", "")) + sum(map(len, v.get("crops", ())))
                       for v in views)
     stats = {"k": q.shape[1], "bytes": len(page.encode("utf-8")), "image_bytes": image_bytes,
