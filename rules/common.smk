@@ -3,7 +3,6 @@
 
 import functools
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -13,6 +12,7 @@ from snakemake.utils import validate
 from cagetrack.cage.motion import motion_frames
 from cagetrack.capture.frames import chunked, evenly_spaced, format_frames
 from cagetrack.capture.folder import MANIFEST, frame_files, load_capture
+from cagetrack import resources as costs
 from cagetrack.errors import InputError
 from cagetrack.settings import check_config
 
@@ -237,72 +237,18 @@ def all_capture_files(wildcards):
 
 
 # What a job asks a scheduler for: memory (mem_mb) and time (runtime, minutes), from
-# measurements, scaled by the capture's size (threads are in the rules). The figures and
-# how they were measured are in docs/cluster.md.
-
-# The capture the costs were measured on: crane (a full run's benchmarks/crane/*.tsv).
-CRANE = {
-    "vertices": 10002,
-    "frames": 175,
-    "job_frames": 25,
-    "megapixels": 8 * 1.92,
-    "cage": 141,
-}
-# Per rule: (MB of the stage started on nothing, KB per template vertex, MB per megapixel
-# of all cameras, whether these two grow with the job's frames). The first is the
-# stage's peak RSS with --help (its imports); the others are crane's peak RSS over that,
-# or the scale rows of tests/benchmarks/bench_fit.py where crane's data are too small
-# to show (plan_fit); per crane job: 25 frames for a chunk, 175 for the whole sequence.
-MEMORY = {
-    "prepare_cage": (148, 16.1, 0, False),
-    # The tets grow with the cage and tet_edge_length, not the capture.
-    "tetrahedralize": (160, 0, 0, False),
-    # For 141 cage vertices; grows with them.
-    "rig": (137, 8.5, 0, False),
-    "plan_fit": (138, 1.1, 0, False),
-    "fit": (85, 1.1, 0, True),
-    "regenerate": (133, 2.1, 0, True),
-    # crane's score peaked at 305 MB for 25 frames and 972 MB for 175: the 3-D errors
-    # are vectorized over the chunk's frames and faces.
-    "score": (161, 11.1, 2.1, True),
-    "export": (213, 9.8, 0, False),
-    "report": (213, 0, 6.6, False),
-    # 1067 MB on crane: every frame's mesh and (downscaled) pictures.
-    "player": (218, 10, 49, True),
-    # An estimate from tests/benchmarks/bench_track.py on crane (the rig's H, 20k-point
-    # clouds): not measured through a SLURM job yet.
-    "track": (150, 20, 0, False),
-}
-# Per rule: (seconds of one crane job, what its time grows with: the product of the ratios
-# of these sizes to crane's; "a|b": the larger of two).
-TIME = {
-    "prepare_cage": (7.8, ["vertices"]),
-    "tetrahedralize": (4.5, []),
-    "rig": (1.1, ["vertices", "cage"]),
-    "plan_fit": (0.9, ["vertices"]),
-    "fit": (1.3, ["vertices", "job_frames"]),
-    "regenerate": (1.2, ["vertices", "job_frames"]),
-    "score": (5.4, ["job_frames", "megapixels|vertices"]),
-    "export": (1.2, ["frames|vertices"]),
-    "report": (2.1, ["frames|megapixels"]),
-    # Measured at load 6 (the others on the quiet machine).
-    "player": (86, ["frames", "megapixels|vertices"]),
-    # 62-92 ms of CPU a frame on crane (bench_track.py), 25 frames.
-    "track": (2.3, ["job_frames"]),
-}
-# Snakemake itself runs in every cluster job (the executor's job step): its peak RSS.
-SNAKEMAKE_MB = 150
-# Memory 1.5x the estimate (and 1.5x more at each retry), time 3x: a job over its
-# memory or time is killed, one under it only holds a slot longer.
-MEMORY_MARGIN, TIME_MARGIN, MIN_RUNTIME = 1.5, 3, 5
+# measurements scaled by the job's sizes (cagetrack/resources.yaml; threads are in the
+# rules). The figures and how they were measured are in docs/cluster.md.
+MIN_RUNTIME = costs.model()["min_runtime"]
 
 
 def job_size(wildcards):
-    """The sizes of a job's work: crane's before the capture is checked (a dry run)."""
+    """The sizes of a job's work: the reference's before the capture is checked (a dry
+    run)."""
     try:
         info = capture_info()
     except IncompleteCheckpointException:
-        return dict(CRANE)
+        return costs.reference_sizes()
     _, cameras = opened_capture(info["root"])
     frames = len(info["frames"])
     chunk = getattr(wildcards, "chunk", None)
@@ -317,33 +263,13 @@ def job_size(wildcards):
 
 def mem_mb(name):
     """The memory request of rule ``name``, MB, as a function of a job and its attempt."""
-    base, kb_per_vertex, mb_per_megapixel, per_frame = MEMORY[name]
-
-    def request(wildcards, attempt):
-        size = job_size(wildcards)
-        growth = kb_per_vertex * size["vertices"] / 1e3
-        growth += mb_per_megapixel * size["megapixels"]
-        if name == "rig":
-            growth *= size["cage"] / CRANE["cage"]
-        if per_frame:
-            chunk = getattr(wildcards, "chunk", None)
-            growth *= size["job_frames"] / CRANE["job_frames" if chunk else "frames"]
-        estimate = base + growth
-        margin = MEMORY_MARGIN**attempt
-        return SNAKEMAKE_MB + 100 * math.ceil(margin * estimate / 100)
-
-    return request
+    return lambda wildcards, attempt: costs.mem_mb(
+        name, job_size(wildcards), attempt, chunk=hasattr(wildcards, "chunk")
+    )
 
 
 def runtime(name):
     """The time limit of rule ``name``, minutes, as a function of a job."""
-    seconds, grows_with = TIME[name]
-
-    def request(wildcards):
-        size = job_size(wildcards)
-        ratio = math.prod(
-            max(size[k] / CRANE[k] for k in term.split("|")) for term in grows_with
-        )
-        return max(MIN_RUNTIME, math.ceil(TIME_MARGIN * seconds * ratio / 60))
-
-    return request
+    return lambda wildcards: costs.runtime(
+        name, job_size(wildcards), chunk=hasattr(wildcards, "chunk")
+    )
