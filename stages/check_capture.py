@@ -12,15 +12,12 @@ import argparse
 import time
 from pathlib import Path
 
-from cagetrack.capture.folder import MANIFEST, load_capture
-from cagetrack.capture.observations import read_observation
-from cagetrack.capture.validate import (check_camera_names, check_cameras_see,
-                                        check_corresponding, check_files_exist, check_images,
-                                        check_paths, check_reconstructions)
+from cagetrack.capture import (MANIFEST, check_camera_names, check_cameras_see, check_corresponding,
+                               check_files_exist, check_images, check_paths, check_reconstructions,
+                               load_capture, read_observation)
 from cagetrack.cli import log, run
-from cagetrack.geom.mesh import bbox_diagonal
-from cagetrack.io.jsonio import write_json
-from cagetrack.io.meshio import read_mesh
+from cagetrack.geom import bbox_diagonal
+from cagetrack.io import read_mesh, write_json
 
 
 def main(args):

@@ -10,13 +10,10 @@ run with one line before any chunk is scored, and the track does not wait for th
 import argparse
 from pathlib import Path
 
-from cagetrack.capture.folder import load_capture
-from cagetrack.capture.truth_store import write_truth
-from cagetrack.capture.validate import corresponding_meshes
+from cagetrack.capture import corresponding_meshes, load_capture, write_truth
 from cagetrack.cli import log, run
 from cagetrack.errors import InputError
-from cagetrack.io.jsonio import read_json
-from cagetrack.io.meshio import read_mesh
+from cagetrack.io import read_json, read_mesh
 
 
 def main(args):

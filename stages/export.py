@@ -6,15 +6,15 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.cage.store import read_cages
-from cagetrack.capture.folder import load_capture
+from cagetrack.cage import read_cages
+from cagetrack.capture import load_capture
 from cagetrack.cli import log, run
-from cagetrack.coords.deform import deform
+from cagetrack.coords import deform
 from cagetrack.errors import InputError
-from cagetrack.export.animation import SEQUENCE_FORMATS, write_animation, write_sequence
-from cagetrack.export.usd import meters_per_unit, write_usd
-from cagetrack.io.jsonio import read_json
-from cagetrack.rig.store import read_rig
+from cagetrack.export import (SEQUENCE_FORMATS, meters_per_unit, write_animation, write_sequence,
+                              write_usd)
+from cagetrack.io import read_json
+from cagetrack.rig import read_rig
 from cagetrack.settings import default
 
 

@@ -3,13 +3,12 @@
 import argparse
 from pathlib import Path
 
-from cagetrack.cage.store import write_cages
-from cagetrack.capture.folder import load_capture
-from cagetrack.capture.frames import parse_frames
+from cagetrack.cage import write_cages
+from cagetrack.capture import load_capture, parse_frames
 from cagetrack.cli import log, run
 from cagetrack.errors import InputError
-from cagetrack.fit.solver import fit_frames, read_solver
-from cagetrack.io.jsonio import read_json
+from cagetrack.fit import fit_frames, read_solver
+from cagetrack.io import read_json
 
 
 def main(args):

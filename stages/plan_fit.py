@@ -5,16 +5,13 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.capture.folder import load_capture
-from cagetrack.capture.frames import evenly_spaced
+from cagetrack.capture import evenly_spaced, load_capture
 from cagetrack.cli import log, number_or_auto, run
-from cagetrack.fit.constraints import PER_CAGE_VERTEX, read_constraint_list, select_constraints
-from cagetrack.fit.placement import STRATEGIES, adaptive_constraints
-from cagetrack.fit.robust import LOSSES
-from cagetrack.fit.solver import CageFitter, FitOptions, write_solver
-from cagetrack.fit.weight import CANDIDATES, choose_weight
-from cagetrack.io.jsonio import read_json
-from cagetrack.rig.store import read_rig
+from cagetrack.fit import (CANDIDATES, CageFitter, FitOptions, LOSSES, PER_CAGE_VERTEX, STRATEGIES,
+                           adaptive_constraints, choose_weight, read_constraint_list,
+                           select_constraints, write_solver)
+from cagetrack.io import read_json
+from cagetrack.rig import read_rig
 from cagetrack.settings import default
 
 

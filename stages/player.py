@@ -8,14 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.capture.folder import load_capture
-from cagetrack.capture.truth_store import read_truth
+from cagetrack.capture import load_capture, read_truth
 from cagetrack.cli import log, run
-from cagetrack.export.animation import read_animation
-from cagetrack.io.atomic import write_text
-from cagetrack.io.images import read_image
-from cagetrack.io.jsonio import read_json, write_json
-from cagetrack.report.player import build_player
+from cagetrack.export import read_animation
+from cagetrack.io import read_image, read_json, write_json, write_text
+from cagetrack.report import build_player
 from cagetrack.settings import default
 
 

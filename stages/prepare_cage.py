@@ -11,14 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.cage.build import REFERENCES, build_cage, build_sequence_cage
-from cagetrack.cage.check import check_cage
-from cagetrack.cage.motion import motion_frames
-from cagetrack.capture.folder import load_capture
+from cagetrack.cage import REFERENCES, build_cage, build_sequence_cage, check_cage, motion_frames
+from cagetrack.capture import load_capture
 from cagetrack.cli import log, run
-from cagetrack.geom.mesh import bbox_diagonal
-from cagetrack.io.jsonio import read_json, write_json
-from cagetrack.io.meshio import read_mesh, write_mesh
+from cagetrack.geom import bbox_diagonal
+from cagetrack.io import read_json, read_mesh, write_json, write_mesh
 from cagetrack.settings import default
 
 

@@ -5,11 +5,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.cage.store import read_cages
+from cagetrack.cage import read_cages
 from cagetrack.cli import log, run
-from cagetrack.coords.deform import deform
-from cagetrack.io.meshio import write_mesh
-from cagetrack.rig.store import read_rig
+from cagetrack.coords import deform
+from cagetrack.io import write_mesh
+from cagetrack.rig import read_rig
 
 
 def main(args):

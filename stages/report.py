@@ -5,17 +5,14 @@ import argparse
 import time
 from pathlib import Path
 
-from cagetrack.capture.folder import load_capture
+from cagetrack.capture import load_capture
 from cagetrack.cli import log, run
-from cagetrack.export.animation import read_animation, regenerate_frame, storage_bytes
-from cagetrack.io.atomic import write_text
-from cagetrack.io.h5store import get_json, open_checked
-from cagetrack.io.jsonio import read_json, write_json
-from cagetrack.io.tables import read_table, write_table
-from cagetrack.report.page import render_figures, render_report
-from cagetrack.report.summary import benchmark_stats, summarize, validate_summary, worst_views
-from cagetrack.score.overlays import find_overlays
-from cagetrack.score.scoring import draw_view
+from cagetrack.export import read_animation, regenerate_frame, storage_bytes
+from cagetrack.io import (get_json, open_checked, read_json, read_table, write_json, write_table,
+                          write_text)
+from cagetrack.report import (benchmark_stats, render_figures, render_report, summarize,
+                              validate_summary, worst_views)
+from cagetrack.score import draw_view, find_overlays
 from cagetrack.settings import default
 
 START = time.perf_counter()

@@ -3,14 +3,11 @@
 import argparse
 from pathlib import Path
 
-from cagetrack.capture.folder import load_capture
+from cagetrack.capture import load_capture
 from cagetrack.cli import log, run
-from cagetrack.coords.harmonic import SOLVERS
-from cagetrack.coords.tetstore import read_tetmesh
-from cagetrack.io.jsonio import read_json
-from cagetrack.io.meshio import read_mesh
-from cagetrack.rig.build import COORDINATES, build_harmonic_rig, build_mean_value_rig
-from cagetrack.rig.store import write_rig
+from cagetrack.coords import SOLVERS, read_tetmesh
+from cagetrack.io import read_json, read_mesh
+from cagetrack.rig import COORDINATES, build_harmonic_rig, build_mean_value_rig, write_rig
 from cagetrack.settings import default
 
 

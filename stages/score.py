@@ -6,16 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.capture.folder import load_capture
-from cagetrack.capture.frames import parse_frames
+from cagetrack.capture import load_capture, parse_frames
 from cagetrack.cli import log, run
 from cagetrack.errors import InputError
-from cagetrack.io.images import write_image
-from cagetrack.io.jsonio import read_json
-from cagetrack.io.meshio import read_mesh
-from cagetrack.io.tables import write_table
-from cagetrack.score.overlays import overlay_name
-from cagetrack.score.scoring import score_frames
+from cagetrack.io import read_json, read_mesh, write_image, write_table
+from cagetrack.score import overlay_name, score_frames
 
 
 def main(args):

@@ -18,9 +18,9 @@ import numpy as np
 
 from cagetrack.cli import log, run
 from cagetrack.errors import InputError
-from cagetrack.io.meshio import read_mesh
-from cagetrack.synth import capture as synth
-from cagetrack.synth.points import PointCloudOptions
+from cagetrack.io import read_mesh
+from cagetrack.synth import (TRACK_SOURCES, PointCloudOptions, default_capture, ring_rig,
+                             write_capture)
 
 
 def main(args):
@@ -31,7 +31,7 @@ def main(args):
         parser.error(str(exc))
     tracking = {"track_from": args.track_from, "points": points, "seed": args.seed}
     if args.meshes is None:
-        path = synth.default_capture(args.out, name=args.name or "synthetic",
+        path = default_capture(args.out, name=args.name or "synthetic",
                                      cameras=args.cameras or 4, width=args.width or 160,
                                      height=args.height or 120, frames=args.frames or 6,
                                      **tracking)
@@ -48,9 +48,9 @@ def main(args):
         raise InputError(args.meshes, "frame numbers are not consecutive")
     _, faces = read_mesh(found[0][1])
     sequence = np.stack([read_mesh(p)[0] for _, p in found])
-    cams = synth.ring_rig(sequence, cameras=args.cameras or 8, width=args.width or 1600,
+    cams = ring_rig(sequence, cameras=args.cameras or 8, width=args.width or 1600,
                           height=args.height or 1200)
-    path = synth.write_capture(args.out, name=args.name or Path(args.meshes).resolve().parent.name,
+    path = write_capture(args.out, name=args.name or Path(args.meshes).resolve().parent.name,
                                frames=frames, sequence=sequence, faces=faces, cameras=cams,
                                mesh_sources=[p for _, p in found], mit_layout=True,
                                images=not args.no_images, fps=args.fps,
@@ -72,7 +72,7 @@ parser.add_argument("--frames", type=int,
 parser.add_argument("--fps", type=float, default=30.0, help="frame rate for a mesh sequence")
 parser.add_argument("--no-images", action="store_true", help="write silhouettes only")
 _cloud = PointCloudOptions()
-parser.add_argument("--track-from", choices=synth.TRACK_SOURCES,
+parser.add_argument("--track-from", choices=TRACK_SOURCES,
                     help="write a capture to track (template, ground truth, and per-frame "
                          "point clouds for 'points'); default: a fit capture with meshes")
 parser.add_argument("--points-per-frame", type=int, default=_cloud.points,

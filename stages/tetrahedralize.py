@@ -8,9 +8,8 @@ import argparse
 from pathlib import Path
 
 from cagetrack.cli import log, run
-from cagetrack.coords import tetstore
-from cagetrack.coords.tetmesh import tetrahedralize_cage
-from cagetrack.io.meshio import read_mesh
+from cagetrack.coords import tetrahedralize_cage, write_tetmesh
+from cagetrack.io import read_mesh
 from cagetrack.settings import default
 
 
@@ -24,7 +23,7 @@ def main(args):
                                threads=args.threads)
     log.info("tet mesh: %d vertices, %d tets; boundary snapped by up to %.3g",
              mesh.vertices.shape[0], mesh.tets.shape[0], mesh.max_snap)
-    tetstore.write_tetmesh(args.out, mesh, {"edge_length": args.edge_length,
+    write_tetmesh(args.out, mesh, {"edge_length": args.edge_length,
                                             "refinements": args.refinements,
                                             "stop_energy": args.stop_energy})
 

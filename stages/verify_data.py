@@ -10,7 +10,7 @@ from pathlib import Path
 
 from cagetrack.cli import run
 from cagetrack.errors import InputError
-from cagetrack.io.manifest import folder_digest, load_manifest, verify
+from cagetrack.io import folder_digest, load_manifest, verify
 
 MANIFEST = Path(__file__).resolve().parent.parent / "data_manifest.yaml"
 

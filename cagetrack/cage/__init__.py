@@ -1,5 +1,17 @@
 """The cage: built around the template (alpha wrap, motion-aware simplification, LP
 clearance fit), checked, stored.
 
-May import: cagetrack.errors, io, geom, capture, coords.
+May import: cagetrack.errors, io, geom, settings, resources, capture, coords.
 """
+
+from cagetrack import _public_names
+
+__all__, __getattr__, __dir__ = _public_names(__name__, {
+    "build": ["REFERENCES", "build_cage", "build_sequence_cage", "local_clearance"],
+    "check": ["bridged_pairs", "check_cage"],
+    "motion": [
+        "limb_contacts", "motion_frames", "motion_nonrigidity", "parting_gaps", "parting_pairs",
+    ],
+    "refine": ["edge_folds", "face_angles", "refine_positions", "shape_guarded"],
+    "store": ["read_cage_parameters", "read_cages", "write_cages"],
+})

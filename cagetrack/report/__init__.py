@@ -1,5 +1,18 @@
 """The run's summary (summary.json), the HTML report and the browser player.
 
-May import: every lower layer (errors, io, geom, capture, synth, coords, cage, rig, fit,
-score, track, export).
+May import: cagetrack.errors, io, geom, settings, resources, capture, coords, fit,
+score, cage, rig.
 """
+
+from cagetrack import _public_names
+
+__all__, __getattr__, __dir__ = _public_names(__name__, {
+    "datauri": ["data_uri", "jpeg_data_uri"],
+    "page": ["SECTIONS", "render_figures", "render_report"],
+    "player": [
+        "FORMAT", "FORMAT_VERSION", "build_player", "camera_clip_matrix", "compress_weights",
+        "compressed_positions", "regeneration_error", "subject_rect", "vertex_positions",
+    ],
+    "plots": ["metric_plots", "view_grid", "view_heatmap"],
+    "summary": ["benchmark_stats", "summarize", "validate_summary", "worst_views"],
+})
