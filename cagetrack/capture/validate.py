@@ -2,8 +2,7 @@
 
 Paths stay inside the capture folder, camera names are safe in file names, every frame's
 file parses and matches the template (fit mode) or is a finite point set (track mode),
-every image has its camera's size and is complete, the cameras see the template. On
-crane (175 frames of 10k vertices, 8 cameras, 2 x 1400 images) it takes a few seconds.
+every image has its camera's size and is complete, the cameras see the template.
 """
 
 from __future__ import annotations

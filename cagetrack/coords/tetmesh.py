@@ -32,8 +32,8 @@ log = logging.getLogger(__name__)
 # without inverting a tet: tried again as it is, then 30 % finer.
 _ATTEMPTS = (1.0, 1.0, 0.7)
 
-# fTetWild's optimization passes (its default 80): on crane the energy target was met or
-# the weights were non-negative after 10, while the time of a pass varies widely.
+# fTetWild's optimization passes (its default 80): 10 meet the energy target or leave
+# non-negative weights, while the time of a pass varies widely.
 _OPTIMIZATION_PASSES = 10
 
 
@@ -166,18 +166,15 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
         is finer.
     refinements : int, keyword-only
         fTetWild meshes at ``edge_length * 2**refinements`` and every tet is then split in
-        eight that many times (:func:`refine_tets`). On crane (edge length 0.02, one
-        refinement) this took 7-10 s instead of 22-35 s for fTetWild at 0.02, with the same
-        subspace error (0.27 %); the weights at the template vertices dipped to -0.0009,
-        -0.0016 and -0.0077 in 3 of 6 runs (fTetWild at 0.02: 0). Most of fTetWild's time
-        goes into optimizing tets over the cage's whole bounding box.
+        eight that many times (:func:`refine_tets`): a fraction of fTetWild's time at the
+        final size for the same subspace error, with weights at the template vertices
+        that may dip slightly below zero.
     epsilon : float, keyword-only
         fTetWild's envelope, as a fraction of the diagonal.
     stop_energy : float, keyword-only
         fTetWild optimizes tet quality until the AMIPS energy falls below this, for at most
-        ``_OPTIMIZATION_PASSES`` passes. On crane, 50 took half the time of 10 but left
-        slivers: harmonic weights down to -0.013..-0.05 against none below -1e-4 with 10
-        (and a 3 % lower subspace error).
+        ``_OPTIMIZATION_PASSES`` passes; a high value leaves slivers and negative
+        harmonic weights.
     threads : int, keyword-only
         Threads fTetWild may use.
 
@@ -270,9 +267,8 @@ def _snapped(verts, tets, cv, cf):
         pinned &= ~np.isin(bnd[nearest], tets[inverted])
     else:
         # The projection itself inverts tets, not the pins: flat tets whose four
-        # vertices are all on a fold of the cage, after a refinement (2 of 16 fTetWild
-        # runs on crane's cage). Those vertices stop short of the cage instead of a new
-        # fTetWild run (8 s on crane).
+        # vertices are all on a fold of the cage, after a refinement (rare). Those
+        # vertices stop short of the cage instead of a new fTetWild run.
         closest, faces_at, bary_at = placed()
         snapped = stop_short(verts, tets, bnd, closest)
     max_snap = float(np.linalg.norm(snapped[bnd] - verts[bnd], axis=1).max())

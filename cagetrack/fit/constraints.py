@@ -5,9 +5,8 @@ Two strategies and explicit lists:
 - ``"random"``: uniformly at random, the paper's choice (its Fig. 5 and 7).
 - ``"even"``: farthest-point sampling of the template, so the constraints cover the
   surface evenly. Random constraints cluster and leave holes, which the fit must bridge
-  with the Laplacian term; on crane at 5 % even coverage brings the RMS error to within
-  5 % of the all-vertex optimum (random: 16 %) and halves the spread between seeds; at
-  1 % it halves the error.
+  with the Laplacian term; even coverage comes closer to the all-vertex optimum and
+  varies less between seeds.
 - an explicit index list from a file (:func:`read_constraint_list`).
 
 The ``"adaptive"`` strategy, which also needs the fit and calibration frames, is in
@@ -29,9 +28,7 @@ STRATEGIES = ("random", "even")
 
 # A cage larger than its constraints can pin down leaves vertices to the prior alone: at
 # least this many constrained template vertices per cage vertex (9 equations per 3
-# unknowns). At the paper's 141-vertex cage and 10k vertices 5 % is more (500 > 423); at
-# 400 cage vertices 5 % left the crane fit at 0.156 % RMS / 4.7 cm where 1200 reached
-# 0.132 % / 3.2 cm (issue 14).
+# unknowns). At the paper's 141-vertex cage and 10k vertices 5 % is more (500 > 423).
 PER_CAGE_VERTEX = 3
 
 

@@ -1,15 +1,13 @@
-"""Constraints placed where the fit is worst (the ``"adaptive"`` strategy, issue 14).
+"""Constraints placed where the fit is worst (the ``"adaptive"`` strategy).
 
 Even coverage (:func:`cagetrack.fit.constraints.farthest_points`) spends the constraints
-by area, but a cage fits some places much worse than others: on crane the crotch, where
-the legs part, carries the sequence's largest error, and whether an even constraint
-happens to land near it moved the 141-vertex fit's max between 4.8 and 5.8 cm with the
-seed. Here most constraints cover the template evenly and the rest go, a few at a time,
-to the vertices whose held-out error in whole calibration frames is largest, each batch
-spread at least the even constraints' covering radius apart (the worst vertices of one
-round are neighbours of each other). On crane at 141 cage vertices, a tenth of the
-budget placed so brought the max from 4.97-5.42 to 3.73-4.54 cm over four seeds (a fresh
-cage each) for a 1-4 % higher RMS (docs/benchmarks.md).
+by area, but a cage fits some places much worse than others (where the legs part, say),
+and whether an even constraint happens to land there decides the largest error. Here
+most constraints cover the template evenly and the rest go, a few at a time, to the
+vertices whose held-out error in whole calibration frames is largest, each batch spread
+at least the even constraints' covering radius apart (the worst vertices of one round
+are neighbours of each other). This lowers the largest error for a slightly higher RMS
+(docs/benchmarks.md).
 """
 
 from __future__ import annotations

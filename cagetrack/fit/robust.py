@@ -4,11 +4,9 @@ Iteratively reweighted least squares with Huber's loss on each constraint's resi
 length ``|v_i - H_i c|``: constraints within the threshold keep weight 1, those beyond
 get ``threshold / |r|``, so their pull on the cage is bounded. The threshold is in units
 of a robust per-frame scale (the median residual length), so it adapts to how well the
-cage can follow the frame. Huber, not a redescending loss (Tukey's biweight): on crane
-the largest residuals of clean frames are real (parts the cage cannot follow), and
-rejecting them outright raised the error by 40 % or more; Huber's bounded pull at
-threshold 4 costs 1.5 % on clean frames and takes 2 % of constraints displaced by
-10-30 cm from 0.78 % to 0.45 % RMS error (clean: 0.43 %).
+cage can follow the frame. Huber, not a redescending loss (Tukey's biweight): the
+largest residuals of clean frames are real (parts the cage cannot follow), and rejecting
+them outright costs far more than Huber's bounded pull.
 """
 
 from __future__ import annotations

@@ -62,10 +62,8 @@ class FitOptions:
     ----------
     rotations : bool
         Rotate every cage vertex's rest differential coordinate by its one-ring's rotation
-        in the current fit (default True: on crane, with leave-one-out weights and even
-        constraints, it lowers the volume loss by 15 % at 5 % constraints and by almost
-        half at 1 %, where it also lowers the RMS error by 7-12 %; it costs about 0.07 ms
-        per frame in batches of frames on a quiet machine, the linear fit 0.01).
+        in the current fit (default True: less volume loss, and a lower error at few
+        constraints, for a few times the linear fit's cost).
     loss : {"l2", "huber"}
         ``"l2"``: the paper's least squares; ``"huber"``: IRLS with Huber weights on each
         constraint's residual length, so outlier targets have a bounded pull.
@@ -73,8 +71,8 @@ class FitOptions:
         Huber's threshold in units of the frame's robust residual scale, > 0.
     iterations : int
         Refinement passes after the linear fit when ``rotations`` or a robust loss is on,
-        >= 1; each re-estimates rotations and weights from the current fit. One pass gives
-        all of the rotations' gain on crane; Huber needs two to five.
+        >= 1; each re-estimates rotations and weights from the current fit. One pass is
+        enough for the rotations; Huber needs two to five.
     temporal_weight : float
         Weight of the temporal smoothing of :mod:`cagetrack.fit.temporal`, >= 0 (0: off).
     """

@@ -14,10 +14,7 @@ Two scores, the candidate with the smallest wins:
 
 Leaving a constraint out of evenly spread ones opens a hole about twice their spacing, so
 leave-one-out judges the fit farther from its data than any unconstrained vertex is and
-favours smoothing: on crane with a 240-vertex cage and 3 constraints per cage vertex it
-chose 0.1 for every seed, the held-out error 0.003-0.03, and over four seeds the fit's RMS
-error fell from 0.196-0.199 % to 0.189-0.193 % of the diagonal, its largest error (the
-crotch in the raised-leg frame) from 4.1-5.8 cm to 3.8-4.2 cm (issue 14). The held-out
+favours smoothing; the held-out score picks less smoothing and a lower error. The held-out
 error is the RMS: where the cage cannot follow the motion (the benchmarks' capsule figure)
 less smoothing can lower the RMS and raise the largest error. Either score costs one QR
 and one fit of the calibration frames per candidate.

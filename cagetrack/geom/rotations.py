@@ -19,20 +19,17 @@ import scipy.sparse as sp
 from cagetrack.geom.mesh import unique_edges
 
 # Columns per pass of the closed-form nearest rotation, and one-rings per frame chunk of
-# the rotation: a pass's twenty-odd row temporaries then stay in the L2 cache. A whole
-# 175-frame crane batch (25k columns) in one pass makes the rotation-aware fit 1.3-1.4
-# times slower; 4000-8000 columns are equally fast (within the machine's noise).
+# the rotation: a pass's twenty-odd row temporaries then stay in the L2 cache.
 _BLOCK = 4000
 # Newton's iteration for the largest root of the quartic converges quadratically from
-# above: once a step is below 1e-12 relative the root is exact to rounding. Crane needs
-# 5 steps for 99 % of its one-rings, 7 for the worst; roots left unconverged by the cap
-# (near-double ones, of matrices the separation test sends to the SVD anyway) go there.
+# above: once a step is below 1e-12 relative the root is exact to rounding; a handful of
+# steps suffice. Roots left unconverged by the cap (near-double ones, of matrices the
+# separation test sends to the SVD anyway) go there.
 _ROOT_TOL = 1e-12
 _MAX_NEWTON = 30
 # Below this value of (s1 + s2)(s2 + s3)(s1 + s3) / (s1 + s2 + s3)³, s the signed singular
 # values, the closed form's error, about 1e-16 / value², would pass 1e-12: near-singular
-# or near-ambiguous reflected matrices go to the SVD. None of crane's one-rings does (its
-# smallest value is 0.12).
+# or near-ambiguous reflected matrices go to the SVD.
 _MIN_SEPARATION = 1e-2
 
 
@@ -78,9 +75,8 @@ def _nearest_rotation_block(x: np.ndarray) -> np.ndarray:
     p = |A|², i2 = (i1² - p) / 2. i1 is the largest eigenvalue of Horn's quaternion
     matrix, so the largest root of λ⁴ - 2 p λ² - 8 det(A) λ + p² - 4 |cof A|², found by
     Newton's method from the upper bound sqrt(p + 2 sqrt(3) |cof A|) (Cauchy-Schwarz on
-    i2). On crane's one-rings this is 2.7 times faster than the scaled Newton polar
-    iteration it replaced (7 steps of about 70 operations a matrix), and as accurate
-    (8e-15 from the SVD's answer). The denominator is (s1 + s2)(s2 + s3)(s1 + s3): where
+    i2). It is as accurate as the SVD (to about 1e-14) at a fraction of its cost. The
+    denominator is (s1 + s2)(s2 + s3)(s1 + s3): where
     it is small against i1³ (``_MIN_SEPARATION``), or A has rank <= 1, the SVD answers,
     with the smallest singular direction flipped for reflections.
     """

@@ -2,8 +2,8 @@
 
 Only what a mesh sequence in correspondence needs: vertex positions and triangle faces.
 Polygons with more than three corners are fanned into triangles, so a quad mesh reads
-as the triangle mesh it renders as. Parsing is vectorized with numpy; a 10k-vertex OBJ
-reads in a few milliseconds.
+as the triangle mesh it renders as. OBJ parsing is vectorized with numpy; PLY goes
+through :mod:`cagetrack.io.ply`.
 """
 
 from __future__ import annotations

@@ -43,9 +43,8 @@ def compress_weights(weights: np.ndarray, k: int, cages: np.ndarray | None = Non
     The dropped mass is given back to the kept weights in proportion to their magnitude
     (for non-negative weights: division by their sum), so every row is still a partition
     of unity. With ``cages``, the kept weights are then refitted by least squares to
-    reproduce ``H @ cages[f]`` over those cages (still summing to one): the page only
-    ever shows these frames, and on crane this cuts the error of 16 weights by 15 (RMS)
-    and 8 (max) against renormalization alone. Last, ``weight = q / scale`` with integers
+    reproduce ``H @ cages[f]`` over those cages (still summing to one), the only frames
+    the page shows. Last, ``weight = q / scale`` with integers
     ``q`` rounded by largest remainder so that every row of ``q`` sums to ``scale``.
 
     Parameters
@@ -112,7 +111,7 @@ def _fit_kept(weights: np.ndarray, idx: np.ndarray, start: np.ndarray,
         rows = slice(s, s + chunk)
         x = weights[rows] @ by_vertex                                    # (c, 3F)
         d = by_vertex[idx[rows]] - x[:, None, :]                         # (c, k, 3F)
-        # Batched matrix products (BLAS), not an einsum over (c, k, k, 3F): 10x faster.
+        # Batched matrix products (BLAS), much faster than an einsum over (c, k, k, 3F).
         G = d @ d.transpose(0, 2, 1)                                     # (c, k, k)
         trace = np.trace(G, axis1=1, axis2=2)
         lam = np.where(trace > 0, 1e-6 * trace / k, 1.0)  # G = 0: any ridge keeps start
@@ -140,8 +139,7 @@ def compressed_positions(indices: np.ndarray, q: np.ndarray, scale: int,
     """
     m, k = indices.shape
     frames, n = cages.shape[:2]
-    # One sparse product over every frame at once: 10x faster than gathering the kept
-    # weights' cage vertices one weight at a time.
+    # One sparse product over every frame at once, not a gather per kept weight.
     w = sp.csr_matrix((q.astype(np.float64).ravel() / scale,
                        indices.astype(np.int64).ravel(), np.arange(0, m * k + 1, k)),
                       shape=(m, n))
@@ -321,8 +319,8 @@ def _pack(arrays: dict[str, np.ndarray]) -> tuple[str, dict]:
                        "bytes": a.nbytes}
         parts.append(a.astype(a.dtype.newbyteorder("<"), copy=False).tobytes())
         offset += a.nbytes
-    # zlib's default level: on crane 1.3 s less than level 9 (the player is on the
-    # workflow's critical path) for a page 1.3 % larger.
+    # zlib's default level: much faster than 9 (the player is on the workflow's critical
+    # path) for a slightly larger page.
     data = gzip.compress(b"".join(parts), compresslevel=6, mtime=0)
     return base64.b64encode(data).decode("ascii"), table
 
@@ -394,8 +392,7 @@ def build_player(animation: dict, *, k: int = 16, cameras: Sequence = (),
         d = np.linalg.norm(full - truth, axis=2)
         # The colour scale tops out at the 99.9th percentile: a few outliers would
         # otherwise wash every other vertex out to the bottom colour. 32 levels, stored
-        # as differences from the previous frame (mod 256): on crane 0.56 MB compressed
-        # against 1.43 MB for 256 levels as they are.
+        # as differences from the previous frame (mod 256), which compress well.
         top = float(np.quantile(d, 0.999)) or 1.0
         level = np.rint(np.clip(d / top, 0, 1) * ERROR_LEVELS).astype(np.int16)
         arrays["vertex_error"] = np.diff(level, axis=0, prepend=0).astype(np.uint8)
