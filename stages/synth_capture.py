@@ -29,9 +29,8 @@ import numpy as np
 
 from cagetrack.cli import log, run
 from cagetrack.errors import InputError
-from cagetrack.io.meshio import read_mesh
-from cagetrack.synth import capture as synth
-from cagetrack.synth.reconstruction import DEFAULTS
+from cagetrack import synth
+from cagetrack.io import read_mesh
 
 
 def main(args):
@@ -40,7 +39,7 @@ def main(args):
                                             ("outliers", args.outliers),
                                             ("voxels", args.hull_voxels)) if value is not None}
     try:
-        points = dataclasses.replace(DEFAULTS.get(args.track_from, DEFAULTS["points"]),
+        points = dataclasses.replace(synth.DEFAULTS.get(args.track_from, synth.DEFAULTS["points"]),
                                      **given)
     except ValueError as exc:
         parser.error(str(exc))
@@ -91,18 +90,18 @@ parser.add_argument("--track-from", choices=synth.TRACK_SOURCES,
                          "this kind (see above); default: a fit capture with meshes")
 parser.add_argument("--points-per-frame", type=int,
                     help=f"points per frame's cloud, outliers included (default "
-                         f"{DEFAULTS['points'].points})")
+                         f"{synth.DEFAULTS['points'].points})")
 parser.add_argument("--point-noise", type=float,
                     help="Gaussian noise per coordinate, fraction of the frame's bounding-box "
                          "diagonal (default " + ", ".join(
-                             f"{o.noise:g} for {k}" for k, o in DEFAULTS.items()) + ")")
+                             f"{o.noise:g} for {k}" for k, o in synth.DEFAULTS.items()) + ")")
 parser.add_argument("--outliers", type=float,
                     help="fraction of the points that are outliers: spread in the bounding "
                          "box for points, in clusters otherwise (default " + ", ".join(
-                             f"{o.outliers:g} for {k}" for k, o in DEFAULTS.items()) + ")")
+                             f"{o.outliers:g} for {k}" for k, o in synth.DEFAULTS.items()) + ")")
 parser.add_argument("--hull-voxels", type=int,
                     help=f"visual-hull grid cells along the frame's bounding-box diagonal "
-                         f"(default {DEFAULTS['visual-hull'].voxels})")
+                         f"(default {synth.DEFAULTS['visual-hull'].voxels})")
 parser.add_argument("--seed", type=int, default=0, help="seed of the point clouds")
 
 if __name__ == "__main__":

@@ -2,35 +2,36 @@
 
 The page carries the rest cage, the per-frame cages and a compressed H, and regenerates
 every frame's mesh in JavaScript (``H @ cages[k]``, eq. 2) as the paper's player did; it
-draws with WebGL2 (``player_template.html`` beside this module, format ``FORMAT`` version
-``FORMAT_VERSION`` in its data block). Compression keeps the ``k`` largest weights of
-each vertex, still a partition of unity and refitted to the animation's frames, as
-16-bit fixed point (:func:`compress_weights`); :func:`regeneration_error` measures what
-that costs against the full H. The arrays travel as one gzip block that the browser's
-own DecompressionStream unpacks. Camera images are embedded as JPEG: for each camera one
-full picture of the first frame and, per frame, only the rectangle the subject ever
-covers in that camera (outside it every frame shows the same static scene), so the file
-grows with the subject's size in the images, not theirs.
+draws with WebGL2 (the template ``templates/player.html`` beside this module, format
+``FORMAT`` version ``FORMAT_VERSION`` in its data block). Compression keeps the ``k``
+largest weights of each vertex, still a partition of unity and refitted to the
+animation's frames, as 16-bit fixed point (:func:`compress_weights`);
+:func:`regeneration_error` measures what that costs against the full H. The arrays
+travel as one gzip block that the browser's own DecompressionStream unpacks. Camera
+images are embedded as JPEG: for each camera one full picture of the first frame and,
+per frame, only the rectangle the subject ever covers in that camera (outside it every
+frame shows the same static scene), so the file grows with the subject's size in the
+images, not theirs.
 """
 
 from __future__ import annotations
 
 import base64
 import gzip
-import html
 import json
-import re
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from pathlib import Path
 
-import cv2
 import numpy as np
 import scipy.sparse as sp
+from markupsafe import Markup
+
+from cagetrack.geom.mesh import unique_edges
+from cagetrack.report.datauri import jpeg_data_uri
+from cagetrack.report.templates import render
 
 FORMAT = "cagetrack_player"
 FORMAT_VERSION = 1
-TEMPLATE = Path(__file__).with_name("player_template.html")
 _INT16_MAX = 32767
 ERROR_LEVELS = 31  # colours of the per-vertex error (0 .. 31)
 
@@ -42,9 +43,8 @@ def compress_weights(weights: np.ndarray, k: int, cages: np.ndarray | None = Non
     The dropped mass is given back to the kept weights in proportion to their magnitude
     (for non-negative weights: division by their sum), so every row is still a partition
     of unity. With ``cages``, the kept weights are then refitted by least squares to
-    reproduce ``H @ cages[f]`` over those cages (still summing to one): the page only
-    ever shows these frames, and on crane this cuts the error of 16 weights by 15 (RMS)
-    and 8 (max) against renormalization alone. Last, ``weight = q / scale`` with integers
+    reproduce ``H @ cages[f]`` over those cages (still summing to one), the only frames
+    the page shows. Last, ``weight = q / scale`` with integers
     ``q`` rounded by largest remainder so that every row of ``q`` sums to ``scale``.
 
     Parameters
@@ -111,7 +111,7 @@ def _fit_kept(weights: np.ndarray, idx: np.ndarray, start: np.ndarray,
         rows = slice(s, s + chunk)
         x = weights[rows] @ by_vertex                                    # (c, 3F)
         d = by_vertex[idx[rows]] - x[:, None, :]                         # (c, k, 3F)
-        # Batched matrix products (BLAS), not an einsum over (c, k, k, 3F): 10x faster.
+        # Batched matrix products (BLAS), much faster than an einsum over (c, k, k, 3F).
         G = d @ d.transpose(0, 2, 1)                                     # (c, k, k)
         trace = np.trace(G, axis1=1, axis2=2)
         lam = np.where(trace > 0, 1e-6 * trace / k, 1.0)  # G = 0: any ridge keeps start
@@ -139,8 +139,7 @@ def compressed_positions(indices: np.ndarray, q: np.ndarray, scale: int,
     """
     m, k = indices.shape
     frames, n = cages.shape[:2]
-    # One sparse product over every frame at once: 10x faster than gathering the kept
-    # weights' cage vertices one weight at a time.
+    # One sparse product over every frame at once, not a gather per kept weight.
     w = sp.csr_matrix((q.astype(np.float64).ravel() / scale,
                        indices.astype(np.int64).ravel(), np.arange(0, m * k + 1, k)),
                       shape=(m, n))
@@ -229,28 +228,6 @@ def subject_rect(camera, points: np.ndarray, *, margin: float = 0.1) -> tuple[in
     lo = np.clip(np.floor(lo - pad), 0, [camera.width, camera.height]).astype(int)
     hi = np.clip(np.ceil(hi + pad), 0, [camera.width, camera.height]).astype(int)
     return int(lo[0]), int(lo[1]), int(hi[0]), int(hi[1])
-
-
-def jpeg_data_uri(image: np.ndarray, size: tuple[int, int], quality: int) -> str:
-    """An image downscaled to ``size`` (width, height) as a JPEG data URI.
-
-    Parameters
-    ----------
-    image : (h, w, 3) float in [0, 1] or uint8, RGB; or (h, w) / (h, w, 1) grey
-    size : (width, height), pixels
-    quality : int
-        JPEG quality, 1-100.
-    """
-    img = np.asarray(image)
-    if img.dtype != np.uint8:
-        img = np.clip(np.rint(img * 255.0), 0, 255).astype(np.uint8)
-    if img.ndim == 3 and img.shape[2] == 3:
-        img = cv2.cvtColor(img, cv2.COLOR_RGB2BGR)
-    img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
-    ok, data = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
-    if not ok:
-        raise ValueError("JPEG encoding failed")
-    return "data:image/jpeg;base64," + base64.b64encode(data.tobytes()).decode("ascii")
 
 
 def camera_views(cameras: Sequence, frames: Sequence[int], positions: np.ndarray,
@@ -342,8 +319,8 @@ def _pack(arrays: dict[str, np.ndarray]) -> tuple[str, dict]:
                        "bytes": a.nbytes}
         parts.append(a.astype(a.dtype.newbyteorder("<"), copy=False).tobytes())
         offset += a.nbytes
-    # zlib's default level: on crane 1.3 s less than level 9 (the player is on the
-    # workflow's critical path) for a page 1.3 % larger.
+    # zlib's default level: much faster than 9 (the player is on the workflow's critical
+    # path) for a slightly larger page.
     data = gzip.compress(b"".join(parts), compresslevel=6, mtime=0)
     return base64.b64encode(data).decode("ascii"), table
 
@@ -387,8 +364,6 @@ def build_player(animation: dict, *, k: int = 16, cameras: Sequence = (),
         ``k``, ``bytes``, ``image_bytes``, ``diagonal`` (scene units) and the compression's
         regeneration error ``rms`` and ``max`` (scene units) against the full H.
     """
-    from cagetrack.geom.mesh import unique_edges
-
     H = np.asarray(animation["H"], dtype=np.float64)
     cages = np.asarray(animation["cages"], dtype=np.float32)
     frames = np.asarray(animation["frames"], dtype=np.int64)
@@ -417,8 +392,7 @@ def build_player(animation: dict, *, k: int = 16, cameras: Sequence = (),
         d = np.linalg.norm(full - truth, axis=2)
         # The colour scale tops out at the 99.9th percentile: a few outliers would
         # otherwise wash every other vertex out to the bottom colour. 32 levels, stored
-        # as differences from the previous frame (mod 256): on crane 0.56 MB compressed
-        # against 1.43 MB for 256 levels as they are.
+        # as differences from the previous frame (mod 256), which compress well.
         top = float(np.quantile(d, 0.999)) or 1.0
         level = np.rint(np.clip(d / top, 0, 1) * ERROR_LEVELS).astype(np.int16)
         arrays["vertex_error"] = np.diff(level, axis=0, prepend=0).astype(np.uint8)
@@ -439,11 +413,8 @@ def build_player(animation: dict, *, k: int = 16, cameras: Sequence = (),
             "high": full.max(axis=(0, 1)).tolist(), "figure": float(figure),
             "compression_error": error, "vertex_error": vertex_error, "arrays": table,
             "cameras": views}
-    fill = {"TITLE": html.escape(f"cagetrack player: {meta['capture']}"),
-            "META": _script_json(meta), "DATA": data}
-    # One pass, so that no filled-in text is itself searched for placeholders.
-    page = re.sub(r"\{\{(TITLE|META|DATA)\}\}", lambda mo: fill[mo.group(1)],
-                  TEMPLATE.read_text(encoding="utf-8"))
+    page = render("player.html", title=f"cagetrack player: {meta['capture']}",
+                  meta=Markup(_script_json(meta)), data=data)
     image_bytes = sum(len(v.get("full", "")) + sum(map(len, v.get("crops", ())))
                       for v in views)
     stats = {"k": q.shape[1], "bytes": len(page.encode("utf-8")), "image_bytes": image_bytes,
