@@ -14,17 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.cage.store import read_cage_parameters, read_cages, write_cages
-from cagetrack.capture.folder import load_capture
-from cagetrack.capture.frames import parse_frames
-from cagetrack.capture.masks import read_observed
-from cagetrack.capture.observations import read_observation
+from cagetrack.cage import read_cage_parameters, read_cages, write_cages
+from cagetrack.capture import load_capture, parse_frames, read_observation, read_observed
 from cagetrack.cli import log, number_or_auto, run
 from cagetrack.errors import InputError
-from cagetrack.geom.mesh import bbox_diagonal
-from cagetrack.io.ahead import read_ahead
-from cagetrack.io.jsonio import read_json
-from cagetrack.rig.store import read_rig
+from cagetrack.geom import bbox_diagonal
+from cagetrack.io import read_ahead, read_json
+from cagetrack.rig import read_rig
 from cagetrack.track import KINDS, Tracker, TrackOptions, auto_temporal_shape, classify
 
 

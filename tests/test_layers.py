@@ -30,9 +30,6 @@ TIERS = [
 ]
 TIER = {part: len(TIERS) - i for i, parts in enumerate(TIERS) for part in parts}
 # Stage scripts still importing modules of a subpackage (to be moved to its names).
-DEEP_IMPORTS_ALLOWED = {"stages/track.py"}
-
-
 def part_of(module: str) -> str | None:
     """The subpackage (or top-level module) of ``cagetrack.<part>...``; None for the
     package itself."""
@@ -117,8 +114,6 @@ def deep_imports(path: Path) -> list[str]:
 
 @pytest.mark.parametrize("path", stage_scripts(), ids=lambda p: p.name)
 def test_stages_import_subpackages_not_their_modules(path):
-    if path.relative_to(ROOT).as_posix() in DEEP_IMPORTS_ALLOWED:
-        pytest.skip("allowed to import modules for now")
     assert deep_imports(path) == []
 
 
@@ -132,8 +127,6 @@ def test_the_stage_checker_sees_a_deep_import(tmp_path):
 @pytest.mark.parametrize("init", sorted(PACKAGE.glob("*/__init__.py")),
                          ids=lambda p: p.parent.name)
 def test_each_subpackage_declares_its_public_names(init):
-    if init.parent.name == "track":
-        pytest.skip("cagetrack.track's names are still to be declared")
     package = f"cagetrack.{init.parent.name}"
     module = importlib.import_module(package)
     assert module.__all__, f"{package} declares no __all__"

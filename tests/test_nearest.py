@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from pykdtree.kdtree import KDTree
+from cagetrack.geom import KDTree
 
 from cagetrack.track.nearest import NearestCache
 
@@ -17,7 +17,7 @@ def cloud():
 
 def test_without_tolerance_every_query_is_exact(cloud):
     data, queries, rng = cloud
-    tree = KDTree(data)
+    tree = KDTree(data, fast=True)
     cache = NearestCache(tree, 500)
     slots = rng.choice(500, len(queries), replace=False)
     for step in range(3):
@@ -27,7 +27,7 @@ def test_without_tolerance_every_query_is_exact(cloud):
 
 def test_a_slot_keeps_its_neighbour_until_its_sample_moved_past_tol(cloud):
     data, queries, rng = cloud
-    tree = KDTree(data)
+    tree = KDTree(data, fast=True)
     tol = 0.05
     cache = NearestCache(tree, len(queries), tol=tol)
     slots = np.arange(len(queries))
@@ -50,7 +50,7 @@ def test_a_slot_keeps_its_neighbour_until_its_sample_moved_past_tol(cloud):
 
 def test_movement_adds_up_from_where_the_neighbour_was_found(cloud):
     data, queries, _ = cloud
-    tree = KDTree(data)
+    tree = KDTree(data, fast=True)
     cache = NearestCache(tree, 1, tol=0.1)
     at = queries[:1]
     first = cache.query(np.array([0]), at, at)
@@ -67,7 +67,7 @@ def test_movement_adds_up_from_where_the_neighbour_was_found(cloud):
 def test_queries_and_positions_may_differ(cloud):
     """The queries may live in another space (a camera's image) than the positions."""
     data, _, rng = cloud
-    tree = KDTree(np.ascontiguousarray(data[:, :2]))
+    tree = KDTree(data[:, :2], fast=True)
     cache = NearestCache(tree, 4, tol=0.01)
     positions = rng.uniform(size=(4, 3))
     image = rng.uniform(-1.0, 1.0, (4, 2))
@@ -79,4 +79,4 @@ def test_queries_and_positions_may_differ(cloud):
 
 def test_negative_tolerance_is_refused(cloud):
     with pytest.raises(ValueError, match="tol"):
-        NearestCache(KDTree(cloud[0]), 3, tol=-1.0)
+        NearestCache(KDTree(cloud[0], fast=True), 3, tol=-1.0)

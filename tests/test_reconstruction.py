@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from pykdtree.kdtree import KDTree
+from cagetrack.geom import KDTree
 
 from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.score.scoring import render_silhouette

@@ -1,13 +1,17 @@
 """Tracking without correspondences: every frame's cage from the observations.
 
-May import: cagetrack.errors, io, geom, capture, coords, cage, rig, fit, score.
+May import: cagetrack.errors, io, geom, settings, resources, capture, coords, fit,
+score, cage, rig.
 """
 
-from cagetrack.track.contours import Contours, contour_views
-from cagetrack.track.correspondences import Cloud
-from cagetrack.track.options import Level, TrackOptions, auto_temporal_shape
-from cagetrack.track.reconstruction import KINDS, KindDecision, classify
-from cagetrack.track.tracker import Frame, FrameResult, Tracker
+from cagetrack import _public_names
 
-__all__ = ["KINDS", "Cloud", "Contours", "Frame", "FrameResult", "KindDecision", "Level",
-           "TrackOptions", "Tracker", "auto_temporal_shape", "classify", "contour_views"]
+__all__, __getattr__, __dir__ = _public_names(__name__, {
+    "contours": ["Contours", "contour_views", "outline"],
+    "correspondences": ["Cloud", "match"],
+    "monitor": ["SilhouetteGrid", "misfit"],
+    "normals": ["estimate_normals"],
+    "options": ["Level", "TrackOptions", "auto_temporal_shape"],
+    "reconstruction": ["KINDS", "KindDecision", "classify", "prepare_points"],
+    "tracker": ["Frame", "FrameResult", "Tracker"],
+})

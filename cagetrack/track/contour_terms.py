@@ -21,9 +21,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pykdtree.kdtree import KDTree
 
 from cagetrack.geom.curvature import max_principal_curvature
+from cagetrack.geom.kdtree import KDTree
 from cagetrack.geom.mesh import unique_edges
 from cagetrack.track.contours import Contours, tiled
 from cagetrack.track.correspondences import geman_mcclure
@@ -70,7 +70,7 @@ class RimInsets:
         """For the samples (s,) int of a template (m, 3) with faces (f, 3), scene units."""
         v = np.ascontiguousarray(vertices, dtype=np.float64)
         k1 = max_principal_curvature(v, faces)
-        owner = KDTree(v[samples]).query(v)[1].astype(np.intp)
+        owner = KDTree(v[samples], fast=True).query(v)[1]
         order = np.argsort(owner, kind="stable")
         cells = np.split(k1[order], np.cumsum(np.bincount(owner, minlength=len(samples)))[:-1])
         curvature = np.array([np.median(cell) if len(cell) else 0.0 for cell in cells])
@@ -226,8 +226,7 @@ def match_contours(contours: Contours, points: np.ndarray, normals: np.ndarray, 
     forward = len(rim)                          # the first pairs are rim -> contour
     unpaired = len(everyone)                    # contour points without a rim sample
     if len(rim):
-        # The contour tree keeps the tiled points, flat.
-        near = KDTree(uv).query(contours.tree.data_pts.reshape(-1, 2))[1].astype(np.intp)
+        near = KDTree(uv, fast=True).query(contours.tree.points)[1]
         same = np.take(view, near) == contours.view  # a camera without rim samples has none
         at = np.concatenate([at, near[same]])
         contour = np.concatenate([contour, everyone[same]])

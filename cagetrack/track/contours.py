@@ -14,7 +14,8 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-from pykdtree.kdtree import KDTree
+
+from cagetrack.geom.kdtree import KDTree
 
 # Each camera's pixels are moved this far from the previous camera's: much more than any
 # image's size, so a nearest neighbour is always in the same camera.
@@ -43,7 +44,7 @@ class Contours:
         line, pointing to the outside of the silhouette.
     plane_offsets : (c,) float64, scene units
         ``plane_normal · x + plane_offset`` is a point's signed distance to the plane.
-    tree : pykdtree.kdtree.KDTree
+    tree : cagetrack.geom.kdtree.KDTree
         Of ``points``, each camera's in its own tile.
     spacing : float, scene units
         Of the contour points along the outlines, at the subject's depth (0: unknown).
@@ -77,7 +78,8 @@ class Contours:
         return cls(projections=projections, centers=np.stack([c.center for c in cameras]),
                    points=points, normals=normals, view=view,
                    plane_normals=plane[:, :3] / norm[:, None], plane_offsets=plane[:, 3] / norm,
-                   tree=KDTree(tiled(points, view)), spacing=float(spacing))
+                   tree=KDTree(tiled(points, view), fast=True),
+                   spacing=float(spacing))
 
     def seen(self, points: np.ndarray, normals: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

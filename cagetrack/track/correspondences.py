@@ -30,9 +30,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pykdtree.kdtree import KDTree
-from scipy.spatial import cKDTree
-
+from cagetrack.geom.kdtree import KDTree
 from cagetrack.track.system import Pull, plane_pull, point_pull
 
 
@@ -46,7 +44,7 @@ class Cloud:
 
     Attributes
     ----------
-    tree : pykdtree.kdtree.KDTree
+    tree : cagetrack.geom.kdtree.KDTree
         Of every point, float32 (surface -> data matches).
     points : (d, 3) float32, scene units
         The points matched data -> surface: a fixed random subsample, in the order of a
@@ -83,9 +81,9 @@ class Cloud:
         pick = np.arange(len(points))
         if len(points) > samples:
             pick = np.random.default_rng(seed).choice(len(points), samples, replace=False)
-        pick = pick[cKDTree(points[pick]).indices]
+        pick = pick[KDTree(points[pick]).leaf_order]
         normals = None if normals is None else np.asarray(normals, dtype=np.float64)
-        return cls(tree=KDTree(points), points=points[pick],
+        return cls(tree=KDTree(points, float32=True), points=points[pick],
                    normals=None if normals is None else normals[pick], oriented=oriented,
                    one_sided=one_sided, tree_normals=normals if one_sided else None,
                    margin=float(margin) if one_sided else 0.0)
@@ -187,9 +185,8 @@ def match(points: np.ndarray, normals: np.ndarray, cloud: Cloud, *, gate: float,
     # Surface -> data.
     dist, near = cloud.tree.query(points32, distance_upper_bound=bound)
     found = np.isfinite(dist)
-    near = np.where(found, near, 0).astype(np.intp)
-    # The tree keeps its points flat.
-    t_sd = np.take(cloud.tree.data_pts.reshape(-1, 3), near, axis=0).astype(np.float64)
+    near = np.where(found, near, 0)
+    t_sd = np.take(cloud.tree.points, near, axis=0).astype(np.float64)
     offset = np.einsum("ij,ij->i", normals, t_sd - points)
     plane = np.abs(offset)
     if cloud.one_sided:
@@ -201,9 +198,10 @@ def match(points: np.ndarray, normals: np.ndarray, cloud: Cloud, *, gate: float,
         ok &= offset < 0
     w_sd = np.where(ok, geman_mcclure(plane, scale), 0.0)
     # Data -> surface, summed per sample.
-    dist2, owner = KDTree(points32).query(data_points, distance_upper_bound=bound)
+    dist2, owner = KDTree(points32, float32=True).query(data_points,
+                                                       distance_upper_bound=bound)
     found2 = np.isfinite(dist2)
-    owner = np.where(found2, owner, 0).astype(np.intp)
+    owner = np.where(found2, owner, 0)
     # np.take: a quarter of the time of fancy indexing for these row gathers.
     n_owner = np.take(normals, owner, axis=0)
     x_owner = np.take(points, owner, axis=0)

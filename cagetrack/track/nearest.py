@@ -16,7 +16,7 @@ in a matching; at a quarter 2700 and 3600.)
 from __future__ import annotations
 
 import numpy as np
-from pykdtree.kdtree import KDTree
+from cagetrack.geom.kdtree import KDTree
 
 
 class NearestCache:
@@ -28,7 +28,7 @@ class NearestCache:
 
     Parameters
     ----------
-    tree : pykdtree.kdtree.KDTree
+    tree : cagetrack.geom.kdtree.KDTree
         The data points (any dimension).
     slots : int
         Number of slots.

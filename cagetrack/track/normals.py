@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from pykdtree.kdtree import KDTree
+
+from cagetrack.geom.kdtree import KDTree
 
 
 def estimate_normals(points: np.ndarray, *, neighbours: int = 16,
@@ -37,7 +38,7 @@ def estimate_normals(points: np.ndarray, *, neighbours: int = 16,
     k = min(neighbours, len(p))
     if k < 3:
         raise ValueError(f"a plane needs at least 3 points, the cloud has {len(p)}")
-    near = KDTree(p).query(p, k=k)[1].astype(np.intp).reshape(len(p), k)
+    near = KDTree(p, fast=True).query(p, k=k)[1].reshape(len(p), k)
     local = p[near]                                                   # (p, k, 3)
     weight = np.ones(local.shape[:2])
     for _ in range(passes):

@@ -18,9 +18,8 @@ from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
-from pykdtree.kdtree import KDTree
-from scipy.spatial import cKDTree
 
+from cagetrack.geom.kdtree import KDTree
 from cagetrack.geom.mesh import bbox_diagonal, unique_edges
 from cagetrack.track.contour_terms import RimInsets
 from cagetrack.track.contours import Contours, contour_views
@@ -127,12 +126,12 @@ class Tracker:
         # The samples in the order of a k-d tree's leaves, so that their k-d queries come
         # in space order; the normal matrix is built from the farthest-point sampling's
         # first ones, an even subsample.
-        order = cKDTree(rig.template_vertices[chosen]).indices
+        order = KDTree(rig.template_vertices[chosen]).leaf_order
         self.factor_rows = np.sort(np.argsort(order)[:options.factor_samples])
         self.surface = TrackedSurface(rig.weights, rig.template_vertices,
                                       rig.template_faces, chosen[order])
         at_rest = self.surface.points(rig.cage_vertices)
-        self.spacing = float(np.median(KDTree(at_rest).query(at_rest, k=2)[0][:, 1]))
+        self.spacing = float(np.median(KDTree(at_rest, fast=True).query(at_rest, k=2)[0][:, 1]))
         edges = unique_edges(np.asarray(rig.template_faces))
         v = np.asarray(rig.template_vertices, dtype=np.float64)
         self.edge = float(np.median(np.linalg.norm(v[edges[:, 0]] - v[edges[:, 1]], axis=1)))
