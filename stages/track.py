@@ -79,7 +79,7 @@ def main(args):
                  else ", lost and found again" if result.reliable
                  else ", lost (not used for the next frames)")
     params = {"source": "track", "options": tracker.options.as_dict(),
-              "reconstruction": decision,
+              "reconstruction": decision, "early_fits": tracker.early_fits,
               **{key: [getattr(r, key) for r in results]
                  for key in ("residual", "fit", "lost", "reliable", "miss")}}
     write_cages(args.out, frames, np.stack([r.cage for r in results]), params)
@@ -131,7 +131,8 @@ def start_tracker(tracker, args, capture, frames, previous) -> None:
                   residuals=np.take(previous["residual"], kept),
                   misses=[m for m in previous.get("miss", []) if m is not None],
                   fits=[f for f, ok in zip(previous.get("fit", []), previous["reliable"])
-                        if ok and f is not None])
+                        if ok and f is not None],
+                  early_fits=previous.get("early_fits", []))
 
 
 parser = argparse.ArgumentParser(prog="track", description=__doc__)

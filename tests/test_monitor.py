@@ -72,8 +72,8 @@ def test_a_camera_without_the_subject_is_left_out(limb):
 
 
 def judge(**kw):
-    args = dict(residuals=[1.0] * 5, fits=[0.001] * 5, residual_floor=0.1, retry_factor=1.25,
-                loss_factor=3.0, loss_fit=0.01)
+    args = dict(residuals=[1.0] * 5, fits=[0.001] * 5, early_fits=[], residual_floor=0.1,
+                retry_factor=1.25, loss_factor=3.0, loss_fit=0.01)
     return Judge(**{**args, **kw})
 
 
@@ -92,6 +92,10 @@ def test_judge_by_residual_and_by_misfit():
     assert not j.suspicious(At(1.0, usual + 0.0049)) and j.suspicious(At(1.0, usual + 0.0051))
     assert not j.lost(At(1.0, usual + 0.0099)) and j.lost(At(1.0, usual + 0.0101))
     assert not j.lost(At(1.0, None))
+    # A track whose misfit crept up is judged against its first frames' too.
+    crept = judge(fits=[0.02] * 5, early_fits=[0.003] * 5)
+    assert crept.lost(At(1.0, 0.0131)) and not crept.lost(At(1.0, 0.0129))
+    assert judge(fits=[0.004] * 5, early_fits=[0.02] * 5).lost(At(1.0, 0.0141))
     # Without recent frames nothing is out of line by its residual.
     assert not judge(residuals=[], fits=[]).lost(At(1e9, 0.001))
     # The floor: residuals below it all fit.

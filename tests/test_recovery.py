@@ -40,8 +40,9 @@ def track(rig, frames, options, *, gone=()):
 
 @pytest.fixture(scope="module")
 def dropped(small_rig):
-    # Six frames at the full rate, then every fifth: five frames' motion between frames.
-    frames = list(range(6)) + list(range(10, 40, 5))
+    # Six frames at the full rate, then every fifteenth: 45 degrees and 15 % of the
+    # diagonal between frames, three times the motion the prediction foresees.
+    frames = list(range(6)) + list(range(20, 110, 15))
     return frames, {name: track(small_rig, frames, TrackOptions(**opts))
                     for name, opts in (("with", {}), ("without", NO_SEARCH))}
 
@@ -50,15 +51,16 @@ def test_a_frame_rate_drop_is_noticed_and_the_track_found_again(dropped):
     frames, runs = dropped
     errors, results = runs["with"]
     lost = [f for f, r in zip(frames, results) if r.lost]
-    # The first frame after the drop is out of line with the frames before it ...
-    assert lost and lost[0] == 10
-    # ... and within two frames of it the track holds as before the drop (the truth is
-    # in the cage's subspace: a rigid motion of the cage).
-    at = frames.index(10)
-    assert errors[:at].max() < 0.01 and errors[at + 2:].max() < 0.01
-    # Without the wide searches, the same frames stay far off.
-    without, _ = runs["without"]
-    assert without[at + 2:].max() > 3 * errors[at + 2:].max()
+    # The first frame after the drop is out of line with the frames before it, searched
+    # for and found: the track holds as before the drop at every frame (the truth is in
+    # the cage's subspace: a rigid motion of the cage).
+    assert lost == [20] and all(r.reliable for r in results)
+    assert errors.max() < 0.01
+    # Without the wide searches the drop loses the track for several frames.
+    without, missed = runs["without"]
+    at = frames.index(20)
+    assert (without[at:at + 3] > 0.05).all()
+    assert max(r.fit for r in missed[at:at + 3]) > 0.1      # the silhouettes said so
 
 
 def test_a_camera_gone_for_a_few_frames_does_not_lose_the_track(small_rig):

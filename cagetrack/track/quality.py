@@ -28,6 +28,10 @@ class Judge:
         Recent reliable frames' residuals, scene units.
     fits : list of float
         Their misfits (frames with silhouettes only).
+    early_fits : list of float
+        The misfits of the run's first reliable frames, which start from the template:
+        a misfit is measured against the lower of their median and the recent one, so
+        that a track that degrades slowly does not make its misfit the usual.
     residual_floor : float
         Residuals below this all fit, scene units.
     retry_factor, loss_factor : float
@@ -39,6 +43,7 @@ class Judge:
 
     residuals: list
     fits: list
+    early_fits: list
     residual_floor: float
     retry_factor: float
     loss_factor: float
@@ -47,7 +52,8 @@ class Judge:
     def _usual(self) -> tuple[float, float]:
         res = max(float(np.median(self.residuals)), self.residual_floor) \
             if self.residuals else np.inf
-        fit = max(float(np.median(self.fits)), FIT_FLOOR) if self.fits else FIT_FLOOR
+        fits = [float(np.median(f)) for f in (self.fits, self.early_fits) if f]
+        fit = max(min(fits), FIT_FLOOR) if fits else FIT_FLOOR
         return res, fit
 
     def suspicious(self, attempt) -> bool:

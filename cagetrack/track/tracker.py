@@ -145,6 +145,7 @@ class Tracker:
         self.residuals: list[float] = []
         self.misses: list[float] = []
         self.fits: list[float] = []
+        self.early_fits: list[float] = []
 
     @cached_property
     def insets(self) -> RimInsets:
@@ -153,16 +154,18 @@ class Tracker:
 
     def start(self, cages: list[np.ndarray], *, latest: np.ndarray | None = None,
               residuals: list[float] = (), misses: list[float] = (),
-              fits: list[float] = ()) -> None:
+              fits: list[float] = (), early_fits: list[float] = ()) -> None:
         """Set the last reliable frames: their cages (oldest first, (n, 3) each; none: the
         rest cage), the last frame's cage if it was not reliable, and, to go on as if one
         run had tracked them, their :attr:`FrameResult.residual`,
-        :attr:`~FrameResult.miss` and :attr:`~FrameResult.fit` (a previous chunk's)."""
+        :attr:`~FrameResult.miss` and :attr:`~FrameResult.fit`, and the run's first
+        reliable frames' fits (a previous chunk's :attr:`early_fits`)."""
         self.history = [np.asarray(c, dtype=np.float64) for c in cages][-2:]
         self.latest = None if latest is None else np.asarray(latest, dtype=np.float64)
         self.residuals = [float(r) for r in residuals]
         self.misses = [float(m) for m in misses]
         self.fits = [float(f) for f in fits]
+        self.early_fits = [float(f) for f in early_fits]
 
     def observe(self, *, points: np.ndarray | None = None, normals: np.ndarray | None = None,
                 kind: str = "surface", masks: list[np.ndarray] | None = None,
@@ -274,7 +277,7 @@ class Tracker:
         """The recent reliable frames, to judge the next one against."""
         opts = self.options
         return Judge(residuals=self.residuals[-opts.loss_window:],
-                     fits=self.fits[-opts.loss_window:],
+                     fits=self.fits[-opts.loss_window:], early_fits=self.early_fits,
                      residual_floor=0.1 * opts.levels[-1].gate * self.diagonal,
                      retry_factor=opts.retry_factor, loss_factor=opts.loss_factor,
                      loss_fit=opts.loss_fit)
@@ -321,4 +324,6 @@ class Tracker:
             self.residuals.append(result.residual)
             if result.fit is not None:
                 self.fits.append(result.fit)
+                if len(self.early_fits) < opts.loss_window:
+                    self.early_fits.append(result.fit)
         return result
