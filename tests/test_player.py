@@ -53,13 +53,13 @@ def test_compression_keeps_a_partition_of_unity(signed):
     assert idx.shape == q.shape == (300, 6) and idx.dtype == np.uint8
     assert (q.astype(np.int64).sum(axis=1) == scale).all()       # exactly, as integers
     assert (np.diff(idx.astype(int), axis=1) > 0).all()            # sorted, distinct
-    # The kept weights are the largest in magnitude of each row.
-    kept = np.take_along_axis(np.abs(H), idx.astype(int), axis=1).min(axis=1)
-    dropped = np.abs(H).copy()
+    # Without cages: the largest weights of each row, none negative.
+    kept = np.take_along_axis(H, idx.astype(int), axis=1).min(axis=1)
+    dropped = H.copy()
     np.put_along_axis(dropped, idx.astype(int), -1.0, axis=1)
-    assert (dropped.max(axis=1) <= kept).all()
-    # 16-bit: as fine as int16 allows for the largest weight.
-    assert np.abs(q).max() <= 32767 and scale >= 32767 // max(1, np.ceil(np.abs(H).max()))
+    assert (dropped.max(axis=1) <= kept).all() and (q >= 0).all()
+    # 16-bit: weights in [0, 1] at the finest scale int16 allows.
+    assert scale == 32767
 
 
 def test_compression_is_exact_but_for_rounding_when_k_covers_the_cage():

@@ -3,10 +3,10 @@
 The page carries the rest cage, the per-frame cages and a compressed H, and regenerates
 every frame's mesh in JavaScript (``H @ cages[k]``, eq. 2) as the paper's player did; it
 draws with WebGL2 (``player_template.html`` beside this module, format ``FORMAT`` version
-``FORMAT_VERSION`` in its data block). Compression keeps the ``k`` largest weights of
-each vertex, still a partition of unity and refitted to the animation's frames, as
-16-bit fixed point (:func:`compress_weights`); :func:`regeneration_error` measures what
-that costs against the full H. The arrays travel as one gzip block that the browser's
+``FORMAT_VERSION`` in its data block). Compression keeps ``k`` weights of each vertex,
+the rig exports' skin (non-negative, a partition of unity, fitted to the animation's
+frames), as 16-bit fixed point (:func:`compress_weights`); :func:`regeneration_error`
+measures what that costs against the full H. The arrays travel as one gzip block that the browser's
 own DecompressionStream unpacks. Camera images are embedded as JPEG: for each camera one
 full picture of the first frame and, per frame, only the rectangle the subject ever
 covers in that camera (outside it every frame shows the same static scene), so the file
@@ -26,7 +26,9 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import scipy.sparse as sp
+
+from cagetrack.rig.skin import regeneration_error as skin_error
+from cagetrack.rig.skin import skin_weights, skinned_positions
 
 FORMAT = "cagetrack_player"
 FORMAT_VERSION = 1
@@ -37,15 +39,12 @@ ERROR_LEVELS = 31  # colours of the per-vertex error (0 .. 31)
 
 def compress_weights(weights: np.ndarray, k: int, cages: np.ndarray | None = None
                      ) -> tuple[np.ndarray, np.ndarray, int]:
-    """Keep the ``k`` largest-magnitude weights of each row of H, as 16-bit fixed point.
+    """The skin of :func:`cagetrack.rig.skin.skin_weights` as 16-bit fixed point.
 
-    The dropped mass is given back to the kept weights in proportion to their magnitude
-    (for non-negative weights: division by their sum), so every row is still a partition
-    of unity. With ``cages``, the kept weights are then refitted by least squares to
-    reproduce ``H @ cages[f]`` over those cages (still summing to one): the page only
-    ever shows these frames, and on crane this cuts the error of 16 weights by 15 (RMS)
-    and 8 (max) against renormalization alone. Last, ``weight = q / scale`` with integers
-    ``q`` rounded by largest remainder so that every row of ``q`` sums to ``scale``.
+    At most ``k`` non-negative weights per vertex, summing to one, fitted to reproduce
+    ``H @ cages[f]`` over ``cages`` (the frames the page shows), as the rig exports are;
+    then ``weight = q / scale`` with integers ``q`` rounded by largest remainder so that
+    every row of ``q`` sums to ``scale``.
 
     Parameters
     ----------
@@ -54,7 +53,8 @@ def compress_weights(weights: np.ndarray, k: int, cages: np.ndarray | None = Non
     k : int
         Weights kept per vertex; ``k >= n`` keeps them all (only rounding remains).
     cages : (F, n, 3) float, scene units, optional
-        Cage positions to fit the kept weights to.
+        Cage positions to fit the kept weights to (None: the largest weights, clipped
+        at zero and renormalized).
 
     Returns
     -------
@@ -66,23 +66,9 @@ def compress_weights(weights: np.ndarray, k: int, cages: np.ndarray | None = Non
     scale : int
         ``q / scale`` are the weights; each row of ``q`` sums to ``scale``.
     """
-    w = np.asarray(weights, dtype=np.float64)
-    if w.ndim != 2 or k < 1:
-        raise ValueError(f"weights must be (m, n) and k >= 1, got {w.shape} and k={k}")
-    m, n = w.shape
-    k = min(k, n)
-    idx = np.argpartition(-np.abs(w), k - 1, axis=1)[:, :k] if k < n \
-        else np.broadcast_to(np.arange(n), (m, n))
-    idx = np.sort(idx, axis=1)  # cage order: the page reads cages[k] nearly sequentially
-    kept = np.take_along_axis(w, idx, axis=1)
-    mag = np.abs(kept)
-    total = mag.sum(axis=1, keepdims=True)
-    if (total <= 0.0).any():
-        raise ValueError("a row of H has no non-zero weight")
-    kept = kept + (1.0 - kept.sum(axis=1, keepdims=True)) * mag / total
-    if cages is not None:
-        kept = _fit_kept(w, idx, kept, np.asarray(cages, dtype=np.float64))
-    scale = int(_INT16_MAX // max(1.0, np.abs(kept).max()))
+    idx, kept = skin_weights(weights, k, cages)
+    n = np.shape(weights)[1]
+    scale = _INT16_MAX
     x = kept * scale
     q = np.floor(x)
     short = scale - q.sum(axis=1).astype(np.int64)          # in [0, k): whole units to add
@@ -90,37 +76,6 @@ def compress_weights(weights: np.ndarray, k: int, cages: np.ndarray | None = Non
     q += rank < short[:, None]
     dtype = np.uint8 if n <= 256 else np.uint16
     return idx.astype(dtype), q.astype(np.int16), scale
-
-
-def _fit_kept(weights: np.ndarray, idx: np.ndarray, start: np.ndarray,
-              cages: np.ndarray) -> np.ndarray:
-    """Kept weights (m, k) that best reproduce ``weights @ cages[f]`` for every f.
-
-    Per vertex, with ``d_fj = cages[f, idx_j] - x_f`` (x_f its full position), minimize
-    ``sum_f |sum_j w_j d_fj|^2 + lam |w - start|^2`` subject to ``sum_j w_j = 1``; the
-    centring makes the problem independent of where the scene's origin is. The small
-    ridge ``lam`` (1e-6 of the mean diagonal of the normal matrix) decides directions
-    the cages never move along, and keeps ``start`` where it is already exact (k = n).
-    """
-    m, k = idx.shape
-    frames, n = cages.shape[:2]
-    out = np.empty_like(start)
-    by_vertex = np.ascontiguousarray(cages.transpose(1, 0, 2)).reshape(n, 3 * frames)
-    chunk = max(1, 2_000_000 // (frames * k * 3))  # ~50 MB of float64 at a time
-    for s in range(0, m, chunk):
-        rows = slice(s, s + chunk)
-        x = weights[rows] @ by_vertex                                    # (c, 3F)
-        d = by_vertex[idx[rows]] - x[:, None, :]                         # (c, k, 3F)
-        # Batched matrix products (BLAS), not an einsum over (c, k, k, 3F): 10x faster.
-        G = d @ d.transpose(0, 2, 1)                                     # (c, k, k)
-        trace = np.trace(G, axis1=1, axis2=2)
-        lam = np.where(trace > 0, 1e-6 * trace / k, 1.0)  # G = 0: any ridge keeps start
-        kkt = np.zeros((G.shape[0], k + 1, k + 1))
-        kkt[:, :k, :k] = G + lam[:, None, None] * np.eye(k)
-        kkt[:, :k, k] = kkt[:, k, :k] = 1.0
-        rhs = np.concatenate([lam[:, None] * start[rows], np.ones((G.shape[0], 1))], axis=1)
-        out[rows] = np.linalg.solve(kkt, rhs[..., None])[:, :k, 0]
-    return out
 
 
 def compressed_positions(indices: np.ndarray, q: np.ndarray, scale: int,
@@ -137,15 +92,7 @@ def compressed_positions(indices: np.ndarray, q: np.ndarray, scale: int,
     -------
     (F, m, 3) float64, scene units
     """
-    m, k = indices.shape
-    frames, n = cages.shape[:2]
-    # One sparse product over every frame at once: 10x faster than gathering the kept
-    # weights' cage vertices one weight at a time.
-    w = sp.csr_matrix((q.astype(np.float64).ravel() / scale,
-                       indices.astype(np.int64).ravel(), np.arange(0, m * k + 1, k)),
-                      shape=(m, n))
-    by_vertex = np.asarray(cages, dtype=np.float64).transpose(1, 0, 2).reshape(n, 3 * frames)
-    return (w @ by_vertex).reshape(m, frames, 3).transpose(1, 0, 2)
+    return skinned_positions(indices, q.astype(np.float64) / scale, cages)
 
 
 def regeneration_error(full: np.ndarray, indices: np.ndarray, q: np.ndarray, scale: int,
@@ -165,8 +112,7 @@ def regeneration_error(full: np.ndarray, indices: np.ndarray, q: np.ndarray, sca
     dict of float, scene units
         ``rms`` and ``max`` of the per-vertex distance over all frames and vertices.
     """
-    d = np.linalg.norm(compressed_positions(indices, q, scale, cages) - full, axis=2)
-    return {"rms": float(np.sqrt(np.mean(d ** 2))), "max": float(d.max())}
+    return skin_error(full, compressed_positions(indices, q, scale, cages))
 
 
 def vertex_positions(weights: np.ndarray, cages: np.ndarray) -> np.ndarray:
