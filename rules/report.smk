@@ -10,6 +10,8 @@ rule export:
     output:
         animation=f"{OUT}/export/cage_animation.h5",
         usd=f"{OUT}/export/cage_animation.usd",
+        usd_rig=f"{OUT}/export/cage_rig.usda",
+        glb=f"{OUT}/export/cage_rig.glb",
         sequence=directory(f"{OUT}/export/sequence"),
     log:
         f"{LOGS}/export.log",
@@ -22,10 +24,13 @@ rule export:
     params:
         run=stage("export"),
         sequence_format=config["sequence_format"],
+        weights=config["rig_weights"],
     shell:
-        "{params.run} --capture-json {input.capture} --rig {input.rig}"
-        " --cages {input.cages} --out {output.animation} --usd {output.usd}"
-        " --sequence {output.sequence} --sequence-format {params.sequence_format} 2> {log}"
+        "OMP_NUM_THREADS={threads} {params.run} --capture-json {input.capture}"
+        " --rig {input.rig} --cages {input.cages} --out {output.animation}"
+        " --usd {output.usd} --usd-rig {output.usd_rig} --glb {output.glb}"
+        " --rig-weights {params.weights} --sequence {output.sequence}"
+        " --sequence-format {params.sequence_format} 2> {log}"
 
 
 rule report:
@@ -42,6 +47,8 @@ rule report:
         player=f"{OUT}/report/player.json",
         animation=rules.export.output.animation,
         usd=rules.export.output.usd,
+        usd_rig=rules.export.output.usd_rig,
+        glb=rules.export.output.glb,
         scores=per_chunk(f"{OUT}/scores/{{chunk}}"),
         # The check's time includes the ground truth's, in track mode.
         b_check=lambda wildcards: [f"{BENCH}/check_capture.tsv"]
@@ -81,7 +88,8 @@ rule report:
     shell:
         "{params.run} --capture-json {input.capture} --cage-report {input.cage}"
         " --rig {input.rig} {params.made_by} --animation {input.animation}"
-        " --usd {input.usd} --worst-views {params.worst}"
+        " --usd {input.usd} --usd-rig {input.usd_rig} --glb {input.glb}"
+        " --worst-views {params.worst}"
         " --scores {input.scores} --bench-check {input.b_check}"
         " --bench-prepare {input.b_prepare} --bench-rig {input.b_rig}"
         " --bench-fit {input.b_plan} {input.b_fit} --bench-regenerate {input.b_regenerate}"

@@ -1,5 +1,6 @@
 """Export the fit: the cage animation (rig + per-frame cages) as one HDF5 file, the
-regenerated mesh and the cage as a time-sampled USD file, and a per-frame mesh sequence."""
+regenerated mesh and the cage as a time-sampled USD file, the cage as a rig (one joint
+per cage vertex) in USD and glTF, and a per-frame mesh sequence."""
 
 import argparse
 from pathlib import Path
@@ -7,12 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from cagetrack.cage.store import read_cages
-from cagetrack.capture.folder import load_capture
 from cagetrack.cli import log, run
-from cagetrack.coords.deform import deform
-from cagetrack.errors import InputError
-from cagetrack.export.animation import SEQUENCE_FORMATS, write_animation, write_sequence
-from cagetrack.export.usd import meters_per_unit, write_usd
+from cagetrack.export.animation import SEQUENCE_FORMATS, write_sequence
+from cagetrack.export.bundle import capture_scene, write_bundle
 from cagetrack.io.jsonio import read_json
 from cagetrack.rig.store import read_rig
 from cagetrack.settings import default
@@ -20,30 +18,27 @@ from cagetrack.settings import default
 
 def main(args):
     info = read_json(args.capture_json)
-    manifest = load_capture(info["root"]).manifest
-    units, up = manifest.get("units", "m"), manifest.get("up", "y")
-    try:
-        meters_per_unit(units)
-    except ValueError as exc:
-        raise InputError(Path(info["root"]) / "capture.yaml", f"units: {exc}") from None
+    units, up = capture_scene(info["root"])
     rig = read_rig(args.rig)
     chunks = [read_cages(p) for p in args.cages]
     frames = np.concatenate([f for f, _ in chunks])
     order = np.argsort(frames)
     frames, cages = frames[order], np.concatenate([c for _, c in chunks])[order]
-    write_animation(args.out, rig, frames, cages, fps=info["fps"], name=info["name"],
-                    units=units, up=up)
-    meshes = deform(rig.weights, cages)
-    write_usd(args.usd, name=info["name"], frames=frames, fps=info["fps"], mesh_points=meshes,
-              mesh_faces=rig.template_faces, cage_points=cages, cage_faces=rig.cage_faces,
-              up=up, units=units)
+    made = write_bundle(rig, frames, cages, animation=args.out, usd=args.usd,
+                        usd_rig=args.usd_rig, glb=args.glb, weights=args.rig_weights,
+                        fps=info["fps"], name=info["name"], units=units, up=up)
     args.sequence.mkdir(parents=True, exist_ok=True)
-    write_sequence(args.sequence, frames, meshes, rig.template_faces, stem="mesh",
+    write_sequence(args.sequence, frames, made["meshes"], rig.template_faces, stem="mesh",
                    fmt=args.sequence_format)
     write_sequence(args.sequence, frames, cages, rig.cage_faces, stem="cage",
                    fmt=args.sequence_format)
+    diagonal = info["template_diagonal"]
     log.info("exported %d frames: %s (%d bytes), %s (%d bytes), %s/", frames.size, args.out,
              args.out.stat().st_size, args.usd, args.usd.stat().st_size, args.sequence)
+    log.info("rig with %d weights per vertex, %.3g%% RMS and %.3g%% max of the diagonal "
+             "from H: %s (%d bytes), %s (%d bytes)", made["weights"],
+             100 * made["rms"] / diagonal, 100 * made["max"] / diagonal, args.usd_rig,
+             args.usd_rig.stat().st_size, args.glb, args.glb.stat().st_size)
 
 
 parser = argparse.ArgumentParser(prog="export", description=__doc__)
@@ -52,7 +47,12 @@ parser.add_argument("--rig", required=True, type=Path)
 parser.add_argument("--cages", required=True, type=Path, nargs="+")
 parser.add_argument("--out", required=True, type=Path, help="cage animation .h5 to write")
 parser.add_argument("--usd", required=True, type=Path,
-                    help="USD file to write (.usd, .usdc, .usda)")
+                    help="USD point cache to write (.usd, .usdc, .usda)")
+parser.add_argument("--usd-rig", required=True, type=Path,
+                    help="USD rig (UsdSkel) to write (.usda, .usd, .usdc)")
+parser.add_argument("--glb", required=True, type=Path, help="glTF rig (.glb) to write")
+parser.add_argument("--rig-weights", type=int, default=default("rig_weights"),
+                    help="skin weights per vertex in the rigs")
 parser.add_argument("--sequence", required=True, type=Path,
                     help="folder for mesh_NNNN and cage_NNNN files")
 parser.add_argument("--sequence-format", choices=SEQUENCE_FORMATS,

@@ -8,6 +8,7 @@ from pathlib import Path
 from cagetrack.capture.folder import load_capture
 from cagetrack.cli import log, run
 from cagetrack.export.animation import read_animation, regenerate_frame, storage_bytes
+from cagetrack.export.bundle import rig_file_errors
 from cagetrack.io.atomic import write_text
 from cagetrack.io.h5store import get_json, open_checked
 from cagetrack.io.jsonio import read_json, write_json
@@ -72,6 +73,7 @@ def main(args):
                 ("export", args.bench_export))}
     held = storage_bytes(args.animation)
     storage = {"animation": held["file"], "cages": held["cages"], "usd": args.usd.stat().st_size}
+    rig_files = rig_file_errors(animation, {p.name: p for p in (args.usd_rig, args.glb)})
     seconds = time.perf_counter() - START
     timings["report"] = {"jobs": 1, "seconds": seconds, "longest_seconds": seconds,
                          "max_rss_mb": None}
@@ -79,7 +81,7 @@ def main(args):
                         rig_parameters=rig_parameters, rig_checks=rig_checks,
                         cage_vertices=cage_vertices, fit=fit, frame_rows=frame_rows,
                         camera_rows=camera_rows, timings=timings, storage=storage,
-                        worst_count=args.worst_views)
+                        rig_files=rig_files, worst_count=args.worst_views)
     validate_summary(summary)
     write_table(args.metrics, "frame_metrics", frame_rows)
     write_table(args.camera_metrics, "camera_metrics", camera_rows)
@@ -102,6 +104,8 @@ made_by.add_argument("--track", type=Path, nargs="+",
                      help="the track/cages_*.h5 of every chunk (track mode)")
 parser.add_argument("--animation", required=True, type=Path, help="export/cage_animation.h5")
 parser.add_argument("--usd", required=True, type=Path, help="export/cage_animation.usd")
+parser.add_argument("--usd-rig", required=True, type=Path, help="export/cage_rig.usda")
+parser.add_argument("--glb", required=True, type=Path, help="export/cage_rig.glb")
 parser.add_argument("--scores", required=True, type=Path, nargs="+", help="score folders")
 for stage in ("check", "prepare", "rig", "fit", "regenerate", "score", "export"):
     parser.add_argument(f"--bench-{stage}", type=Path, nargs="+", required=True)

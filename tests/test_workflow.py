@@ -42,6 +42,12 @@ def test_summary_follows_schema_and_is_accurate(synthetic_run):
     # A bending limb is fitted to about 1% of its size.
     assert 0 < summary["rms_error_pct_diag"] < 1.5
     assert summary["silhouette_overlap_error"] < 0.1
+    # The rig exports, read back as clients skin them: 16 weights replay these 6 frames
+    # of a bending limb to well under 0.01 % of its size.
+    assert set(summary["rig_files"]) == {"cage_rig.usda", "cage_rig.glb"}
+    for rig_file in summary["rig_files"].values():
+        assert rig_file["weights"] == 16 and rig_file["bytes"] > 0
+        assert rig_file["max_error_pct_diag"] < 0.01
     assert summary["rig_checks"]["max_row_sum_error"] < 1e-9
     assert summary["rig_checks"]["linear_precision_error_pct_diag"] < 0.05
     assert set(summary["seconds"]) >= {"prepare_cage", "rig", "fit", "regenerate", "score",

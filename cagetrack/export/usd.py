@@ -23,9 +23,9 @@ FORMAT = "cagetrack_usd_animation"
 FORMAT_VERSION = 1
 _METERS_PER_UNIT = {"m": 1.0, "cm": 0.01, "mm": 0.001, "km": 1000.0, "in": 0.0254,
                     "ft": 0.3048}
-_MESH_COLOR = (0.85, 0.72, 0.62)
-_CAGE_COLOR = (1.0, 0.55, 0.0)
-_CAGE_OPACITY = 0.3  # the cage is drawn see-through, so the mesh inside stays visible
+MESH_COLOR = (0.85, 0.72, 0.62)
+CAGE_COLOR = (1.0, 0.55, 0.0)
+CAGE_OPACITY = 0.3
 
 
 def meters_per_unit(units: str) -> float:
@@ -74,6 +74,24 @@ def write_usd(path: str | os.PathLike, *, name: str, frames: np.ndarray, fps: fl
     ValueError
         For inconsistent shapes, non-increasing frames, a bad ``fps``, ``up`` or ``units``.
     """
+    frames = checked_scene(frames, fps, up, units)
+    meshes = [checked_mesh(label, points, faces, frames.size) for label, points, faces in
+              (("mesh", mesh_points, mesh_faces), ("cage", cage_points, cage_faces))]
+    with atomic_path(path) as tmp:
+        stage, root = new_stage(tmp, name=name, frames=frames, fps=fps, up=up, units=units,
+                                fmt=FORMAT, version=FORMAT_VERSION)
+        define_mesh(stage, root.GetPath().AppendChild("Mesh"), meshes[0][1], MESH_COLOR,
+                    frames=frames, points=meshes[0][0])
+        cage = define_mesh(stage, root.GetPath().AppendChild("Cage"), meshes[1][1],
+                           CAGE_COLOR, frames=frames, points=meshes[1][0])
+        see_through(cage)
+        stage.GetRootLayer().Save()
+        del stage  # release the layer before the file is renamed
+
+
+def checked_scene(frames, fps: float, up: str, units: str) -> np.ndarray:
+    """``frames`` as an array, checked with ``fps``, ``up`` and ``units`` (ValueError if
+    bad)."""
     frames = np.asarray(frames)
     if frames.ndim != 1 or frames.size == 0 or (frames.size > 1 and np.diff(frames).min() <= 0):
         raise ValueError(f"frames must be a non-empty increasing (F,) array, got {frames!r}")
@@ -81,35 +99,44 @@ def write_usd(path: str | os.PathLike, *, name: str, frames: np.ndarray, fps: fl
         raise ValueError(f"fps must be > 0, got {fps!r}")
     if up not in ("x", "y", "z"):
         raise ValueError(f"up must be x, y or z, got {up!r}")
-    scale = meters_per_unit(units)
-    meshes = [_checked_mesh(label, points, faces, frames.size) for label, points, faces in
-              (("mesh", mesh_points, mesh_faces), ("cage", cage_points, cage_faces))]
-    with atomic_path(path) as tmp:
-        stage = Usd.Stage.CreateNew(str(tmp))
-        stage.SetStartTimeCode(float(frames[0]))
-        stage.SetEndTimeCode(float(frames[-1]))
-        stage.SetTimeCodesPerSecond(float(fps))
-        stage.SetFramesPerSecond(float(fps))
-        UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if up == "z" else UsdGeom.Tokens.y)
-        UsdGeom.SetStageMetersPerUnit(stage, scale)
-        stage.GetRootLayer().customLayerData = {
-            "format": FORMAT, "format_version": FORMAT_VERSION,
-            "cagetrack_version": __version__, "capture": name, "units": units}
-        root = UsdGeom.Xform.Define(stage, Sdf.Path.absoluteRootPath.AppendChild(
-            _identifier(name)))
-        if up == "x":
-            root.AddRotateZOp().Set(90.0)
-        stage.SetDefaultPrim(root.GetPrim())
-        _define_mesh(stage, root.GetPath().AppendChild("Mesh"), frames, *meshes[0], _MESH_COLOR)
-        cage = _define_mesh(stage, root.GetPath().AppendChild("Cage"), frames, *meshes[1],
-                            _CAGE_COLOR)
-        cage.CreateDisplayOpacityAttr(Vt.FloatArray([_CAGE_OPACITY]))
-        cage.CreateDoubleSidedAttr(True)
-        stage.GetRootLayer().Save()
-        del stage  # release the layer before the file is renamed
+    meters_per_unit(units)
+    return frames
 
 
-def _checked_mesh(label, points, faces, count) -> tuple[np.ndarray, np.ndarray]:
+def new_stage(tmp, *, name: str, frames: np.ndarray, fps: float, up: str, units: str,
+              fmt: str, version: int, root_type=UsdGeom.Xform):
+    """A new USD stage at ``tmp`` with cagetrack's layer metadata and its root prim.
+
+    Time codes are frame numbers played at ``fps``; the up axis and metres per unit come
+    from the capture (an x-up capture is Y-up under a root rotation of +90 degrees about
+    Z); ``customLayerData`` names the format ``fmt`` and its ``version``. The root prim,
+    of schema ``root_type`` (an Xformable), is named after the capture and is the default
+    prim.
+
+    Returns
+    -------
+    stage : Usd.Stage
+    root : ``root_type``
+    """
+    stage = Usd.Stage.CreateNew(str(tmp))
+    stage.SetStartTimeCode(float(frames[0]))
+    stage.SetEndTimeCode(float(frames[-1]))
+    stage.SetTimeCodesPerSecond(float(fps))
+    stage.SetFramesPerSecond(float(fps))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.z if up == "z" else UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, meters_per_unit(units))
+    stage.GetRootLayer().customLayerData = {
+        "format": fmt, "format_version": version,
+        "cagetrack_version": __version__, "capture": name, "units": units}
+    root = root_type.Define(stage, Sdf.Path.absoluteRootPath.AppendChild(_identifier(name)))
+    if up == "x":
+        UsdGeom.Xformable(root.GetPrim()).AddRotateZOp().Set(90.0)
+    stage.SetDefaultPrim(root.GetPrim())
+    return stage, root
+
+
+def checked_mesh(label, points, faces, count) -> tuple[np.ndarray, np.ndarray]:
+    """(points, faces) of a mesh, checked: points (count, m, 3) finite, faces (f, 3)."""
     points = np.asarray(points, dtype=np.float64)
     faces = np.asarray(faces)
     if points.ndim != 3 or points.shape[0] != count or points.shape[2] != 3:
@@ -124,8 +151,10 @@ def _checked_mesh(label, points, faces, count) -> tuple[np.ndarray, np.ndarray]:
     return points, faces
 
 
-def _define_mesh(stage, path, frames, points, faces, color) -> UsdGeom.Mesh:
-    """A Mesh prim at ``path`` with the triangles and the points of every frame."""
+def define_mesh(stage, path, faces: np.ndarray, color, *, frames: np.ndarray | None = None,
+                points: np.ndarray | None = None) -> UsdGeom.Mesh:
+    """A Mesh prim at ``path``: triangles ``faces``, a constant ``color``, and with
+    ``frames`` the ``points`` (F, m, 3) of every frame (their extent too), else none."""
     mesh = UsdGeom.Mesh.Define(stage, path)
     mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)  # USD's default is Catmull-Clark
     mesh.CreateOrientationAttr(UsdGeom.Tokens.rightHanded)
@@ -134,6 +163,8 @@ def _define_mesh(stage, path, frames, points, faces, color) -> UsdGeom.Mesh:
     mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(
         np.ascontiguousarray(faces.reshape(-1), dtype=np.int32)))
     mesh.CreateDisplayColorAttr(Vt.Vec3fArray([Gf.Vec3f(*color)]))
+    if frames is None:
+        return mesh
     points_attr, extent_attr = mesh.CreatePointsAttr(), mesh.CreateExtentAttr()
     points32 = points.astype(np.float32)
     lo, hi = points32.min(axis=1), points32.max(axis=1)
@@ -142,6 +173,12 @@ def _define_mesh(stage, path, frames, points, faces, color) -> UsdGeom.Mesh:
         points_attr.Set(Vt.Vec3fArray.FromNumpy(points32[k]), time)
         extent_attr.Set(Vt.Vec3fArray.FromNumpy(np.stack([lo[k], hi[k]])), time)
     return mesh
+
+
+def see_through(cage: UsdGeom.Mesh) -> None:
+    """Draw a cage mesh see-through and from both sides, so the mesh inside stays visible."""
+    cage.CreateDisplayOpacityAttr(Vt.FloatArray([CAGE_OPACITY]))
+    cage.CreateDoubleSidedAttr(True)
 
 
 def _identifier(name: str) -> str:

@@ -385,7 +385,10 @@ def _storage_rows(s: dict) -> list[tuple]:
          f"{100 * (1 - n / m):.1f}% fewer"),
         ("USD export (mesh and cage, time-sampled)", _mb(s["bytes_usd"]),
          "export/cage_animation.usd"),
-    ]
+    ] + [(f"rig, export/{name} ({f['weights']} weights per vertex)", _mb(f["bytes"]),
+          f"{f['rms_error_pct_diag']:.3f}% of the diagonal RMS, "
+          f"{f['max_error_pct_diag']:.3f}% max from H")
+         for name, f in s.get("rig_files", {}).items()]
 
 
 def _timings_section(s: dict) -> str:

@@ -79,7 +79,8 @@ def worst_views(camera_rows: list[dict], *, count: int) -> list[dict]:
 
 def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: dict,
               cage_vertices: int, fit: dict, frame_rows: list[dict], camera_rows: list[dict],
-              timings: dict, storage: dict, worst_count: int = 4) -> dict:
+              timings: dict, storage: dict, rig_files: dict | None = None,
+              worst_count: int = 4) -> dict:
     """The summary of a run.
 
     Parameters
@@ -102,6 +103,10 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
     storage : dict of int
         Bytes: ``animation`` (the cage animation file), ``cages`` (its per-frame part,
         :func:`cagetrack.export.animation.storage_bytes`) and ``usd`` (the USD export).
+    rig_files : dict, optional
+        Per rig file (``cage_rig.usda``, ``cage_rig.glb``): ``bytes``, ``weights``,
+        ``rms_error`` and ``max_error`` against the cage animation
+        (:func:`cagetrack.export.bundle.rig_file_errors`).
     worst_count : int
         Number of :func:`worst_views` to list.
 
@@ -120,6 +125,7 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         else None
     frames = len(frame_rows)
     tracked = fit.get("mode") == "track"
+    diagonal = capture["template_diagonal"]
     return {
         "format_version": FORMAT_VERSION,
         "capture": capture["name"],
@@ -166,6 +172,9 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         "bytes_rig": int(storage["animation"] - storage["cages"]),
         "bytes_mesh_positions_float32": 12 * frames * capture["model_vertices"],
         "bytes_usd": int(storage["usd"]),
+        **({"rig_files": {name: {**f, **{f"{key}_pct_diag": 100.0 * f[key] / diagonal
+                                         for key in ("rms_error", "max_error")}}
+                          for name, f in rig_files.items()}} if rig_files else {}),
         "rig_checks": rig_checks,
         "seconds": {stage: t["seconds"] for stage, t in timings.items()},
         "jobs": {stage: {k: t[k] for k in ("jobs", "longest_seconds", "max_rss_mb")}

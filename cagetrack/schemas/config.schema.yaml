@@ -130,12 +130,17 @@ properties:
     description: "File format of the exported per-frame mesh and cage sequence (export/sequence/mesh_NNNN, cage_NNNN): ply (binary, float32; ~1 ms a 10k-vertex frame) or obj (text, every float64 digit; ~0.25 s a frame)."
     enum: [ply, obj]
     default: ply
+  rig_weights:
+    description: "Skin weights per template vertex in the rig exports (export/cage_rig.usda, export/cage_rig.glb: one joint per cage vertex), non-negative and fitted to the animation's cages: fewer is smaller and lighter for an engine, with a larger regeneration error, which the report states. glTF carries them as sets of four."
+    type: integer
+    minimum: 1
+    default: 16
   player_images:
     description: "Embed the capture's images (downscaled JPEG) in report/player.html, so its view through each capture camera shows that camera's picture of the frame behind the mesh; false: a smaller page without them."
     type: boolean
     default: true
   player_weights:
-    description: "Largest weights of H kept per template vertex in report/player.html (refitted to the animation's cages, 16-bit): fewer is smaller and faster to regenerate, with a larger regeneration error, which the page states."
+    description: "Weights of H kept per template vertex in report/player.html (16-bit; non-negative and fitted to the animation's cages, as the rig exports' are): fewer is smaller and faster to regenerate, with a larger regeneration error, which the page states."
     type: integer
     minimum: 1
     default: 16

@@ -70,6 +70,20 @@ properties:
   bytes_rig: {type: integer, minimum: 0, description: "Of which the rest: H, rest cage, connectivities, HDF5 overhead."}
   bytes_mesh_positions_float32: {type: integer, minimum: 0, description: "Bytes of the input frames' vertex positions as raw float32 (frames x m x 12), the size of a binary mesh cache."}
   bytes_usd: {type: integer, minimum: 0, description: "Bytes of export/cage_animation.usd (regenerated mesh and cage, time-sampled)."}
+  rig_files:
+    type: object
+    description: "The rig exports (export/cage_rig.usda, export/cage_rig.glb) read back as a client skins them, against H @ cages of every frame of export/cage_animation.h5."
+    additionalProperties:
+      type: object
+      required: [bytes, weights, rms_error, max_error, rms_error_pct_diag, max_error_pct_diag]
+      additionalProperties: false
+      properties:
+        bytes: {type: integer, minimum: 0, description: Bytes of the file.}
+        weights: {type: integer, minimum: 1, description: Skin weights per template vertex.}
+        rms_error: {type: number, minimum: 0, description: "RMS vertex distance over all frames, scene units."}
+        max_error: {type: number, minimum: 0, description: "Largest vertex distance in any frame, scene units."}
+        rms_error_pct_diag: {type: number, minimum: 0, description: "rms_error as % of the template's bounding-box diagonal."}
+        max_error_pct_diag: {type: number, minimum: 0, description: "max_error as % of the template's bounding-box diagonal."}
   rig_checks: {type: object, description: Measured properties of H (see schemas/rig.yaml).}
   seconds:
     type: object

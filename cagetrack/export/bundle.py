@@ -1,0 +1,123 @@
+"""A cage animation in every form the export writes: the HDF5 cage animation, the USD
+point cache, and the rig as UsdSkel and glTF skins."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from cagetrack.capture.folder import MANIFEST, load_capture
+from cagetrack.coords.deform import deform
+from cagetrack.errors import InputError
+from cagetrack.export.animation import write_animation
+from cagetrack.export.gltf import read_glb_rig, write_glb
+from cagetrack.export.usd import meters_per_unit, write_usd
+from cagetrack.export.usd_rig import read_usd_rig, write_usd_rig
+from cagetrack.rig.skin import regeneration_error, skin_weights, skinned_positions
+from cagetrack.rig.store import Rig
+
+
+def capture_scene(root: str | os.PathLike) -> tuple[str, str]:
+    """The length unit and up axis of the capture at ``root`` (defaults m and y).
+
+    Raises
+    ------
+    InputError
+        Naming capture.yaml, for a unit with no known length in metres.
+    """
+    manifest = load_capture(root).manifest
+    units, up = manifest.get("units", "m"), manifest.get("up", "y")
+    try:
+        meters_per_unit(units)
+    except ValueError as exc:
+        raise InputError(Path(root) / MANIFEST, f"units: {exc}") from None
+    return units, up
+
+
+def write_bundle(rig: Rig, frames: np.ndarray, cages: np.ndarray, *,
+                 animation: str | os.PathLike, usd: str | os.PathLike,
+                 usd_rig: str | os.PathLike, glb: str | os.PathLike, weights: int,
+                 fps: float, name: str, units: str, up: str) -> dict:
+    """Write a rig's animation as cage_animation.h5, USD point cache, USD and glTF rigs.
+
+    Parameters
+    ----------
+    rig : Rig
+        H (m, n) of the mesh (the template, or a rebound mesh), the rest cage and both
+        connectivities.
+    frames : (F,) int
+        Frame numbers, increasing.
+    cages : (F, n, 3) float, scene units
+        The cage of every frame.
+    animation, usd, usd_rig, glb : path, keyword-only
+        The files to write (:mod:`cagetrack.export.animation`, :mod:`.usd`,
+        :mod:`.usd_rig`, :mod:`.gltf`).
+    weights : int, keyword-only
+        Skin weights per vertex in the rigs (:func:`cagetrack.rig.skin.skin_weights`,
+        fitted to the rest cage and every frame).
+    fps, name, units, up : keyword-only
+        Frame rate, capture name, length unit and up axis.
+
+    Returns
+    -------
+    dict
+        ``meshes`` (F, m, 3) float64, every frame's ``H @ cages[f]``; ``weights`` (the
+        skin's weights per vertex) and the skin's regeneration error against the meshes,
+        ``rms`` and ``max`` in scene units.
+    """
+    frames = np.asarray(frames)
+    cages = np.asarray(cages, dtype=np.float64)
+    write_animation(animation, rig, frames, cages, fps=fps, name=name, units=units, up=up)
+    meshes = deform(rig.weights, cages)
+    write_usd(usd, name=name, frames=frames, fps=fps, mesh_points=meshes,
+              mesh_faces=rig.template_faces, cage_points=cages, cage_faces=rig.cage_faces,
+              up=up, units=units)
+    indices, skin = skin_weights(rig.weights, weights,
+                                 np.concatenate([rig.cage_vertices[None], cages]))
+    scene = dict(name=name, frames=frames, fps=fps, rest_cage=rig.cage_vertices, cages=cages,
+                 cage_faces=rig.cage_faces, indices=indices, skin=skin,
+                 mesh_faces=rig.template_faces, up=up, units=units)
+    write_usd_rig(usd_rig, **scene)
+    write_glb(glb, **scene)
+    return {"meshes": meshes, "weights": indices.shape[1],
+            **regeneration_error(meshes, skinned_positions(indices, skin, cages))}
+
+
+def rig_file_errors(animation: dict, files: dict[str, str | os.PathLike]) -> dict:
+    """How closely each rig file replays a cage animation, read back as a client would.
+
+    The UsdSkel rig is skinned by USD's own UsdSkel, the glTF rig by the glTF skinning
+    formula from its accessors (:func:`cagetrack.export.gltf.read_glb_rig`); both are
+    compared with ``H @ cages[f]`` of every frame of the animation.
+
+    Parameters
+    ----------
+    animation : dict
+        :func:`cagetrack.export.animation.read_animation` of export/cage_animation.h5.
+    files : dict of path
+        Rig files by name, ``.usda``/``.usd``/``.usdc`` or ``.glb``.
+
+    Returns
+    -------
+    dict
+        Per name: ``bytes``, ``weights`` (per vertex), ``rms_error`` and ``max_error``
+        (scene units, over every frame and vertex).
+
+    Raises
+    ------
+    ValueError
+        If a file's frames are not the animation's.
+    """
+    expected = deform(animation["H"].astype(np.float64), animation["cages"])
+    out = {}
+    for name, path in files.items():
+        got = read_glb_rig(path) if str(path).endswith(".glb") else read_usd_rig(path)
+        if not np.array_equal(got["frames"], animation["frames"]):
+            raise ValueError(f"{path}: frames {got['frames'].tolist()} are not the "
+                             f"animation's")
+        error = regeneration_error(expected, got["mesh"])
+        out[name] = {"bytes": Path(path).stat().st_size, "weights": int(got["weights"]),
+                     "rms_error": error["rms"], "max_error": error["max"]}
+    return out

@@ -1,0 +1,179 @@
+"""The cage animation as a UsdSkel rig: one joint per cage vertex, moved by translation.
+
+The layout (``schemas/usd_rig.yaml``): a SkelRoot named after the capture (the default
+prim) holding a ``Skeleton`` of one root joint per cage vertex (``cage_000``, ...; bind
+and rest transforms the rest cage's positions), its ``Motion`` (a SkelAnimation with
+the joints' translations at every frame, identity rotations, unit scales), the ``Mesh``
+(the template at the rest cage, skinned with ``k`` weights per vertex) and the ``Cage``
+(each cage vertex bound to its own joint with weight one). Linear blend skinning with
+identity rotations moves a vertex to ``sum_j w_j c_j``: the frame's mesh. Time codes,
+frame rate, up axis and units as in the point cache (:mod:`cagetrack.export.usd`).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+from pxr import Gf, Usd, UsdGeom, UsdSkel, Vt
+
+from cagetrack.export.usd import (CAGE_COLOR, MESH_COLOR, checked_mesh, checked_scene,
+                                  define_mesh, new_stage, see_through)
+from cagetrack.io.atomic import atomic_path
+from cagetrack.rig.skin import skinned_positions
+
+FORMAT = "cagetrack_usd_rig"
+FORMAT_VERSION = 1
+
+
+def joint_names(n: int) -> list[str]:
+    """The joint (and bone) name of each of ``n`` cage vertices: ``cage_000``, ..."""
+    width = max(3, len(str(n - 1)))
+    return [f"cage_{j:0{width}d}" for j in range(n)]
+
+
+def write_usd_rig(path: str | os.PathLike, *, name: str, frames: np.ndarray, fps: float,
+                  rest_cage: np.ndarray, cages: np.ndarray, cage_faces: np.ndarray,
+                  indices: np.ndarray, skin: np.ndarray, mesh_faces: np.ndarray,
+                  up: str = "y", units: str = "m") -> None:
+    """Write the rig as a USD file atomically (text for ``.usda``, else binary crate).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    name : str
+        Capture name; the root prim's name (made a valid USD identifier).
+    frames : (F,) int
+        Frame numbers, increasing: the time codes.
+    fps : float
+        Frames per second, > 0.
+    rest_cage : (n, 3) float, scene units
+        The cage the mesh is bound at.
+    cages : (F, n, 3) float, scene units
+        The cage of every frame: the joints' positions.
+    cage_faces : (c, 3) int
+    indices, skin : (m, k)
+        The mesh's skin: cage vertex and weight of each influence
+        (:func:`cagetrack.rig.skin.skin_weights`); weights >= 0, rows summing to one.
+    mesh_faces : (f, 3) int
+    up, units : str
+        As for :func:`cagetrack.export.usd.write_usd`.
+
+    Raises
+    ------
+    ValueError
+        For inconsistent shapes, non-increasing frames, a bad ``fps``, ``up`` or ``units``.
+    """
+    frames = checked_scene(frames, fps, up, units)
+    rest_cage = np.asarray(rest_cage, dtype=np.float64)
+    n = rest_cage.shape[0]
+    cages, cage_faces = checked_mesh("cage", cages, cage_faces, frames.size)
+    if rest_cage.shape != (n, 3) or cages.shape[1] != n:
+        raise ValueError(f"rest_cage {rest_cage.shape} and cages {cages.shape} must both "
+                         f"have n vertices")
+    indices, skin = _checked_skin(indices, skin, n)
+    bind = skinned_positions(indices, skin, rest_cage[None])
+    bind, mesh_faces = checked_mesh("mesh", bind, mesh_faces, 1)
+    with atomic_path(path) as tmp:
+        stage, root = new_stage(tmp, name=name, frames=frames, fps=fps, up=up, units=units,
+                                fmt=FORMAT, version=FORMAT_VERSION, root_type=UsdSkel.Root)
+        base = root.GetPath()
+        joints = Vt.TokenArray(joint_names(n))
+        skeleton = UsdSkel.Skeleton.Define(stage, base.AppendChild("Skeleton"))
+        skeleton.CreateJointsAttr(joints)
+        rest = _translations(rest_cage)
+        skeleton.CreateBindTransformsAttr(rest)
+        skeleton.CreateRestTransformsAttr(rest)
+        motion = UsdSkel.Animation.Define(stage, base.AppendChild("Motion"))
+        motion.CreateJointsAttr(joints)
+        motion.CreateRotationsAttr(Vt.QuatfArray([Gf.Quatf(1.0)] * n))
+        motion.CreateScalesAttr(Vt.Vec3hArray([Gf.Vec3h(1.0, 1.0, 1.0)] * n))
+        translations = motion.CreateTranslationsAttr()
+        cages32 = cages.astype(np.float32)
+        for k, frame in enumerate(frames):
+            translations.Set(Vt.Vec3fArray.FromNumpy(cages32[k]), Usd.TimeCode(float(frame)))
+        UsdSkel.BindingAPI.Apply(skeleton.GetPrim()).CreateAnimationSourceRel().SetTargets(
+            [motion.GetPath()])
+        mesh = define_mesh(stage, base.AppendChild("Mesh"), mesh_faces, MESH_COLOR)
+        _bind(mesh, skeleton, bind[0], indices, skin)
+        cage = define_mesh(stage, base.AppendChild("Cage"), cage_faces, CAGE_COLOR)
+        see_through(cage)
+        _bind(cage, skeleton, rest_cage, np.arange(n)[:, None], np.ones((n, 1)))
+        stage.GetRootLayer().Save()
+        del stage  # release the layer before the file is renamed
+
+
+def read_usd_rig(path: str | os.PathLike) -> dict:
+    """The frames of a rig file as UsdSkel's own skinning computes them.
+
+    Returns
+    -------
+    dict
+        ``frames`` (F,) int64 (the time codes with joint translations), ``mesh`` (F, m, 3)
+        and ``cage`` (F, n, 3) float64, the skinned points in the file's (scene) units and
+        axes, before any root transform; ``fps`` (float), ``weights`` (influences per
+        vertex) and the layer's ``customLayerData`` as ``metadata``.
+    """
+    stage = Usd.Stage.Open(str(path))
+    root = stage.GetDefaultPrim()
+    cache = UsdSkel.Cache()
+    skel_root = UsdSkel.Root(root)
+    cache.Populate(skel_root, Usd.PrimDefaultPredicate)
+    skeleton = UsdSkel.Skeleton(root.GetChild("Skeleton"))
+    query = cache.GetSkelQuery(skeleton)
+    motion = UsdSkel.Animation(root.GetChild("Motion"))
+    frames = np.array(motion.GetTranslationsAttr().GetTimeSamples(), dtype=np.float64)
+    out = {"frames": frames.astype(np.int64), "fps": stage.GetTimeCodesPerSecond(),
+           "metadata": dict(stage.GetRootLayer().customLayerData)}
+    for part in ("Mesh", "Cage"):
+        prim = root.GetChild(part)
+        skinning = cache.GetSkinningQuery(prim)
+        rest_points = UsdGeom.Mesh(prim).GetPointsAttr().Get()
+        frames_points = []
+        for frame in frames:
+            time = Usd.TimeCode(float(frame))
+            xforms = query.ComputeSkinningTransforms(time)
+            points = Vt.Vec3fArray(rest_points)
+            if not skinning.ComputeSkinnedPoints(xforms, points, time):
+                raise ValueError(f"{path}: UsdSkel could not skin {part} at frame {frame}")
+            frames_points.append(np.array(points, dtype=np.float64))
+        out[part.lower()] = np.stack(frames_points)
+        if part == "Mesh":
+            out["weights"] = skinning.GetNumInfluencesPerComponent()
+    return out
+
+
+def _checked_skin(indices, skin, n) -> tuple[np.ndarray, np.ndarray]:
+    indices = np.asarray(indices)
+    skin = np.asarray(skin, dtype=np.float64)
+    if indices.ndim != 2 or indices.shape != skin.shape or indices.dtype.kind not in "iu":
+        raise ValueError(f"indices and skin must be (m, k), integer and float, got "
+                         f"{indices.shape} {indices.dtype} and {skin.shape}")
+    if indices.size and (indices.min() < 0 or indices.max() >= n):
+        raise ValueError(f"skin indices outside 0..{n - 1}")
+    if (skin < 0).any() or np.abs(skin.sum(axis=1) - 1.0).max(initial=0.0) > 1e-6:
+        raise ValueError("skin weights must be >= 0 with rows summing to one")
+    return indices, skin
+
+
+def _translations(points: np.ndarray) -> Vt.Matrix4dArray:
+    """One translation matrix per point (USD's row-vector convention: last row)."""
+    m = np.tile(np.eye(4), (points.shape[0], 1, 1))
+    m[:, 3, :3] = points
+    return Vt.Matrix4dArray.FromNumpy(m)
+
+
+def _bind(mesh: UsdGeom.Mesh, skeleton: UsdSkel.Skeleton, points: np.ndarray,
+          indices: np.ndarray, skin: np.ndarray) -> None:
+    """Give ``mesh`` its bind-pose points and skin it to ``skeleton``."""
+    mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(points.astype(np.float32)))
+    mesh.CreateExtentAttr(Vt.Vec3fArray.FromNumpy(
+        np.stack([points.min(axis=0), points.max(axis=0)]).astype(np.float32)))
+    binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
+    binding.CreateSkeletonRel().SetTargets([skeleton.GetPath()])
+    k = indices.shape[1]
+    binding.CreateJointIndicesPrimvar(False, k).Set(Vt.IntArray.FromNumpy(
+        np.ascontiguousarray(indices, dtype=np.int32).reshape(-1)))
+    binding.CreateJointWeightsPrimvar(False, k).Set(Vt.FloatArray.FromNumpy(
+        np.ascontiguousarray(skin, dtype=np.float32).reshape(-1)))
+    binding.CreateGeomBindTransformAttr(Gf.Matrix4d(1.0))
