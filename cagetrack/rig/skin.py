@@ -6,7 +6,7 @@ cage vertex. :func:`skin_weights` chooses each vertex's ``k`` cage vertices and 
 weights, non-negative and summing to one (what a skin can hold), so that they reproduce
 ``H @ cages[f]`` over the given frames as closely as possible in least squares:
 
-1. the candidates are the ``2 k`` largest weights of the row of H;
+1. the candidates are the ``k + 8`` largest weights of the row of H;
 2. backward elimination: the equality-constrained least-squares fit on the candidates,
    then, one at a time, the candidate whose removal raises the residual least is dropped
    and the fit updated exactly (a rank-one downdate of the inverse of its KKT matrix),
@@ -29,6 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 _RIDGE = 1e-6
+_EXTRA = 8          # candidates beyond k per vertex
 _CHUNK = 512        # vertices solved at once: their (k, k) systems stay in the cache
 
 
@@ -76,7 +77,7 @@ def skin_weights(weights: np.ndarray, k: int, cages: np.ndarray | None = None
     centred = cages - cages.mean(axis=1, keepdims=True)
     trajectories = np.ascontiguousarray(centred.transpose(1, 0, 2)).reshape(n, -1)
     gram = trajectories @ trajectories.T                                 # (n, n)
-    pool = min(n, 2 * k)
+    pool = min(n, k + _EXTRA)
     indices = np.empty((m, k), dtype=np.int64)
     skin = np.empty((m, k))
     for s in range(0, m, _CHUNK):
@@ -152,22 +153,26 @@ def _fit_rows(h, gram, k, pool):
     candidates = _largest(h, pool)
     by_weight = np.argsort(-np.take_along_axis(h, candidates, axis=1), axis=1)
     top = np.sort(np.take_along_axis(candidates, by_weight[:, :k], axis=1), axis=1)
-    fits = []
-    for support in (_backward(h, gram, cross, ridge, candidates, k), top):
-        start = _clipped(np.take_along_axis(h, support, axis=1))
-        fits.append((support, *_nonnegative_fit(h, gram, cross, ridge, support, start)))
-    (eliminated, w_eliminated, cost), (_, w_top, cost_top) = fits
-    better = (cost_top < cost)[:, None]
-    support = np.where(better, top, eliminated)
-    w = np.where(better, w_top, w_eliminated)
-    order = np.argsort(support, axis=1)
-    return np.take_along_axis(support, order, axis=1), np.take_along_axis(w, order, axis=1)
+    support = np.sort(_backward(h, gram, cross, ridge, candidates, k), axis=1)
+    w, cost = _nonnegative_fit(h, gram, cross, ridge, support,
+                               _clipped(np.take_along_axis(h, support, axis=1)))
+    # Where elimination left other weights than the k largest, fit those too and keep
+    # the better.
+    other = np.flatnonzero((support != top).any(axis=1))
+    if other.size:
+        rows, at = h[other], top[other]
+        w_top, cost_top = _nonnegative_fit(rows, gram, cross[other], ridge[other], at,
+                                           _clipped(np.take_along_axis(rows, at, axis=1)))
+        better = cost_top < cost[other]
+        support[other[better]], w[other[better]] = at[better], w_top[better]
+    return support, w
 
 
 def _system(h, gram, cross, ridge, support):
     """Q (c, s, s) and p (c, s) of the fit ``min w'Qw - 2p'w`` on each row's support."""
-    s = support.shape[1]
-    q = gram[support[:, :, None], support[:, None, :]] + ridge[:, None, None] * np.eye(s)
+    s, n = support.shape[1], gram.shape[0]
+    q = gram.ravel()[support[:, :, None] * n + support[:, None, :]]      # one flat gather
+    q += ridge[:, None, None] * np.eye(s)
     p = np.take_along_axis(cross, support, axis=1) + ridge[:, None] * np.take_along_axis(
         h, support, axis=1)
     return q, p
