@@ -21,6 +21,7 @@ include: "rules/common.smk"
 
 wildcard_constraints:
     chunk=r"\d+-\d+",
+    mesh=r"[\w.-]+",
 
 
 rule all:
@@ -32,6 +33,8 @@ rule all:
         # would not redo a missing file that only feeds up-to-date results, and a rerun
         # would pass over the broken capture with "Nothing to be done".
         f"{OUT}/capture.json",
+        # The meshes of the rebind_meshes setting, driven by the same cage.
+        expand(f"{OUT}/rebind/{{mesh}}/cage_rig.glb", mesh=REBIND),
 
 
 include: "rules/capture.smk"
@@ -42,3 +45,4 @@ include: "rules/track.smk"
 include: "rules/score.smk"
 include: "rules/report.smk"
 include: "rules/player.smk"
+include: "rules/rebind.smk"

@@ -28,6 +28,7 @@ overlay_cameras: all        # "all" or a list of camera names, e.g. ["1", "5"]
 report_worst_views: 4       # worst views (one per frame) whose pictures the report draws
 sequence_format: ply        # exported mesh / cage sequence: ply, or obj (slower)
 rig_weights: 16             # skin weights per vertex in the rig exports (USD, glTF)
+rebind_meshes: []           # other meshes in the capture folder to drive with the cage
 player_images: true         # embed the camera images in the player page
 player_weights: 16          # weights of H kept per vertex in the player page
 track_samples: 1500         # track mode: template vertices tracked per frame

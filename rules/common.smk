@@ -4,6 +4,7 @@
 import functools
 import json
 import math
+import re
 import sys
 from pathlib import Path
 
@@ -48,6 +49,30 @@ CAGES = f"{OUT}/{MODE}/cages_{{chunk}}.h5"
 
 # Only harmonic coordinates need the tets.
 HARMONIC = config["coordinates"] == "harmonic"
+
+
+def rebind_table():
+    """{name: path} of the rebind_meshes setting: each a file inside the capture folder,
+    named by its file name without the extension (unique)."""
+    table = {}
+    for entry in config["rebind_meshes"]:
+        where = f"error: setting rebind_meshes: {entry}"
+        if SYNTHETIC:
+            sys.exit(f"{where}: needs a capture folder (capture=PATH)")
+        path = (Path(CAPTURE_DIR) / entry).resolve()
+        if not path.is_relative_to(CAPTURE_DIR):
+            sys.exit(f"{where}: is outside the capture folder {CAPTURE_DIR}")
+        if not path.is_file():
+            sys.exit(f"{where}: not found in the capture folder {CAPTURE_DIR}")
+        if not re.fullmatch(r"[\w.-]+", path.stem):
+            sys.exit(f"{where}: its name {path.stem!r} is not letters, digits, _ . -")
+        if path.stem in table:
+            sys.exit(f"{where}: another mesh has the name {path.stem!r}")
+        table[path.stem] = str(path)
+    return table
+
+
+REBIND = rebind_table()
 
 
 def capture_info():
@@ -266,6 +291,7 @@ MEMORY = {
     # are vectorized over the chunk's frames and faces.
     "score": (161, 11.1, 2.1, True),
     "export": (213, 9.8, 0, False),
+    "rebind": (213, 9.8, 0, False),
     "report": (213, 0, 6.6, False),
     # 1067 MB on crane: every frame's mesh and (downscaled) pictures.
     "player": (218, 10, 49, True),
@@ -284,6 +310,7 @@ TIME = {
     "regenerate": (1.2, ["vertices", "job_frames"]),
     "score": (5.4, ["job_frames", "megapixels|vertices"]),
     "export": (1.2, ["frames|vertices"]),
+    "rebind": (1.2, ["frames|vertices"]),
     "report": (2.1, ["frames|megapixels"]),
     # Measured at load 6 (the others on the quiet machine).
     "player": (86, ["frames", "megapixels|vertices"]),

@@ -38,14 +38,15 @@ COORDINATES = ("harmonic", "mean_value")
 
 
 def _assemble(weights, cage_vertices, cage_faces, template_vertices, template_faces,
-              parameters: dict, checks: dict) -> Rig:
+              parameters: dict, checks: dict, tet_weights=None) -> Rig:
     """A Rig from weights: adds the cage Laplacian, its differential coordinates, checks."""
     lap = cotangent_laplacian(cage_vertices, cage_faces)
     return Rig(weights=weights, cage_vertices=cage_vertices, cage_faces=cage_faces,
                template_vertices=template_vertices,
                template_faces=np.asarray(template_faces, dtype=np.int64), laplacian=lap,
                delta=lap @ cage_vertices, parameters=parameters,
-               checks={**rig_checks(weights, cage_vertices, template_vertices), **checks})
+               checks={**rig_checks(weights, cage_vertices, template_vertices), **checks},
+               tet_weights=tet_weights)
 
 
 def build_harmonic_rig(mesh: TetMesh, cage_vertices: np.ndarray, cage_faces: np.ndarray,
@@ -83,7 +84,8 @@ def build_harmonic_rig(mesh: TetMesh, cage_vertices: np.ndarray, cage_faces: np.
         "max_boundary_snap": mesh.max_snap,
     }
     return _assemble(weights, cv, cf, tv, template_faces,
-                     {"coordinates": "harmonic", "solver": solver, **(parameters or {})}, checks)
+                     {"coordinates": "harmonic", "solver": solver, **(parameters or {})}, checks,
+                     tet_weights=on_tets)
 
 
 def build_mean_value_rig(cage_vertices: np.ndarray, cage_faces: np.ndarray,

@@ -35,6 +35,11 @@ class Rig:
         How the rig was built.
     checks : dict
         Measured properties of H (see :func:`cagetrack.rig.build.rig_checks`).
+    tet_weights : (p, n) float64 or None
+        Harmonic coordinates: the coordinates at the p vertices of the tet mesh
+        (``cage/tetmesh.h5``) that H interpolates; any other point inside the cage gets
+        its row the same way (:mod:`cagetrack.rig.rebind`). None for mean value
+        coordinates.
     """
 
     weights: np.ndarray
@@ -46,6 +51,7 @@ class Rig:
     delta: np.ndarray
     parameters: dict = field(default_factory=dict)
     checks: dict = field(default_factory=dict)
+    tet_weights: np.ndarray | None = None
 
 
 def write_rig(path: str | os.PathLike, rig: Rig) -> None:
@@ -63,12 +69,16 @@ def write_rig(path: str | os.PathLike, rig: Rig) -> None:
         f["cage/laplacian/indptr"] = lap.indptr.astype(np.int64)
         f["template/vertices"] = rig.template_vertices
         f["template/faces"] = rig.template_faces
+        if rig.tet_weights is not None:
+            f.create_dataset("tets/weights", data=rig.tet_weights,
+                             chunks=(min(rig.tet_weights.shape[0], 4096), n))
         h5store.put_json(f, "parameters", rig.parameters)
         h5store.put_json(f, "checks", rig.checks)
 
 
-def read_rig(path: str | os.PathLike) -> Rig:
-    """Read a rig file written by :func:`write_rig`."""
+def read_rig(path: str | os.PathLike, *, tet_weights: bool = False) -> Rig:
+    """Read a rig file written by :func:`write_rig`; its ``tet_weights`` (p, n) only if
+    asked (None if the file has none)."""
     with h5store.open_checked(path, FORMAT) as f:
         n = f["cage/vertices"].shape[0]
         lap = sp.csr_matrix((f["cage/laplacian/data"][:], f["cage/laplacian/indices"][:],
@@ -77,5 +87,7 @@ def read_rig(path: str | os.PathLike) -> Rig:
                    cage_faces=f["cage/faces"][:], template_vertices=f["template/vertices"][:],
                    template_faces=f["template/faces"][:], laplacian=lap,
                    delta=f["cage/delta"][:], parameters=h5store.get_json(f, "parameters"),
-                   checks=h5store.get_json(f, "checks"))
+                   checks=h5store.get_json(f, "checks"),
+                   tet_weights=f["tets/weights"][:] if tet_weights and "tets/weights" in f
+                   else None)
 

@@ -135,6 +135,11 @@ properties:
     type: integer
     minimum: 1
     default: 16
+  rebind_meshes:
+    description: "Meshes (OBJ or PLY, paths inside the capture folder) to drive with the same cage: each gets its coordinates in the rig (harmonic: interpolated in the rig's tets, no new solve) and its animation in results/<capture>/rebind/<file name without extension>/ as cage_animation.h5, cage_animation.usd, cage_rig.usda and cage_rig.glb. Every vertex must be inside the rest cage."
+    type: array
+    items: {type: string}
+    default: []
   player_images:
     description: "Embed the capture's images (downscaled JPEG) in report/player.html, so its view through each capture camera shows that camera's picture of the frame behind the mesh; false: a smaller page without them."
     type: boolean

@@ -22,3 +22,4 @@ datasets:
   cage/laplacian/indptr: {shape: [np1], dtype: int, description: "CSR row pointers, length n + 1"}
   template/vertices: {shape: [m, 3], dtype: float, description: "template (rest pose) positions"}
   template/faces: {shape: [f, 3], dtype: int, description: "template triangles, zero-based"}
+  tets/weights: {shape: [p, n], dtype: float, optional: true, description: "harmonic coordinates only: the coordinates at the p vertices of cage/tetmesh.h5, float64, chunked by rows; H is their linear interpolation at the template vertices, and a rebound mesh's coordinates are interpolated the same way. Absent for mean value coordinates (and in rigs written before it was added: rerun the rig stage to rebind with them)"}
