@@ -89,7 +89,7 @@ def test_pygltflib_reads_the_accessors_the_skin_needs(scene):
     extras = gltf.asset.extras
     assert (extras["fps"], extras["frames"], extras["units"], extras["up"],
             extras["weights"]) == (FPS, FRAMES.tolist(), scene["units"], scene["up"], 6)
-    assert gltf.scenes[gltf.scene].nodes == [0]
+    assert gltf.scenes[gltf.scene].nodes == [0, n + 1, n + 2]
     names = [node.name for node in gltf.nodes]
     assert names == ["box", *joint_names(n), "Mesh", "Cage"]
     skin = gltf.skins[0]
@@ -117,7 +117,9 @@ def test_pygltflib_reads_the_accessors_the_skin_needs(scene):
     assert (weights >= 0).all() and (weights[:, 6:] == 0).all()       # zeros pad the set
     assert np.abs(weights.sum(axis=1, dtype=np.float64) - 1).max() < 1e-6
     np.testing.assert_allclose(weights[:, :6], scene["skin"], atol=1e-7)
-    assert (joints[:, :6] == scene["indices"]).all()
+    used = scene["skin"] > 0
+    assert (joints[:, :6][used] == scene["indices"][used]).all()
+    assert (joints[weights == 0] == 0).all()          # glTF: joint 0 for a zero weight
     triangles = decode(gltf, blob, primitive.indices).reshape(-1, 3)
     assert (triangles == scene["rig"].template_faces).all()
 

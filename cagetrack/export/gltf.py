@@ -2,9 +2,10 @@
 
 A binary glTF (``.glb``; notes in ``schemas/gltf_rig.yaml``): a root node named after
 the capture with, as children, one joint node per cage vertex (``cage_000``, ...;
-translation the rest cage's position), the ``Mesh`` node (the template at the rest cage,
-skinned with ``k`` weights per vertex as ``ceil(k / 4)`` ``JOINTS_n``/``WEIGHTS_n``
-sets) and the ``Cage`` node (each cage vertex bound to its joint with weight one); one
+translation the rest cage's position); beside it the ``Mesh`` node (the template at the
+rest cage, skinned with ``k`` weights per vertex as ``ceil(k / 4)`` ``JOINTS_n``/
+``WEIGHTS_n`` sets) and the ``Cage`` node (each cage vertex bound to its joint with
+weight one); one
 animation of the joints' translations, a key per frame at ``frame / fps`` seconds,
 linear in between. glTF is in metres with +Y up: positions are converted from the
 capture's units and up axis. The asset's ``extras`` carry the capture's name, frame rate,
@@ -85,7 +86,7 @@ def write_glb(path: str | os.PathLike, *, name: str, frames: np.ndarray, fps: fl
                          doc.material("cage", CAGE_COLOR, opacity=CAGE_OPACITY))
     names = joint_names(n)
     joints = list(range(1, n + 1))
-    nodes = [{"name": name, "children": joints + [n + 1, n + 2]}]
+    nodes = [{"name": name, "children": joints}]
     nodes += [{"name": names[j], "translation": rest[j].tolist()} for j in range(n)]
     nodes += [{"name": "Mesh", "mesh": 0, "skin": 0}, {"name": "Cage", "mesh": 1, "skin": 0}]
     inverse_bind = np.tile(np.eye(4), (n, 1, 1))
@@ -104,7 +105,8 @@ def write_glb(path: str | os.PathLike, *, name: str, frames: np.ndarray, fps: fl
                              "capture": name, "fps": float(fps),
                              "frames": [int(f) for f in frames], "units": units, "up": up,
                              "weights": int(indices.shape[1])}},
-        "scene": 0, "scenes": [{"name": name, "nodes": [0]}], "nodes": nodes,
+        # Skinned meshes are roots: glTF ignores their parents' transforms.
+        "scene": 0, "scenes": [{"name": name, "nodes": [0, n + 1, n + 2]}], "nodes": nodes,
         "meshes": [{"name": "Mesh", "primitives": [mesh]},
                    {"name": "Cage", "primitives": [cage]}],
         "skins": [{"name": "cage", "joints": joints, "skeleton": 0,
@@ -181,7 +183,7 @@ def read_glb_rig(path: str | os.PathLike) -> dict:
     offset = inverse_bind[:, 3, :3].astype(np.float64)
     out = {"frames": np.asarray(extras["frames"], dtype=np.int64), "fps": extras["fps"],
            "weights": extras["weights"], "times": times, "extras": extras}
-    for node in (n for n in doc["nodes"] if "skin" in n):
+    for node in (node for node in doc["nodes"] if "skin" in node):
         primitive = doc["meshes"][node["mesh"]]["primitives"][0]
         attributes = primitive["attributes"]
         bind = _read(doc, blob, attributes["POSITION"]).astype(np.float64)
@@ -269,7 +271,7 @@ class _Document:
         sets = -(-k // 4)
         ids = np.zeros((m, 4 * sets), dtype=np.uint8 if joints <= 256 else np.uint16)
         w = np.zeros((m, 4 * sets), dtype=np.float32)
-        ids[:, :k] = indices
+        ids[:, :k] = np.where(skin > 0, indices, 0)     # joint 0 for a zero weight, as glTF asks
         w[:, :k] = skin
         # Sums of one in float32 (glTF asks for normalized weights): what rounding left
         # goes to each vertex's largest weight.

@@ -13,16 +13,16 @@ asset:
 nodes:
   "0":
     name: "<capture>"
-    description: "root, identity transform; the scene's only root node; the skin's skeleton"
+    description: "identity transform, the parent of the joints; the skin's skeleton"
   "1 .. n":
     name: "cage_000, cage_001, ... (three digits or more)"
     description: "one joint per cage vertex, in cage vertex order; translation the rest cage vertex, metres"
   "n + 1":
     name: Mesh
-    description: "mesh 0 with skin 0: the template (or the rebound mesh)"
+    description: "mesh 0 with skin 0: the template (or the rebound mesh); a scene root, as skinned meshes should be"
   "n + 2":
     name: Cage
-    description: "mesh 1 with skin 0: the cage, each vertex bound to its own joint with weight 1"
+    description: "mesh 1 with skin 0: the cage, each vertex bound to its own joint with weight 1; a scene root"
 skins:
   "0":
     joints: "nodes 1 .. n"
