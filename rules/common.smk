@@ -15,6 +15,7 @@ from cagetrack.cage.motion import motion_frames
 from cagetrack.capture.frames import chunked, evenly_spaced, format_frames
 from cagetrack.capture.folder import MANIFEST, frame_files, load_capture
 from cagetrack.errors import InputError
+from cagetrack.io.meshio import read_mesh
 from cagetrack.settings import check_config
 
 try:
@@ -73,6 +74,12 @@ def rebind_table():
 
 
 REBIND = rebind_table()
+
+
+@functools.cache
+def rebind_vertices(name):
+    """Vertices of the rebind mesh ``name``."""
+    return read_mesh(REBIND[name])[0].shape[0]
 
 
 def capture_info():
@@ -291,7 +298,8 @@ MEMORY = {
     # are vectorized over the chunk's frames and faces.
     "score": (161, 11.1, 2.1, True),
     "export": (213, 9.8, 0, False),
-    "rebind": (213, 9.8, 0, False),
+    # 612 MB for crane's template subdivided once (40002 vertices).
+    "rebind": (213, 10.0, 0, False),
     "report": (213, 0, 6.6, False),
     # 1067 MB on crane: every frame's mesh and (downscaled) pictures.
     "player": (218, 10, 49, True),
@@ -309,8 +317,10 @@ TIME = {
     "fit": (1.3, ["vertices", "job_frames"]),
     "regenerate": (1.2, ["vertices", "job_frames"]),
     "score": (5.4, ["job_frames", "megapixels|vertices"]),
-    "export": (1.2, ["frames|vertices"]),
-    "rebind": (1.2, ["frames|vertices"]),
+    # 1.35 times the export without the rig files (paired runs at load 10).
+    "export": (1.6, ["frames|vertices"]),
+    # Per 10002 vertices: 25 s for crane's template subdivided once at load 13.
+    "rebind": (6.2, ["frames|vertices"]),
     "report": (2.1, ["frames|megapixels"]),
     # Measured at load 6 (the others on the quiet machine).
     "player": (86, ["frames", "megapixels|vertices"]),
@@ -333,8 +343,10 @@ def job_size(wildcards):
     _, cameras = opened_capture(info["root"])
     frames = len(info["frames"])
     chunk = getattr(wildcards, "chunk", None)
+    mesh = getattr(wildcards, "mesh", None)
     return {
-        "vertices": info["model_vertices"],
+        # A rebind job's work grows with its mesh, not the template.
+        "vertices": rebind_vertices(mesh) if mesh else info["model_vertices"],
         "frames": frames,
         "job_frames": len(chunk_table()[chunk]) if chunk else frames,
         "megapixels": sum(c.width * c.height for c in cameras) / 1e6,
