@@ -49,9 +49,12 @@ rules:
   score:                 # the 3-D errors are vectorized over the chunk's frames and faces
     memory: {base_mb: 161, kb_per_vertex: 11.1, mb_per_megapixel: 2.1, scales_with: [job_frames]}
     time: {seconds: 5.4, scales_with: [job_frames, megapixels|vertices]}
-  export:
+  export:                # with the rig files: 1.35 times the time without (paired runs)
     memory: {base_mb: 213, kb_per_vertex: 9.8, mb_per_megapixel: 0, scales_with: []}
-    time: {seconds: 1.2, scales_with: [frames|vertices]}
+    time: {seconds: 1.6, scales_with: [frames|vertices]}
+  rebind:                # per the rebound mesh's vertices: crane's template subdivided once
+    memory: {base_mb: 213, kb_per_vertex: 10.0, mb_per_megapixel: 0, scales_with: []}
+    time: {seconds: 6.2, scales_with: [frames|vertices]}
   report:
     memory: {base_mb: 213, kb_per_vertex: 0, mb_per_megapixel: 6.6, scales_with: []}
     time: {seconds: 2.1, scales_with: [frames|megapixels]}

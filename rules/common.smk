@@ -3,6 +3,7 @@
 
 import functools
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -14,6 +15,7 @@ from cagetrack.capture.frames import chunked, evenly_spaced, format_frames
 from cagetrack.capture.folder import MANIFEST, frame_files, load_capture
 from cagetrack import resources as costs
 from cagetrack.errors import InputError
+from cagetrack.io.meshio import read_mesh
 from cagetrack.settings import check_config
 
 try:
@@ -48,6 +50,36 @@ CAGES = f"{OUT}/{MODE}/cages_{{chunk}}.h5"
 
 # Only harmonic coordinates need the tets.
 HARMONIC = config["coordinates"] == "harmonic"
+
+
+def rebind_table():
+    """{name: path} of the rebind_meshes setting: each a file inside the capture folder,
+    named by its file name without the extension (unique)."""
+    table = {}
+    for entry in config["rebind_meshes"]:
+        where = f"error: setting rebind_meshes: {entry}"
+        if SYNTHETIC:
+            sys.exit(f"{where}: needs a capture folder (capture=PATH)")
+        path = (Path(CAPTURE_DIR) / entry).resolve()
+        if not path.is_relative_to(CAPTURE_DIR):
+            sys.exit(f"{where}: is outside the capture folder {CAPTURE_DIR}")
+        if not path.is_file():
+            sys.exit(f"{where}: not found in the capture folder {CAPTURE_DIR}")
+        if not re.fullmatch(r"[\w.-]+", path.stem):
+            sys.exit(f"{where}: its name {path.stem!r} is not letters, digits, _ . -")
+        if path.stem in table:
+            sys.exit(f"{where}: another mesh has the name {path.stem!r}")
+        table[path.stem] = str(path)
+    return table
+
+
+REBIND = rebind_table()
+
+
+@functools.cache
+def rebind_vertices(name):
+    """Vertices of the rebind mesh ``name``."""
+    return read_mesh(REBIND[name])[0].shape[0]
 
 
 def capture_info():
@@ -246,8 +278,10 @@ def job_size(wildcards):
     _, cameras = opened_capture(info["root"])
     frames = len(info["frames"])
     chunk = getattr(wildcards, "chunk", None)
+    mesh = getattr(wildcards, "mesh", None)
     return {
-        "vertices": info["model_vertices"],
+        # A rebind job's work grows with its mesh, not the template.
+        "vertices": rebind_vertices(mesh) if mesh else info["model_vertices"],
         "frames": frames,
         "job_frames": len(chunk_table()[chunk]) if chunk else frames,
         "megapixels": sum(c.width * c.height for c in cameras) / 1e6,

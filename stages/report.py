@@ -7,7 +7,7 @@ from pathlib import Path
 
 from cagetrack.capture import load_capture
 from cagetrack.cli import log, run
-from cagetrack.export import read_animation, regenerate_frame, storage_bytes
+from cagetrack.export import read_animation, regenerate_frame, rig_file_errors, storage_bytes
 from cagetrack.io import (get_json, open_checked, read_json, read_table, write_json, write_table,
                           write_text)
 from cagetrack.report import (benchmark_stats, render_figures, render_report, summarize,
@@ -69,6 +69,7 @@ def main(args):
                 ("export", args.bench_export))}
     held = storage_bytes(args.animation)
     storage = {"animation": held["file"], "cages": held["cages"], "usd": args.usd.stat().st_size}
+    rig_files = rig_file_errors(animation, {p.name: p for p in (args.usd_rig, args.glb)})
     seconds = time.perf_counter() - START
     timings["report"] = {"jobs": 1, "seconds": seconds, "longest_seconds": seconds,
                          "max_rss_mb": None}
@@ -76,7 +77,7 @@ def main(args):
                         rig_parameters=rig_parameters, rig_checks=rig_checks,
                         cage_vertices=cage_vertices, fit=fit, frame_rows=frame_rows,
                         camera_rows=camera_rows, timings=timings, storage=storage,
-                        worst_count=args.worst_views)
+                        rig_files=rig_files, worst_count=args.worst_views)
     validate_summary(summary)
     write_table(args.metrics, "frame_metrics", frame_rows)
     write_table(args.camera_metrics, "camera_metrics", camera_rows)
@@ -99,6 +100,8 @@ made_by.add_argument("--track", type=Path, nargs="+",
                      help="the track/cages_*.h5 of every chunk (track mode)")
 parser.add_argument("--animation", required=True, type=Path, help="export/cage_animation.h5")
 parser.add_argument("--usd", required=True, type=Path, help="export/cage_animation.usd")
+parser.add_argument("--usd-rig", required=True, type=Path, help="export/cage_rig.usda")
+parser.add_argument("--glb", required=True, type=Path, help="export/cage_rig.glb")
 parser.add_argument("--scores", required=True, type=Path, nargs="+", help="score folders")
 for stage in ("check", "prepare", "rig", "fit", "regenerate", "score", "export"):
     parser.add_argument(f"--bench-{stage}", type=Path, nargs="+", required=True)

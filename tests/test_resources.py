@@ -9,7 +9,7 @@ import pytest
 from cagetrack import resources
 
 RULES = ["prepare_cage", "tetrahedralize", "rig", "plan_fit", "fit", "regenerate", "score",
-         "export", "report", "player", "track"]
+         "export", "rebind", "report", "player", "track"]
 
 
 def test_every_rule_of_the_workflow_has_a_cost():
