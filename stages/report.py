@@ -26,20 +26,15 @@ def main(args):
     if args.solver is not None:
         with open_checked(args.solver, "fit_solver") as f:
             fit = get_json(f, "parameters")
-    else:   # track mode: the tracker's options, and the frames it lost, over the chunks
-        chunks = []
-        for path in args.track:
-            with open_checked(path, "cages") as f:
-                chunks.append((f["frames"][:].tolist(), get_json(f, "parameters")))
-        lost = [(frame, params["reliable"][i]) for frames, params in chunks
-                for i, frame in enumerate(frames) if params["lost"][i]]
-        fit = {"mode": "track", **chunks[0][1]["options"],
-               "lost_frames": [frame for frame, _ in lost],
-               "unrecovered_frames": [frame for frame, ok in lost if not ok]}
+    else:   # track mode: the tracker's options, its decisions and its own fit per frame
+        fit, misfits = tracking_parameters(args.track)
     camera_order = {name: i for i, name in enumerate(info["cameras"])}
     frame_rows = sorted((r for d in args.scores for r in read_table(d / "frames.csv",
                                                                     "frame_metrics")),
                         key=lambda r: r["frame"])
+    if args.solver is None:
+        for row in frame_rows:
+            row["tracking_misfit"] = misfits.get(row["frame"])
     camera_rows = sorted((r for d in args.scores for r in read_table(d / "cameras.csv",
                                                                      "camera_metrics")),
                          key=lambda r: (r["frame"], camera_order[r["camera"]]))
@@ -88,6 +83,25 @@ def main(args):
              "variation %.4f, RMS %s%% of the diagonal", summary["capture"], summary["mode"],
              summary["silhouette_overlap_error"], summary["edge_length_variation"],
              summary["volume_variation"], summary["rms_error_pct_diag"])
+
+
+def tracking_parameters(paths: list[Path]) -> tuple[dict, dict]:
+    """The tracker's options, what it decided the reconstructions are, the frames it lost
+    (and found again or not), over the chunks' cages files; and ``{frame: misfit}``."""
+    chunks = []
+    for path in paths:
+        with open_checked(path, "cages") as f:
+            chunks.append((f["frames"][:].tolist(), get_json(f, "parameters")))
+    per_frame = [(frame, params["lost"][i], params["reliable"][i],
+                  params.get("fit", [None] * len(frames))[i])
+                 for frames, params in chunks for i, frame in enumerate(frames)]
+    first = chunks[0][1]
+    fit = {"mode": "track", **first["options"],
+           "reconstruction": first.get("reconstruction"),
+           "lost_frames": [f for f, lost, _, _ in per_frame if lost],
+           "recovered_frames": [f for f, lost, ok, _ in per_frame if lost and ok],
+           "unrecovered_frames": [f for f, lost, ok, _ in per_frame if lost and not ok]}
+    return fit, {f: misfit for f, _, _, misfit in per_frame}
 
 
 parser = argparse.ArgumentParser(prog="report", description=__doc__)

@@ -22,7 +22,8 @@ FRAMES = [0, 1, 2, 3, 4, 5]
 def frame_rows():
     return [{"frame": f, "rms_error": 0.01 * f, "max_error": 0.03 * f,
              "edge_length_variation": 0.02 * f, "volume_variation": -0.01 * f,
-             "silhouette_overlap_error": 0.01 * f, "silhouette_overlap_error_max": 0.02 * f}
+             "silhouette_overlap_error": 0.01 * f, "silhouette_overlap_error_max": 0.02 * f,
+             "tracking_misfit": None}
             for f in FRAMES]
 
 
@@ -61,7 +62,7 @@ def test_table_round_trip_with_sidecar(tmp_path):
     assert path.read_text().splitlines()[0] == ",".join(columns("frame_metrics"))
     meta = json.loads(sidecar_path(path).read_text())
     assert sidecar_path(path).name == "metrics.csv.json"
-    assert (meta["format"], meta["format_version"], meta["rows"]) == ("frame_metrics", 2, 6)
+    assert (meta["format"], meta["format_version"], meta["rows"]) == ("frame_metrics", 3, 6)
     assert read_table(path, "frame_metrics") == rows
     cams = tmp_path / "cameras.csv"
     write_table(cams, "camera_metrics", camera_rows())
@@ -85,7 +86,7 @@ def test_table_checks_on_writing(tmp_path):
 @pytest.mark.parametrize("damage, message", [
     (lambda p: sidecar_path(p).unlink(), "cannot read the table's sidecar"),
     (lambda p: sidecar_path(p).write_text('{"format": "frame_metrics", "format_version": 1}'),
-     "version 1, expected 'frame_metrics' version 2"),
+     "version 1, expected 'frame_metrics' version 3"),
     (lambda p: p.write_text("\n".join(p.read_text().splitlines()[:-1]) + "\n"),
      "has 5 rows, its sidecar says 6"),
     (lambda p: p.write_text(p.read_text().replace("frame,rms_error", "frame,rms")),
@@ -246,7 +247,7 @@ def test_vertex_errors_may_be_empty_and_read_back_as_none(tmp_path):
     """A tracked capture without ground truth has no vertex errors: empty cells, None."""
     row = {"frame": 3, "rms_error": None, "max_error": None, "edge_length_variation": 0.01,
            "volume_variation": -0.002, "silhouette_overlap_error": 0.03,
-           "silhouette_overlap_error_max": 0.05}
+           "silhouette_overlap_error_max": 0.05, "tracking_misfit": None}
     path = tmp_path / "frames.csv"
     write_table(path, "frame_metrics", [row])
     assert path.read_text().splitlines()[1].startswith("3,,,0.01,")

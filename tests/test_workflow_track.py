@@ -41,7 +41,14 @@ def test_tracked_run_is_scored_against_the_ground_truth(tracked):
     assert 0 < summary["rms_error_pct_diag"] < 12.0
     assert summary["silhouette_overlap_error"] < 0.1
     assert summary["track_options"]["samples"] == 1500
-    assert summary["drift_pct_diag"]["last_tenth"] >= 0
+    assert summary["error_by_tenth_pct_diag"]["last_tenth"] >= 0
+    tracking = summary["tracking"]
+    assert tracking["reconstruction"]["kind"] == "surface"     # decided from the clouds
+    assert tracking["reconstruction"]["source"] == "auto"
+    assert 0 <= tracking["misfit_mean"] <= tracking["misfit_max"]
+    assert set(tracking["recovered_frames"]) <= set(tracking["lost_frames"])
+    metrics = (out / "metrics.csv").read_text().splitlines()
+    assert metrics[0].endswith(",tracking_misfit") and not metrics[1].endswith(",")
     assert sorted(p.name for p in (out / "track").iterdir()) == [
         "cages_0000-0001.h5", "cages_0002-0003.h5", "cages_0004-0005.h5"]
     assert not (out / "fit").exists()

@@ -148,17 +148,34 @@ def _settings_rows(s: dict, capture: dict) -> list[tuple]:
         ("coordinates", s["coordinates"]),
         ("mode", "track: every frame's cage estimated from the observations" if
          s["mode"] == "track" else "fit: every frame's cage fitted to its mesh"),
-        *(_fit_rows(s) if s["mode"] == "fit" else _track_rows(s.get("track_options", {}))),
+        *(_fit_rows(s) if s["mode"] == "fit" else _track_rows(s)),
     ]
 
 
-def _track_rows(options: dict) -> list[tuple]:
-    lost, bad = options.get("lost_frames", []), options.get("unrecovered_frames", [])
-    return [("tracker", ", ".join(f"{k} {v}" for k, v in options.items()
-                                  if not isinstance(v, (dict, list)))),
-            ("lost frames", f"{len(lost)} ({', '.join(map(str, lost[:20]))}"
-                            f"{', …' if len(lost) > 20 else ''}), {len(bad)} not recovered"
-             if lost else "none")]
+def _track_rows(s: dict) -> list[tuple]:
+    options, tracking = s.get("track_options", {}), s.get("tracking", {})
+    lost, bad = tracking.get("lost_frames", []), tracking.get("unrecovered_frames", [])
+    rows = [("tracker", ", ".join(f"{k} {v}" for k, v in options.items()
+                                  if not isinstance(v, (dict, list))))]
+    kind = tracking.get("reconstruction")
+    if kind:
+        how = ("set" if kind.get("source") == "setting" else
+               f"decided from the first frames: {100 * kind['share_off_cones']:.1f}% of their "
+               "points off the silhouettes' cones" if kind.get("share_off_cones") is not None
+               else kind.get("source", ""))
+        rows.append(("reconstructions", f"{kind['kind'].replace('_', ' ')} ({how})"))
+    rows.append(("lost frames", f"{len(lost)} ({_frame_list(lost)}): {len(lost) - len(bad)} "
+                                f"found again, {len(bad)} not ({_frame_list(bad)})"
+                 if lost else "none"))
+    if tracking.get("misfit_mean") is not None:
+        rows.append(("tracker's own fit", f"silhouette misfit {100 * tracking['misfit_mean']:.2f}% "
+                                          f"mean over frames, {100 * tracking['misfit_max']:.2f}% "
+                                          "in the worst (measured without ground truth)"))
+    return rows
+
+
+def _frame_list(frames: list[int], most: int = 20) -> str:
+    return ", ".join(map(str, frames[:most])) + (", …" if len(frames) > most else "")
 
 
 def _fit_rows(s: dict) -> list[tuple]:
@@ -219,14 +236,14 @@ def _player_link(player: dict | None) -> dict | None:
 
 
 def _vertex_error_rows(s: dict) -> list[tuple]:
-    u, drift = s["units"], s.get("drift_pct_diag")
+    u, tenths = s["units"], s.get("error_by_tenth_pct_diag")
     rows = [("RMS vertex error", f"{s['rms_error']:.4g} {u} ({s['rms_error_pct_diag']:.3f}% "
                                  "of the template's diagonal)"),
             ("max vertex error", f"{s['max_error']:.4g} {u}")]
-    if drift:
-        rows.append(("drift", f"{drift['first_tenth']:.3f}% of the diagonal in the first "
-                              f"tenth of the frames, {drift['last_tenth']:.3f}% in the last "
-                              f"({drift['slope_per_100_frames']:+.3f}% per 100 frames)"))
+    if tenths:
+        rows.append(("error by tenth", f"{tenths['first_tenth']:.3f}% of the diagonal in the "
+                                       f"first tenth of the frames, {tenths['last_tenth']:.3f}% "
+                                       "in the last (it follows the poses)"))
     return rows
 
 

@@ -11,7 +11,8 @@ def metric_plots(frame_rows: list[dict], camera_rows: list[dict], units: str) ->
     """Per-frame curves of every metric (the paper's Fig. 6), as PNG bytes.
 
     Panels: silhouette overlap error (every camera, and the mean over cameras), edge-length
-    variation, volume variation (signed), RMS and max vertex error.
+    variation, volume variation (signed), RMS and max vertex error, and beside them the
+    tracker's own misfit (``tracking_misfit``) where the rows have it.
     """
     plt = _pyplot()
     frames = np.array([r["frame"] for r in frame_rows])
@@ -36,6 +37,14 @@ def metric_plots(frame_rows: list[dict], camera_rows: list[dict], units: str) ->
         axes[3].text(0.5, 0.5, "no ground truth: vertex errors not measured",
                      transform=axes[3].transAxes, ha="center", va="center")
     axes[3].set_ylabel(f"vertex error\n({units})")
+    misfit = [(r["frame"], r.get("tracking_misfit")) for r in frame_rows]
+    misfit = [(f, m) for f, m in misfit if m is not None]
+    if misfit:
+        own = axes[3].twinx()
+        own.plot(*zip(*[(f, 100 * m) for f, m in misfit]), color="C4", lw=1.0,
+                 label="tracker's own misfit")
+        own.set_ylabel("tracker's misfit (%)", color="C4")
+        own.legend(fontsize=8, loc="upper right")
     axes[3].set_xlabel("frame")
     for ax in axes:
         ax.grid(alpha=0.3)

@@ -13,7 +13,7 @@ import yaml
 
 from cagetrack.io.h5store import SCHEMA_DIR
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 STAGES = ("check_capture", "prepare_cage", "rig", "fit", "regenerate", "score", "export",
           "report")
 
@@ -142,7 +142,7 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         "cage_vertices": int(cage_vertices),
         "cage": {k: cage[k] for k in ("source", "genus", "reference_frame") if k in cage},
         "coordinates": rig_parameters.get("coordinates", "harmonic"),
-        **({"track_options": {k: v for k, v in fit.items() if k != "mode"}} if tracked else {
+        **(_tracking(fit, column) if tracked else {
             "constraint_fraction": fit["constraint_fraction"],
             "laplacian_weight": fit["laplacian_weight"],
             "laplacian_weight_effective": fit.get("weight_effective"),
@@ -154,8 +154,9 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         "max_error": float(column["max_error"].max()) if measured else None,
         "rms_error_pct_diag": (100.0 * rms_all / capture["template_diagonal"] if measured
                                else None),
-        "drift_pct_diag": (_drift(column["rms_error"].astype(float),
-                                  capture["template_diagonal"]) if measured else None),
+        "error_by_tenth_pct_diag": (_by_tenth(column["rms_error"].astype(float),
+                                              capture["template_diagonal"])
+                                    if measured else None),
         "edge_length_variation": float(column["edge_length_variation"].mean()),
         "edge_length_variation_max": float(column["edge_length_variation"].max()),
         "volume_variation": float(np.sqrt(np.mean(column["volume_variation"] ** 2))),
@@ -182,15 +183,27 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
     }
 
 
-def _drift(rms: np.ndarray, diagonal: float) -> dict:
-    """How the error grows over the sequence: the RMS % of the diagonal of its first and
-    last tenth, and the least-squares slope per 100 frames (a tracker's drift)."""
+def _by_tenth(rms: np.ndarray, diagonal: float) -> dict:
+    """The RMS vertex error, % of the diagonal, of the sequence's first and last tenth."""
     pct = 100.0 * rms / diagonal
     tenth = max(1, len(pct) // 10)
-    slope = float(np.polyfit(np.arange(len(pct)), pct, 1)[0] * 100) if len(pct) > 1 else 0.0
     return {"first_tenth": float(np.sqrt(np.mean(pct[:tenth] ** 2))),
-            "last_tenth": float(np.sqrt(np.mean(pct[-tenth:] ** 2))),
-            "slope_per_100_frames": slope}
+            "last_tenth": float(np.sqrt(np.mean(pct[-tenth:] ** 2)))}
+
+
+_TRACKING = ("reconstruction", "lost_frames", "recovered_frames", "unrecovered_frames")
+
+
+def _tracking(fit: dict, column: dict) -> dict:
+    """A track run's ``track_options`` (the tracker's parameters) and ``tracking`` (its
+    decisions and its own measure of fit, from the per-frame ``tracking_misfit``)."""
+    misfit = [m for m in column.get("tracking_misfit", []) if m is not None]
+    return {"track_options": {k: v for k, v in fit.items()
+                              if k != "mode" and k not in _TRACKING},
+            "tracking": {**{k: fit.get(k, []) for k in _TRACKING[1:]},
+                         "reconstruction": fit.get("reconstruction"),
+                         "misfit_mean": float(np.mean(misfit)) if misfit else None,
+                         "misfit_max": float(np.max(misfit)) if misfit else None}}
 
 
 def validate_summary(summary: dict) -> None:

@@ -14,8 +14,9 @@
 # value against this file. Errors are against the capture's input frames (fit mode) or
 # its ground truth (track mode); lengths are in the capture's units. dtype: int, float
 # (finite) or str; a nullable column may be empty (a tracked capture without ground truth
-# has no vertex errors). Version 2 made rms_error and max_error nullable.
-format_version: 2
+# has no vertex errors). Version 2 made rms_error and max_error nullable; version 3 added
+# tracking_misfit.
+format_version: 3
 tables:
   frame_metrics:
     description: One row per frame, in frame order.
@@ -33,6 +34,8 @@ tables:
          description: "Mean over cameras of |observed XOR rendered| / |observed|."}
       - {name: silhouette_overlap_error_max, dtype: float, minimum: 0,
          description: The same in the frame's worst camera.}
+      - {name: tracking_misfit, dtype: float, minimum: 0, nullable: true,
+         description: "Track mode: the tracker's own measure of the frame's fit, without ground truth: the mean over cameras of the share of the observed silhouette where it and the tracked mesh's disagree by more than a few cells of a coarse grid (cagetrack.track.monitor); empty in fit mode and in the score stage's own tables."}
   camera_metrics:
     description: One row per frame and camera, frames in order, cameras in capture order.
     columns:

@@ -4,7 +4,8 @@ description: >
   One run of the workflow on one capture. Vertex errors are against the capture's input
   frames (fit mode) or its ground truth (track mode; null without one); lengths are in the
   capture's units. Version 2 added mode, track_options and drift_pct_diag, and made the
-  fit's parameters and the vertex errors optional. Per-frame and per-view values are in metrics.csv
+  fit's parameters and the vertex errors optional. Version 3 replaced drift_pct_diag with
+  error_by_tenth_pct_diag (a hard late pose is not drift) and added tracking. Per-frame and per-view values are in metrics.csv
   and camera_metrics.csv (schemas/metrics.schema.yaml).
 type: object
 required: [format_version, capture, mode, frames, model_vertices, cage_vertices,
@@ -21,13 +22,27 @@ $defs:
       camera: {type: string}
       silhouette_overlap_error: {type: number, minimum: 0}
 properties:
-  format_version: {const: 2, description: Version of this format.}
+  format_version: {const: 3, description: Version of this format.}
   capture: {type: string, description: Capture name.}
   mode: {enum: [fit, track], description: "fit: cages fitted to meshes in correspondence; track: cages tracked from the observations."}
   track_options: {type: object, description: "Track mode: the tracker's parameters."}
-  drift_pct_diag:
+  tracking:
+    type: object
+    description: "Track mode: what the tracker decided and how well it says it fit, without ground truth."
+    required: [reconstruction, lost_frames, recovered_frames, unrecovered_frames, misfit_mean, misfit_max]
+    additionalProperties: false
+    properties:
+      reconstruction:
+        type: [object, "null"]
+        description: "What the reconstructions were taken for: kind (surface or visual_hull), source (setting or auto), share_off_cones (auto: the share of their points further than 1% of the diagonal from every silhouette cone), points (examined); null without reconstructions."
+      lost_frames: {type: array, items: {type: integer}, description: "Frames whose first attempt was out of line with the recent frames (residual or silhouette misfit): searched for again more widely."}
+      recovered_frames: {type: array, items: {type: integer}, description: "Those whose best attempt was back in line."}
+      unrecovered_frames: {type: array, items: {type: integer}, description: "Those whose best attempt was still out of line (kept out of the next frames' prediction)."}
+      misfit_mean: {type: [number, "null"], minimum: 0, description: "Mean over frames of the tracker's own silhouette misfit (metrics.csv tracking_misfit); null without silhouettes."}
+      misfit_max: {type: [number, "null"], minimum: 0, description: "Its largest frame."}
+  error_by_tenth_pct_diag:
     type: [object, "null"]
-    description: "RMS vertex error (% of the diagonal) of the first and last tenth of the frames, and its least-squares slope per 100 frames; null without vertex errors."
+    description: "RMS vertex error (% of the diagonal) of the first and of the last tenth of the frames (first_tenth, last_tenth): how the error changed over the sequence, which follows its poses; null without vertex errors."
   units: {type: string, description: Length unit of the capture.}
   fps: {type: number, exclusiveMinimum: 0, description: Frame rate of the capture.}
   frames: {type: integer, minimum: 1, description: Frames fitted and scored.}

@@ -184,7 +184,8 @@ def score_frames(capture: Capture, cameras: list, frames: list[int], regenerated
                            **{key: float(errors[key][k]) for key in
                               ("edge_length_variation", "volume_variation")},
                            "silhouette_overlap_error": float(np.mean(view_errors)),
-                           "silhouette_overlap_error_max": float(np.max(view_errors))})
+                           "silhouette_overlap_error_max": float(np.max(view_errors)),
+                           "tracking_misfit": None})
     return frame_rows, camera_rows
 
 
