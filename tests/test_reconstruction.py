@@ -1,15 +1,15 @@
 """Reconstructions checked against the silhouettes: estimated normals, carving, the kind."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
-from cagetrack.geom import KDTree
 
-from cagetrack.geom.mesh import bbox_diagonal
+from cagetrack.geom import KDTree, bbox_diagonal
 from cagetrack.score.scoring import render_silhouette
-from cagetrack.synth.cameras import ring_cameras
-from cagetrack.synth.figures import capsule
-from cagetrack.synth.points import sample_surface
-from cagetrack.track.normals import estimate_normals
+from cagetrack.synth import (DEFAULTS, KINDS, bend, capsule, reconstruct, ring_cameras,
+                             sample_surface)
+from cagetrack.track import classify, estimate_normals
 from cagetrack.track.reconstruction import cone_distance, inside_silhouettes, prepare_points
 
 
@@ -114,3 +114,28 @@ def test_prepare_points_estimates_a_surface_s_normals_and_drops_a_hull_s(limb):
     assert oriented and np.array_equal(normals, n)
     with pytest.raises(ValueError, match="kind"):
         prepare_points(p, n, kind="hull")
+
+
+@pytest.mark.parametrize("cameras_count", [4, 8])
+def test_a_hull_is_told_from_a_surface(cameras_count):
+    # The synthetic generators' three kinds of the same frame of a bent limb, in 4 or 8
+    # cameras: the hull's points lie on the silhouettes' cones, the stereo cloud's and the
+    # ideal cloud's turn away from them wherever no camera sees a rim.
+    v, f = capsule(length=0.8, radius=0.1, around=32, along=24, cap_rings=8)
+    v = bend(v, np.radians([50.0]))[0]
+    cameras = ring_cameras(cameras_count, center=v.mean(axis=0),
+                           radius=4 * bbox_diagonal(v), height_offset=0.3, width=400,
+                           height=300, fov_deg=25.0)
+    masks = [render_silhouette(v, f, c, closed=True) for c in cameras]
+    diag = bbox_diagonal(v)
+    decided = {}
+    for kind in KINDS:
+        rng = np.random.default_rng(5)
+        options = replace(DEFAULTS[kind], points=4000)
+        points, _ = reconstruct(kind, v, f, cameras, masks, options, rng)
+        decided[kind] = classify([(points, masks)], cameras, diagonal=diag)
+    assert decided["visual-hull"].kind == "visual_hull"
+    assert decided["visual-hull"].share_off_cones <= 0.005
+    for kind in ("points", "stereo"):
+        assert decided[kind].kind == "surface" and decided[kind].share_off_cones > 0.05
+    assert decided["stereo"].points <= 4000

@@ -1,12 +1,14 @@
 """A lost track is noticed from the silhouettes alone and found again: a frame rate that
 drops mid-sequence, a camera gone for a few frames."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
-from cagetrack.geom.mesh import bbox_diagonal
+from cagetrack.geom import bbox_diagonal
 from cagetrack.score.scoring import render_silhouette
-from cagetrack.synth.cameras import ring_cameras
+from cagetrack.synth import DEFAULTS, KINDS, bend, reconstruct, ring_cameras
 from cagetrack.track import Tracker, TrackOptions
 from conftest import rigid_cages, surface_rms
 from test_track import NO_SEARCH
@@ -68,3 +70,43 @@ def test_a_camera_gone_for_a_few_frames_does_not_lose_the_track(small_rig):
     errors, results = track(small_rig, frames, TrackOptions(), gone={4, 5, 6})
     assert errors.max() < 0.01
     assert all(r.reliable for r in results)
+
+
+@pytest.fixture(scope="module")
+def bending(small_rig):
+    """The template bending 40 degrees over 8 frames (not in the cage subspace), its
+    silhouettes in 6 cameras, and every kind of synthetic reconstruction of it."""
+    frames = bend(small_rig.template_vertices, np.radians(np.linspace(0, 40, 8)))
+    cameras = ring(small_rig)
+    masks = [[render_silhouette(v, small_rig.template_faces, c) for c in cameras]
+             for v in frames]
+    clouds = {}
+    for kind in KINDS:
+        rng = np.random.default_rng(7)
+        options = replace(DEFAULTS[kind], points=3000)
+        clouds[kind] = [reconstruct(kind, v, small_rig.template_faces, cameras, m, options,
+                                    rng) for v, m in zip(frames, masks)]
+    return frames, cameras, masks, clouds
+
+
+def track_bending(rig, bending, kind):
+    """RMS vertex error over the frames, fraction of the diagonal, tracked from the
+    silhouettes and a reconstruction of ``kind`` (None: the silhouettes alone)."""
+    frames, cameras, masks, clouds = bending
+    tracker = Tracker(rig)
+    tracker.start([])
+    errors = []
+    for k, (truth, m) in enumerate(zip(frames, masks)):
+        points, normals = clouds[kind][k] if kind else (None, None)
+        decided = "visual_hull" if kind == "visual-hull" else "surface"
+        result = tracker.track(tracker.observe(points=points, normals=normals, kind=decided,
+                                               masks=m, cameras=cameras))
+        errors.append(np.sqrt(np.mean(np.sum((rig.weights @ result.cage - truth) ** 2, 1))))
+    return np.sqrt(np.mean(np.square(errors))) / bbox_diagonal(rig.template_vertices)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_reconstruction_never_tracks_worse_than_the_silhouettes_alone(small_rig, bending,
+                                                                         kind):
+    alone = track_bending(small_rig, bending, None)
+    assert track_bending(small_rig, bending, kind) <= alone

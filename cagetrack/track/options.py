@@ -62,6 +62,10 @@ class TrackOptions:
         Weight of the point-to-point terms against the point-to-plane ones, >= 0.
     min_normal_cosine : float
         Cosine of the largest angle between matched normals, in [-1, 1].
+    hull_weight : float
+        Weight of a visual hull's one-sided terms against a surface cloud's, >= 0: a hull
+        says no more than the silhouettes it was carved from, and its concave creases
+        pull samples inside it further in.
     balance : float
         Weight of the data -> surface matches against the surface -> data ones, > 0.
     scale_factor : float
@@ -124,6 +128,7 @@ class TrackOptions:
     point_weight: float = 0.1
     min_normal_cosine: float = 0.5
     balance: float = 1.0
+    hull_weight: float = 0.25
     scale_factor: float = 0.5
     velocity: bool = True
     temporal_shape: float = 0.9
@@ -157,6 +162,7 @@ class TrackOptions:
                 ("point_weight", lambda v: v >= 0, ">= 0"),
                 ("min_normal_cosine", lambda v: -1 <= v <= 1, "in [-1, 1]"),
                 ("balance", lambda v: v > 0, "> 0"),
+                ("hull_weight", lambda v: v >= 0, ">= 0"),
                 ("scale_factor", lambda v: v > 0, "> 0"),
                 ("temporal_shape", lambda v: 0 <= v <= 1, "in [0, 1]"),
                 ("converged", lambda v: v >= 0, ">= 0"),

@@ -230,6 +230,10 @@ class Pull:
         return Pull(self.metric + other.metric, self.force + other.force,
                     self.scale + other.scale)
 
+    def scaled(self, weight: float) -> "Pull":
+        """The same terms with their weights times ``weight`` (>= 0)."""
+        return Pull(weight * self.metric, weight * self.force, weight * self.scale)
+
 
 def plane_pull(count: int, sample: np.ndarray, normal: np.ndarray, offset: np.ndarray,
                weight: np.ndarray) -> Pull:

@@ -67,7 +67,10 @@ class FrameTerms:
             found = match(x, normals, self.cloud, gate=gate, scale=scale, spacing=self.spacing,
                           min_cosine=opts.min_normal_cosine, balance=opts.balance,
                           residual_gate=self.residual_gate)
-            terms.append(found.pull(x, normals, point_weight=opts.point_weight))
+            pull = found.pull(x, normals, point_weight=opts.point_weight)
+            if self.cloud.one_sided:
+                pull = pull.scaled(opts.hull_weight)
+            terms.append(pull)
             residuals.append(found.residual)
         if self.contours is not None:
             if self._pairs is not None and np.abs(x - self._found_at).max() < self._keep:
