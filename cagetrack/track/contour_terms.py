@@ -42,8 +42,7 @@ class RimInsets:
     ``r (cos a_e - cos a)`` where positive, and at most ``spacing sin a`` (a sample is
     within about a spacing of its rim, also where the surface is flat). Without it every
     contour point pulls its nearest sample, which sparse samples leave inside the rim, out
-    to the outline, and the body swells (crane, frame 0 from its own silhouettes: the
-    nearest samples 3.1 mm, a pixel, inside; +5.4 % volume in one frame).
+    to the outline, and the body swells.
 
     Attributes
     ----------

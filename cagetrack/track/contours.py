@@ -96,8 +96,7 @@ class Contours:
             Cosine of the normal and the viewing ray.
         """
         # Every camera's rows at once, coordinates first: two (3v × 3) @ (3 × s) products
-        # (8 cameras, 1500 samples: 0.17 ms for this method, against 0.40 ms with the
-        # batched (s, 3) @ (v, 3, 3) products).
+        # (less than half the time of batched (s, 3) @ (v, 3, 3) products).
         v = len(self.projections)
         rows = self.projections.reshape(3 * v, 4)
         h = (rows[:, :3] @ points.T + rows[:, 3:]).reshape(v, 3, -1)          # (v, 3, s)

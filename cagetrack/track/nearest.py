@@ -6,11 +6,8 @@ neighbour kept while its sample moved at most ``tol`` is at most ``2 tol`` furth
 the nearest one: with ``tol`` half the data's spacing, the nearest point or one next to
 it, whose tangent plane is the same to first order. That holds for plane terms, which
 let a sample slide along its plane; a point-to-point term would hold the sample at the
-kept point, which then stays kept (the cloud's surface -> data matches at a quarter of
-the cloud's spacing: 0.946 % RMS on crane from points and silhouettes, against 0.935 %
-found every step). (Crane, the rim samples against the contours at half their spacing,
-points and silhouettes: of 7260 rim pairs a median 1200, a mean 2800, are queried again
-in a matching; at a quarter 2700 and 3600.)
+kept point, which then stays kept, so the cloud's matches are found every step and the
+rims' kept (:class:`cagetrack.track.terms.FrameTerms`).
 """
 
 from __future__ import annotations

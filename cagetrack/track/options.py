@@ -117,8 +117,8 @@ class TrackOptions:
 
     References
     ----------
-    The settings' effect on crane and the other benchmark captures:
-    ``docs/benchmarks.md``, section "Tracking".
+    The settings' measured effect on the benchmark captures: ``docs/benchmarks.md``,
+    section "Tracking".
     """
 
     samples: int = 1500

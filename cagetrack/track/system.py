@@ -68,7 +68,7 @@ class CageSystem:
         self._row_norms = np.square(self.h).sum(axis=1)                # |H_i|²
         # float32 rows for the large products, the precision of the samples' positions
         # (:meth:`cagetrack.track.surface.TrackedSurface.evaluate`): half the memory
-        # traffic of float64 (the step's gradient 4 % faster a frame on crane).
+        # traffic of float64.
         self._h32 = np.ascontiguousarray(self.h, dtype=np.float32)
         self.delta = np.asarray(delta, dtype=np.float64)
         self.rings = OneRings(rest, faces)
@@ -133,7 +133,7 @@ class CageSystem:
         mu = edge_weight * scale * weighted * self._per_edge
         metric = np.take(pull.metric.reshape(s, 9), rows, axis=0)[:, _UPPER_FLAT]
         # Only the rows with a data term add to the blocks (from silhouettes, the samples
-        # off every camera's rim have none: a fifth of them on crane).
+        # off every camera's rim have none).
         live = np.flatnonzero(metric.any(axis=1))
         # float32 for the large products: the factor only preconditions the steps.
         h = np.take(self._h32, np.take(rows, live), axis=0)
