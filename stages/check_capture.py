@@ -12,11 +12,12 @@ import argparse
 import time
 from pathlib import Path
 
-from cagetrack.capture.folder import MANIFEST, load_capture
+from cagetrack.capture.folder import load_capture
 from cagetrack.capture.observations import read_observation
-from cagetrack.capture.validate import (check_camera_names, check_cameras_see,
-                                        check_corresponding, check_files_exist, check_images,
-                                        check_paths, check_reconstructions)
+from cagetrack.capture.validate import (check_cameras_see, check_corresponding,
+                                        check_files_exist, check_images, check_paths,
+                                        check_reconstructions, degenerate_edge_count,
+                                        degenerate_edge_warning, load_checked_cameras)
 from cagetrack.cli import log, run
 from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.io.jsonio import write_json
@@ -27,15 +28,20 @@ def main(args):
     start = time.perf_counter()
     capture = load_capture(args.capture)
     check_paths(capture)
-    cameras = capture.load_cameras()
+    cameras = load_checked_cameras(capture)
     names = [c.name for c in cameras]
-    check_camera_names(names, capture.root / MANIFEST)
     check_files_exist(capture, names)
     template, faces = read_mesh(capture.template_path)
-    check_cameras_see(cameras, template, capture.root / MANIFEST)
+    check_cameras_see(capture, cameras, template)
+    frame_edges = []
     if capture.mode == "fit":
-        check_corresponding([capture.mesh_path(f) for f in capture.frames],
-                            template.shape[0], faces, threads=args.threads, progress=log.info)
+        frame_edges = check_corresponding([capture.mesh_path(f) for f in capture.frames],
+                                          template.shape[0], faces, threads=args.threads,
+                                          progress=log.info)
+    warning = degenerate_edge_warning(degenerate_edge_count(template, faces), frame_edges,
+                                      "meshes")
+    if warning:
+        log.warning("%s", warning)
     if capture.has("reconstructions"):
         check_reconstructions([capture.reconstruction_path(f) for f in capture.frames],
                               lambda p: read_observation(p)[0], threads=args.threads,

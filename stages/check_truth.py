@@ -12,7 +12,8 @@ from pathlib import Path
 
 from cagetrack.capture.folder import load_capture
 from cagetrack.capture.truth_store import write_truth
-from cagetrack.capture.validate import corresponding_meshes
+from cagetrack.capture.validate import (corresponding_meshes, degenerate_edge_count,
+                                        degenerate_edge_warning)
 from cagetrack.cli import log, run
 from cagetrack.errors import InputError
 from cagetrack.io.jsonio import read_json
@@ -26,9 +27,20 @@ def main(args):
                                                         "(only a track capture has one)")
     template, faces = read_mesh(capture.template_path)
     m = template.shape[0]
-    write_truth(args.out, capture.frames, corresponding_meshes(
+    edges = []
+
+    def counted(meshes):
+        for mesh in meshes:
+            edges.append(degenerate_edge_count(mesh, faces))
+            yield mesh
+
+    write_truth(args.out, capture.frames, counted(corresponding_meshes(
         [capture.truth_path(f) for f in capture.frames], m, faces, progress=log.info,
-        what="ground truth"), m)
+        what="ground truth")), m)
+    # The template's own were reported by check_capture.
+    warning = degenerate_edge_warning(0, edges, "ground-truth meshes")
+    if warning:
+        log.warning("%s", warning)
 
 
 parser = argparse.ArgumentParser(prog="check_truth", description=__doc__)

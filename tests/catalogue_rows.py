@@ -7,6 +7,7 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 
@@ -17,7 +18,10 @@ class Row:
     ``breaks`` changes a copy of the synthetic capture (``cap``, a Path) and returns extra
     ``--config`` items; ``message`` is the terminal line with ``<capture>`` for the
     capture folder's absolute path; ``until`` stops the workflow early when the row is
-    about a stage that comes later (no point running the rest).
+    about a stage that comes later (no point running the rest). ``track_from`` makes the
+    synthetic capture a track capture (``default_capture``'s argument). A row that
+    ``warns`` is not a failure: the run goes on and ``message`` is a line of the log of
+    stage ``until``.
     """
 
     key: str
@@ -26,6 +30,8 @@ class Row:
     message: str
     until: str | None = None
     config: list[str] = field(default_factory=list)
+    track_from: str | None = None
+    warns: bool = False
 
 
 def _manifest(cap: Path) -> dict:
@@ -74,6 +80,23 @@ def _swap_face(lines):
     a, b, c = lines[i].split()[1:]
     lines[i] = f"f {a} {c} {b}\n"
     return lines
+
+
+def _double_vertex(lines):
+    """Vertex 2 once more, with a sliver face on the copy."""
+    points = [line for line in lines if line.startswith("v ")]
+    return lines + [points[1], f"f 2 {len(points) + 1} 3\n"]
+
+
+def _each_frame(cap: Path, edit) -> None:
+    for path in sorted((cap / "meshes").glob("mesh_*.obj")):
+        _edit_lines(path, edit)
+
+
+def _no_points(path: Path) -> None:
+    from cagetrack.io.pointcloud import write_points
+
+    write_points(path, np.zeros((0, 3)), None)
 
 
 def _truncate(path: Path, keep: float = 0.5) -> None:
@@ -156,7 +179,7 @@ ROWS = [
     # Cameras
     Row("camera-name", "a camera name that is not safe in file names",
         lambda cap: _cameras(cap, lambda cams: cams[1].update(name="../cam1")),
-        "error: <capture>/capture.yaml: camera name '../cam1' is not safe in file names "
+        "error: <capture>/cameras.yaml: camera name '../cam1' is not safe in file names "
         "(letters, digits, _ . - only, not starting with . or -)"),
     Row("camera-duplicate", "two cameras with the same name",
         lambda cap: _cameras(cap, lambda cams: cams[1].update(name="cam0")),
@@ -171,7 +194,7 @@ ROWS = [
         lambda cap: _cameras(cap, lambda cams: cams[0].update(
             R=[[-v for v in row] for row in cams[0]["R"][:2]] + [cams[0]["R"][2]],
             t=[-cams[0]["t"][0], -cams[0]["t"][1], -cams[0]["t"][2]])),
-        "error: <capture>/capture.yaml: camera 'cam0' has 818 of 818 points behind it "
+        "error: <capture>/cameras.yaml: camera 'cam0' has 818 of 818 points behind it "
         "(depth <= 0): it looks away from the subject"),
     Row("cameras-missing-key", "a camera without its image size",
         lambda cap: _cameras(cap, lambda cams: cams[0].pop("width")),
@@ -205,6 +228,12 @@ ROWS = [
     Row("empty-obj", "frame 3's file is empty",
         lambda cap: (cap / "meshes" / "mesh_0003.obj").write_text(""),
         "error: <capture>/meshes/mesh_0003.obj: mesh has no vertices"),
+    Row("zero-length-edge", "frames with a vertex twice (a zero-length edge), as real "
+        "meshes have",
+        lambda cap: _each_frame(cap, _double_vertex),
+        "zero-length edges: the template has 1, 6 of 6 meshes have some (up to 1); the "
+        "scores leave them out of the edge-length variation", until="check_capture",
+        warns=True),
     Row("frame-step", "frames with a step (first 0, last 5, step 2) run end to end",
         lambda cap: _set(cap, frames={"first": 0, "last": 5, "step": 2}),
         None),
@@ -217,6 +246,15 @@ ROWS = [
         "error: <capture>/cage.obj: 818 of 818 model vertices are outside the cage (x "
         "[-0.62, 0.62], y [-0.12, 0.12], z [-0.12, 0.12]; worst: vertex 816 at (-0.62, 0, 0), "
         "0.124 outside)", until="prepare_cage"),
+    # Reconstructions (track mode)
+    Row("recon-truncated", "frame 3's point cloud is cut short",
+        lambda cap: _truncate(cap / "recon" / "points_0003.ply"),
+        "error: <capture>/recon/points_0003.ply: malformed PLY point cloud (buffer is "
+        "smaller than requested size)", track_from="points"),
+    Row("recon-no-points", "frame 3's point cloud has no points",
+        lambda cap: _no_points(cap / "recon" / "points_0003.ply"),
+        "error: <capture>/recon/points_0003.ply: point cloud has no points",
+        track_from="points"),
     # Images
     Row("missing-silhouette", "a silhouette is missing",
         lambda cap: (cap / SIL3).unlink(),
@@ -263,7 +301,9 @@ def markdown() -> str:
     """The catalogue as the table of docs/errors.md."""
     rows = ["| key | bad input | what the terminal shows |", "|---|---|---|"]
     for row in ROWS:
-        shown = f"`{row.message}`" if row.message else "runs to the end (frames 0, 2, 4)"
+        shown = (f"`{row.message}`" if row.message and not row.warns else
+                 f"runs on; `logs/<name>/{row.until}.log` says `{row.message}`" if row.message
+                 else "runs to the end (frames 0, 2, 4)")
         rows.append(f"| `{row.key}` | {row.what} | {shown.replace('|', chr(92) + '|')} |")
     return "\n".join(rows) + "\n"
 

@@ -112,3 +112,84 @@ def test_inputs_are_never_modified(copy, tmp_path):
     before = {p: p.stat().st_mtime_ns for p in copy.rglob("*")}
     assert run_check(copy, tmp_path).returncode == 0
     assert {p: p.stat().st_mtime_ns for p in copy.rglob("*")} == before
+
+
+@pytest.fixture(scope="module")
+def mit_dir(tmp_path_factory):
+    """A small capture in the MIT dataset's layout: projection matrices, numbered cameras."""
+    from cagetrack.synth.capture import ring_rig, write_capture
+    from cagetrack.synth.figures import bend, capsule
+
+    vertices, faces = capsule()
+    seq = bend(vertices, np.radians([0.0, 30.0, 60.0]))
+    cams = ring_rig(seq, cameras=3, width=160, height=120)
+    out = tmp_path_factory.mktemp("mit") / "capture"
+    write_capture(out, name="mit", frames=[0, 1, 2], sequence=seq, faces=faces,
+                  cameras=cams, mit_layout=True)
+    return out, cams, seq
+
+
+@pytest.fixture
+def mit_copy(mit_dir, tmp_path):
+    dst = tmp_path / "capture"
+    shutil.copytree(mit_dir[0], dst)
+    return dst
+
+
+def test_mit_layout_loads_its_projection_matrices(mit_dir, tmp_path):
+    folder, cams, seq = mit_dir
+    cap = load_capture(folder)
+    assert (folder / "calibration" / "Camera1.Pmat.cal").is_file()
+    loaded = cap.load_cameras()
+    assert [c.name for c in loaded] == ["1", "2", "3"]
+    assert cap.image_path("silhouettes", "2", 1) == folder / "silhouettes" / "Silhouette2_0001.png"
+    for want, got in zip(cams, loaded):
+        # The matrices are written with 12 significant digits: sub-micropixel agreement.
+        np.testing.assert_allclose(got.project(seq[2]), want.project(seq[2]), atol=1e-6)
+        assert (got.width, got.height) == (160, 120)
+    assert missing_files(cap, [c.name for c in loaded]) == []
+    proc = run_check(folder, tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+def test_mit_layout_camera_errors_name_the_file_that_holds_the_value(mit_copy, tmp_path):
+    pmat = mit_copy / "calibration" / "Camera2.Pmat.cal"
+    P = np.loadtxt(pmat)
+    # Depth negated, the same picture: the camera looks away from the subject.
+    K = load_capture(mit_copy).load_cameras()[1].K
+    flip = K @ np.diag([-1.0, 1.0, -1.0]) @ np.linalg.inv(K)
+    pmat.write_text("\n".join(" ".join(f"{x:.12g}" for x in row) for row in flip @ P) + "\n")
+    proc = run_check(mit_copy, tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1] == (
+        f"error: {pmat}: camera '2' has 818 of 818 points behind it (depth <= 0): it looks "
+        "away from the subject")
+    # The names are the manifest's: an unsafe one is refused there (by its schema), before
+    # any file of that name is looked for.
+    doc = yaml.safe_load((mit_copy / "capture.yaml").read_text())
+    doc["cameras"]["names"][0] = "../1"
+    (mit_copy / "capture.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    proc = run_check(mit_copy, tmp_path)
+    assert proc.returncode == 2
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"error: {mit_copy / 'capture.yaml'}: at cameras: ") and \
+        "'../1'" in last
+
+
+def test_check_stage_warns_of_zero_length_edges_in_one_line(copy, tmp_path):
+    # Vertex 2 doubled, with a sliver face on the copy (real meshes have them), in the
+    # even frames (the template is frame 0); moved off it in the odd ones. Allowed: one
+    # warning line.
+    for path in sorted((copy / "meshes").glob("mesh_*.obj")):
+        lines = path.read_text().splitlines()
+        points = [line for line in lines if line.startswith("v ")]
+        x, y, z = map(float, points[1].split()[1:4])
+        x += 0.01 * (int(path.stem[-4:]) % 2)
+        path.write_text("\n".join(lines + [f"v {x!r} {y!r} {z!r}",
+                                           f"f 2 {len(points) + 1} 3"]) + "\n")
+    proc = run_check(copy, tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    warnings = [line for line in proc.stderr.splitlines() if "zero-length" in line]
+    assert len(warnings) == 1 and warnings[0].endswith(
+        "zero-length edges: the template has 1, 3 of 6 meshes have some (up to 1); the "
+        "scores leave them out of the edge-length variation"), proc.stderr

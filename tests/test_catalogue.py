@@ -18,12 +18,21 @@ REPO = Path(__file__).resolve().parent.parent
 
 @pytest.fixture(scope="module")
 def base(tmp_path_factory):
-    return default_capture(tmp_path_factory.mktemp("base") / "capture").parent
+    """The synthetic capture for each row's ``track_from``, made when first asked for."""
+    made = {}
+
+    def get(track_from):
+        if track_from not in made:
+            folder = tmp_path_factory.mktemp("base") / "capture"
+            made[track_from] = default_capture(folder, track_from=track_from).parent
+        return made[track_from]
+
+    return get
 
 
 def run_row(row, base, tmp_path):
     cap = tmp_path / "capture"
-    shutil.copytree(base, cap)
+    shutil.copytree(base(row.track_from), cap)
     extra = row.breaks(cap)
     extra = extra if isinstance(extra, list) else []   # breaks may return anything else
     args = [sys.executable, "-m", "snakemake", "--cores", "2", "-s", str(REPO / "Snakefile"),
@@ -34,13 +43,23 @@ def run_row(row, base, tmp_path):
     return cap, proc, proc.stdout + proc.stderr
 
 
-@pytest.mark.parametrize("row", [r for r in ROWS if r.message], ids=lambda r: r.key)
+@pytest.mark.parametrize("row", [r for r in ROWS if r.message and not r.warns],
+                         ids=lambda r: r.key)
 def test_bad_input_gives_its_line(row, base, tmp_path):
     cap, proc, out = run_row(row, base, tmp_path)
     expected = row.message.replace("<capture>", str(cap))
     assert proc.returncode != 0, out[-2000:]
     assert expected in out.splitlines(), f"expected line:\n{expected}\ngot:\n{out[-3000:]}"
     assert "Traceback" not in out, out[-3000:]
+
+
+@pytest.mark.parametrize("row", [r for r in ROWS if r.warns], ids=lambda r: r.key)
+def test_odd_input_gives_its_warning(row, base, tmp_path):
+    _, proc, out = run_row(row, base, tmp_path)
+    assert proc.returncode == 0, out[-3000:]
+    log = (tmp_path / "work" / "logs" / "synthetic" / f"{row.until}.log").read_text()
+    lines = [line for line in log.splitlines() if line.endswith(row.message)]
+    assert len(lines) == 1, log
 
 
 def test_frame_steps_run_end_to_end(base, tmp_path):

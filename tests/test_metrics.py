@@ -45,3 +45,37 @@ def test_subspace_projection_recovers_the_span_and_leaves_orthogonal_residuals()
     assert np.abs(residual).max() > 0.1
     with pytest.raises(ValueError, match="need"):
         subspace_projection(h, frames[:, :100])
+
+
+def with_a_zero_length_edge(v, f):
+    """The mesh with vertex 0 doubled and a sliver face on the copy: edge (0, copy) has
+    length 0, and the sliver has no area."""
+    n = len(v)
+    return np.vstack([v, v[:1]]), np.vstack([f, [[0, n, f[0, 1]]]])
+
+
+def test_zero_length_edges_are_left_out_and_counted():
+    v, f = capsule(around=10, along=6, cap_rings=3)
+    v, f = with_a_zero_length_edge(v, f)
+    scale = 1.1
+    e = shape_errors(np.stack([v, scale * v]), np.stack([v, v]), f)
+    # The other edges scale by exactly 1.1; the degenerate one adds nothing (not inf/nan).
+    np.testing.assert_allclose(e["edge_length_variation"], [0, scale - 1], atol=1e-12)
+    np.testing.assert_array_equal(e["degenerate_edges"], [1, 1])
+    np.testing.assert_allclose(e["volume_variation"], [0, scale ** 3 - 1], atol=1e-12)
+    # Degenerate in the truth only: the regenerated edge has a length, still left out; the
+    # copy's other edge (to f[0, 1]) counts like any.
+    edges = len(np.unique(np.sort(np.vstack([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]),
+                                  axis=1), axis=0))
+    moved = v.copy()
+    moved[-1] += 0.01
+    other = np.linalg.norm(moved[-1] - v[f[0, 1]]), np.linalg.norm(v[0] - v[f[0, 1]])
+    e = shape_errors(moved[None], v[None], f)
+    assert e["degenerate_edges"][0] == 1
+    assert e["edge_length_variation"][0] == pytest.approx(
+        abs(other[0] - other[1]) / other[1] / (edges - 1), rel=1e-12)
+    # Degenerate in the regenerated mesh only: an edge like any other (|0 - l*| / l* = 1).
+    e = shape_errors(v[None], moved[None], f)
+    assert e["degenerate_edges"][0] == 0
+    assert e["edge_length_variation"][0] == pytest.approx(
+        (1.0 + abs(other[1] - other[0]) / other[0]) / edges, rel=1e-12)

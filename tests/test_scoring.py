@@ -158,6 +158,23 @@ def test_score_frames_is_zero_on_the_input_and_grows_with_an_offset(capture):
             r["silhouette_overlap_error"] * r["observed_pixels"])
 
 
+def test_zero_length_edges_of_the_truth_are_scored_and_logged(capture, caplog):
+    # A real sequence's frames may hold a vertex twice: the scores stay finite and the
+    # log says how many edges were left out.
+    cameras = capture.load_cameras()
+    truth, faces = read_mesh(capture.mesh_path(2))
+    n = len(truth)
+    truth = np.vstack([truth, truth[:1]])[None]
+    faces = np.vstack([faces, [[0, n, faces[0, 1]]]])
+    with caplog.at_level("WARNING", logger="cagetrack"):
+        frame_rows, _ = score_frames(capture, cameras, [2], 1.01 * truth, truth, faces)
+    assert frame_rows[0]["edge_length_variation"] == pytest.approx(0.01)
+    assert np.isfinite(list(v for v in frame_rows[0].values())).all()
+    assert [r.getMessage() for r in caplog.records] == [
+        "1 of 1 frames have zero-length edges in the reference mesh (up to 1 a frame): left "
+        "out of their edge-length variation"]
+
+
 def test_score_frames_checks_its_arguments(capture):
     cameras = capture.load_cameras()
     vertices, faces = read_mesh(capture.mesh_path(0))

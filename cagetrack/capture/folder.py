@@ -122,7 +122,21 @@ class Capture:
         spec = self.manifest["cameras"]
         if "file" in spec:
             return [self.root / spec["file"]]
-        return [self.root / spec["pmat"].format(camera=name) for name in spec["names"]]
+        return [self.camera_path(name) for name in spec["names"]]
+
+    def camera_path(self, name: str) -> Path:
+        """The file that holds camera ``name``'s calibration: the cameras file, or its
+        projection matrix."""
+        spec = self.manifest["cameras"]
+        if "file" in spec:
+            return self.root / spec["file"]
+        return self.root / spec["pmat"].format(camera=name)
+
+    @property
+    def camera_names_path(self) -> Path:
+        """The file that names the cameras: the cameras file, or the manifest."""
+        spec = self.manifest["cameras"]
+        return self.root / spec["file"] if "file" in spec else self.root / MANIFEST
 
     def load_cameras(self):
         """The capture's cameras as :class:`cagetrack.capture.cameras.Camera` objects."""

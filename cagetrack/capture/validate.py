@@ -19,6 +19,7 @@ import numpy as np
 from cagetrack.capture.cameras import check_in_front
 from cagetrack.capture.folder import FRAME_PATTERNS, MANIFEST, Capture, missing_files
 from cagetrack.errors import InputError
+from cagetrack.geom.mesh import degenerate_edges, unique_edges
 from cagetrack.io.images import check_image
 from cagetrack.io.meshio import read_mesh
 
@@ -49,6 +50,14 @@ def check_paths(capture: Capture) -> None:
             raise InputError(capture.root / MANIFEST, f"{key}: {value!r} leaves the capture "
                                                       "folder (paths are relative to it and "
                                                       "stay inside)")
+
+
+def load_checked_cameras(capture: Capture) -> list:
+    """The capture's cameras, their names checked (:func:`check_camera_names`); an error
+    names the file that holds them (the manifest's names are checked by its schema)."""
+    cameras = capture.load_cameras()
+    check_camera_names([c.name for c in cameras], capture.camera_names_path)
+    return cameras
 
 
 def check_camera_names(names: list[str], path: str | os.PathLike) -> None:
@@ -94,10 +103,44 @@ def corresponding_mesh(path: Path, m: int, faces: np.ndarray) -> np.ndarray:
 
 
 def check_corresponding(paths: list[Path], m: int, faces: np.ndarray, *, threads: int = 2,
-                        progress: Callable[[str], None] | None = None) -> None:
+                        progress: Callable[[str], None] | None = None) -> list[int]:
     """Each file is a :func:`corresponding_mesh`; ``progress`` receives ``meshes: <k>/<n>
-    checked`` every tenth of the way."""
-    _each(lambda path: corresponding_mesh(path, m, faces), paths, threads, progress, "meshes")
+    checked`` every tenth of the way.
+
+    Returns
+    -------
+    list of int: each mesh's zero-length edges (:func:`degenerate_edge_count`).
+    """
+    edges = unique_edges(faces)
+    return _each(lambda path: int(degenerate_edges(corresponding_mesh(path, m, faces),
+                                                   edges).sum()),
+                 paths, threads, progress, "meshes")
+
+
+def degenerate_edge_count(vertices: np.ndarray, faces: np.ndarray) -> int:
+    """The mesh's zero-length edges (:func:`cagetrack.geom.mesh.degenerate_edges`)."""
+    return int(degenerate_edges(vertices, unique_edges(faces)).sum())
+
+
+def degenerate_edge_warning(template: int, frames: list[int], what: str) -> str | None:
+    """One line about zero-length edges, which are allowed (real meshes have them) but left
+    out of the edge-length variation; None when there are none.
+
+    Parameters
+    ----------
+    template : int
+        The template's zero-length edges.
+    frames : list of int
+        Each frame's (of ``what``, e.g. ``meshes``), possibly empty.
+    """
+    bad = [n for n in frames if n]
+    if not template and not bad:
+        return None
+    where = [f"the template has {template}"] if template else []
+    if bad:
+        where.append(f"{len(bad)} of {len(frames)} {what} have some (up to {max(bad)})")
+    return ("zero-length edges: " + ", ".join(where)
+            + "; the scores leave them out of the edge-length variation")
 
 
 def corresponding_meshes(paths: list[Path], m: int, faces: np.ndarray, *,
@@ -141,17 +184,17 @@ def check_images(capture: Capture, cameras: list) -> int:
     return len(jobs)
 
 
-def check_cameras_see(cameras: list, template: np.ndarray, path: str | os.PathLike) -> None:
+def check_cameras_see(capture: Capture, cameras: list, template: np.ndarray) -> None:
+    """Every camera has the template in front of it; an error names the camera's file."""
     for cam in cameras:
-        check_in_front(cam, template, path=path)
+        check_in_front(cam, template, path=capture.camera_path(cam.name))
 
 
-def _each(check, paths, threads, progress, what):
+def _each(check, paths, threads, progress, what) -> list:
     """Run ``check`` on every path (I/O and numpy release the GIL), first error wins in
-    frame order, progress every tenth of the way."""
+    frame order, progress every tenth of the way; its results in order."""
     with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
-        for _ in _counted(pool.map(check, paths), len(paths), progress, what):
-            pass
+        return list(_counted(pool.map(check, paths), len(paths), progress, what))
 
 
 def _counted(results: Iterable, total: int, progress, what) -> Iterator:

@@ -54,6 +54,32 @@ def unique_edges(faces: np.ndarray) -> np.ndarray:
     return np.stack(np.divmod(np.unique(np.minimum(a, b) * n + np.maximum(a, b)), n), axis=1)
 
 
+# An edge shorter than this fraction of its mesh's bounding-box diagonal is degenerate:
+# below the rounding of float32 coordinates (the mesh files' usual precision), its length
+# and a relative change of it mean nothing.
+DEGENERATE_EDGE = 1e-7
+
+
+def degenerate_edges(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Which edges have (about) zero length, frame by frame.
+
+    Parameters
+    ----------
+    vertices : (..., m, 3) float array
+        One mesh, or a stack of frames of it; scene units.
+    edges : (e, 2) int array
+        E.g. :func:`unique_edges`.
+
+    Returns
+    -------
+    (..., e) bool: shorter than :data:`DEGENERATE_EDGE` of that frame's diagonal.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    length = np.linalg.norm(v[..., edges[:, 0], :] - v[..., edges[:, 1], :], axis=-1)
+    diagonal = np.linalg.norm(v.max(axis=-2) - v.min(axis=-2), axis=-1)
+    return length <= DEGENERATE_EDGE * diagonal[..., None]
+
+
 def is_closed_oriented(faces: np.ndarray) -> bool:
     """Whether triangles (f, 3) int form a closed, consistently oriented surface: every
     directed edge is used once, and so is its reverse (the surface has no boundary, and

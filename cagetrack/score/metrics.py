@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cagetrack.geom.mesh import mesh_volume, unique_edges
+from cagetrack.geom.mesh import degenerate_edges, mesh_volume, unique_edges
 
 
 def shape_errors(regenerated: np.ndarray, truth: np.ndarray, faces: np.ndarray) -> dict:
@@ -22,11 +22,13 @@ def shape_errors(regenerated: np.ndarray, truth: np.ndarray, faces: np.ndarray) 
 
     Returns
     -------
-    dict of (F,) float64 arrays:
+    dict of (F,) arrays:
         ``rms_error``: sqrt(mean_i |v_i - v*_i|^2), scene units;
         ``max_error``: max_i |v_i - v*_i|, scene units;
-        ``edge_length_variation``: mean over edges of |l - l*| / l*;
-        ``volume_variation``: (V - V*) / V*, signed.
+        ``edge_length_variation``: mean of |l - l*| / l* over the edges whose truth
+        length l* is not zero (:func:`cagetrack.geom.mesh.degenerate_edges`), 0 if none is;
+        ``degenerate_edges``: int64, the edges left out of it;
+        ``volume_variation``: (V - V*) / V*, signed (degenerate faces add no volume).
     """
     r = np.asarray(regenerated, dtype=np.float64)
     t = np.asarray(truth, dtype=np.float64)
@@ -36,11 +38,15 @@ def shape_errors(regenerated: np.ndarray, truth: np.ndarray, faces: np.ndarray) 
     e = unique_edges(faces)
     length_r = np.linalg.norm(r[:, e[:, 0]] - r[:, e[:, 1]], axis=2)
     length_t = np.linalg.norm(t[:, e[:, 0]] - t[:, e[:, 1]], axis=2)
+    skip = degenerate_edges(t, e)
+    kept = np.maximum((~skip).sum(axis=1), 1)
+    relative = np.abs(length_r - length_t) / np.where(skip, 1.0, length_t)
     vol_t = mesh_volume(t, faces)
     return {
         "rms_error": np.sqrt(np.mean(dist ** 2, axis=1)),
         "max_error": dist.max(axis=1),
-        "edge_length_variation": np.mean(np.abs(length_r - length_t) / length_t, axis=1),
+        "edge_length_variation": np.where(skip, 0.0, relative).sum(axis=1) / kept,
+        "degenerate_edges": skip.sum(axis=1),
         "volume_variation": (mesh_volume(r, faces) - vol_t) / vol_t,
     }
 

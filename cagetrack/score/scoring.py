@@ -156,6 +156,11 @@ def score_frames(capture: Capture, cameras: list, frames: list[int], regenerated
     else:
         vertex_errors = True
     errors = shape_errors(regenerated, truth, faces)  # checks the shapes of both
+    skipped = errors["degenerate_edges"]
+    if skipped.any():
+        log.warning("%d of %d frames have zero-length edges in the reference mesh (up to %d "
+                    "a frame): left out of their edge-length variation",
+                    int((skipped > 0).sum()), len(frames), int(skipped.max()))
     closed = is_closed_oriented(faces)
     frame_rows, camera_rows = [], []
     for k, frame in enumerate(frames):
