@@ -184,7 +184,16 @@ def outline(mask: np.ndarray, camera, *, spacing: float) -> tuple[np.ndarray, np
     n[ahead & ~behind] *= -1.0
     p = p + 0.5 * n            # border pixels' centres are half a pixel inside the edge
     if camera.dist.any() and len(p):
-        p = cv2.undistortPoints(p[:, None, :], camera.K, camera.dist, P=camera.K)[:, 0, :]
+        # The normals too, through the tangents (a normal is not carried along like a
+        # vector: the undistortion is not conformal): the undistorted ends of a short
+        # step along the contour, turned back to the normal's side.
+        t = np.column_stack([-n[:, 1], n[:, 0]])
+        ends = np.concatenate([p, p - 0.5 * t, p + 0.5 * t])
+        ends = cv2.undistortPoints(ends[:, None, :], camera.K, camera.dist,
+                                   P=camera.K)[:, 0, :]
+        p, along = ends[:len(p)], ends[2 * len(p):] - ends[len(p):2 * len(p)]
+        n = np.column_stack([along[:, 1], -along[:, 0]])
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
     return p, n
 
 
