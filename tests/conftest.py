@@ -1,15 +1,24 @@
 """Shared fixtures: a small cage and template, and a rig built on them once per session."""
 
+import itertools
+
 import numpy as np
 import pytest
 
 from scipy.spatial.transform import Rotation
 
-from cagetrack.coords.tetmesh import tetrahedralize_cage
+from cagetrack.coords.tetmesh import TetMesh, boundary_faces
 from cagetrack.geom.distance import surface_distance
-from cagetrack.geom.mesh import bbox_diagonal
+from cagetrack.geom.mesh import bbox_diagonal, tet_signed_volumes
 from cagetrack.rig.build import build_harmonic_rig
 from cagetrack.synth.figures import capsule
+
+# The small rig's cage and template (see small_cage, small_rig).
+SMALL_BOX = ([-0.55, -0.25, -0.25], [0.55, 0.25, 0.25])
+# Grid cells along x, y, z: even, so the subdivided cage's vertices (corners, edge and
+# face midpoints) are grid nodes; cells 0.046 x 0.042 x 0.042, near cubes, about the
+# size of fTetWild's at edge_length 0.08 with one refinement.
+SMALL_CELLS = (24, 12, 12)
 
 
 def box_cage(lo, hi):
@@ -22,19 +31,62 @@ def box_cage(lo, hi):
     return v, f
 
 
-@pytest.fixture(scope="session")
-def small_rig():
-    """Harmonic rig of a coarse capsule (~200 vertices) in a subdivided box cage."""
+def box_tetmesh(lo, hi, cells, cage_vertices, cage_faces):
+    """A structured tet grid of the box [lo, hi] as a TetMesh on a cage of that box.
+
+    ``cells`` (3 ints) cubes along each axis, each split into the six tets around its
+    diagonal from the low to the high corner (Kuhn's triangulation, conforming). The grid's
+    boundary lies exactly on the box's faces, so the cage (any triangulation of the box)
+    holds every boundary node: no snapping, and the same mesh on every run.
+    """
+    lo, hi, cells = np.asarray(lo, float), np.asarray(hi, float), np.asarray(cells)
+    axes = [np.linspace(lo[d], hi[d], cells[d] + 1) for d in range(3)]
+    vertices = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    index = np.arange(vertices.shape[0]).reshape(cells + 1)
+    corner = np.stack(np.meshgrid(*[np.arange(c) for c in cells], indexing="ij"),
+                      axis=-1).reshape(-1, 3)
+    tets = []
+    for order in itertools.permutations(range(3)):
+        path, step = [corner.copy()], corner.copy()
+        for axis in order:                   # the low corner to the high one, axis by axis
+            step = step.copy()
+            step[:, axis] += 1
+            path.append(step)
+        tets.append(np.stack([index[tuple(p.T)] for p in path], axis=1))
+    tets = np.concatenate(tets)
+    flip = tet_signed_volumes(vertices, tets) < 0
+    tets[flip] = tets[flip][:, [0, 2, 1, 3]]
+    boundary = np.unique(boundary_faces(tets))
+    gap, face, bary = surface_distance(vertices[boundary], cage_vertices, cage_faces)
+    assert gap.max() < 1e-12, "the cage is not the box"
+    return TetMesh(vertices=vertices, tets=tets, boundary=boundary, boundary_face=face,
+                   boundary_bary=bary, max_snap=0.0)
+
+
+def small_cage():
+    """The small rig's cage: the box subdivided once at its edge midpoints (26 vertices)."""
     import pymeshlab
 
-    tv, tf = capsule(length=0.6, radius=0.15, around=12, along=8, cap_rings=4)
-    cv, cf = box_cage([-0.55, -0.25, -0.25], [0.55, 0.25, 0.25])
+    cv, cf = box_cage(*SMALL_BOX)
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(cv, cf))
     ms.meshing_surface_subdivision_midpoint(iterations=1)
-    cv, cf = ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
-    mesh = tetrahedralize_cage(cv, cf, edge_length=0.08)
-    return build_harmonic_rig(mesh, cv, cf, tv, tf)
+    return ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
+
+
+@pytest.fixture(scope="session")
+def small_tetmesh():
+    """The small rig's tet mesh: a structured grid of its cage's box (the same every run)."""
+    cv, cf = small_cage()
+    return box_tetmesh(*SMALL_BOX, SMALL_CELLS, cv, cf)
+
+
+@pytest.fixture(scope="session")
+def small_rig(small_tetmesh):
+    """Harmonic rig of a coarse capsule (~200 vertices) in a subdivided box cage."""
+    tv, tf = capsule(length=0.6, radius=0.15, around=12, along=8, cap_rings=4)
+    cv, cf = small_cage()
+    return build_harmonic_rig(small_tetmesh, cv, cf, tv, tf)
 
 
 def rigid_cages(rig, frames):
@@ -56,3 +108,4 @@ def surface_rms(rig, cage, truth):
     """RMS distance of a cage's mesh vertices to the true surface, fraction of the diagonal."""
     dist = surface_distance(rig.weights @ cage, truth, rig.template_faces)[0]
     return np.sqrt(np.mean(dist ** 2)) / bbox_diagonal(rig.template_vertices)
+

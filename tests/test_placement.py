@@ -55,9 +55,10 @@ def test_adaptive_constrains_where_the_fit_is_worst(small_rig):
     even = select_constraints(small_rig.template_vertices, fraction=0.3, seed=0)
     placed = np.setdiff1d(s, even)
     # The bump is a sixteenth of the template, and most of the placed constraints land on
-    # it; the worst error falls (by 6-14 % over fTetWild's run-to-run rigs).
+    # it (60 % on the small rig, which is the same every run); the worst error falls by
+    # 12.4 % on it, 10 % required.
     assert np.isin(placed, patch).mean() >= 0.5 > np.isin(even, patch).mean()
-    assert worst_error(small_rig, s, frames) < 0.97 * worst_error(small_rig, even, frames)
+    assert worst_error(small_rig, s, frames) < 0.90 * worst_error(small_rig, even, frames)
 
 
 def test_adaptive_with_a_fixed_weight_and_bad_frames(small_rig):

@@ -95,3 +95,27 @@ def test_vertices_whose_move_would_invert_a_tet_stop_short():
     np.testing.assert_array_equal(moved[4:], target[4:])
     with pytest.raises(tetmesh._SnapError, match="inverted 1 tets"):
         tetmesh.stop_short(vertices, tets, np.arange(8), target, rounds=0)
+
+
+def test_ftetwild_meshes_the_small_cage_with_its_boundary_on_it():
+    """The one run of fTetWild in the suite (the shared fixtures use a structured grid):
+    positive tets filling the cage, every boundary vertex on it, and
+    harmonic weights with partition of unity and linear precision on them."""
+    from conftest import small_cage
+
+    from cagetrack.coords.harmonic import harmonic_weights_on_tets
+    from cagetrack.coords.tetmesh import tetrahedralize_cage
+    from cagetrack.geom.distance import surface_distance
+    from cagetrack.geom.mesh import mesh_volume
+
+    cv, cf = small_cage()
+    mesh = tetrahedralize_cage(cv, cf, edge_length=0.1)
+    assert tet_signed_volumes(mesh.vertices, mesh.tets).min() > 0
+    # Rounding only: the boundary is snapped onto the planar faces, which fill the box.
+    np.testing.assert_allclose(tet_signed_volumes(mesh.vertices, mesh.tets).sum(),
+                               mesh_volume(cv[None], cf)[0], rtol=1e-9)
+    np.testing.assert_array_equal(np.unique(boundary_faces(mesh.tets)), mesh.boundary)
+    assert surface_distance(mesh.vertices[mesh.boundary], cv, cf)[0].max() < 1e-9
+    weights = harmonic_weights_on_tets(mesh, cf, cv.shape[0])
+    np.testing.assert_allclose(weights.sum(axis=1), 1.0, atol=1e-9)
+    np.testing.assert_allclose(weights @ cv, mesh.vertices, atol=1e-9)

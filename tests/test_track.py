@@ -161,8 +161,8 @@ def test_noisy_clouds_of_a_motion_in_the_subspace(small_rig):
     data = clouds(small_rig, frames, PointCloudOptions())
     _, results = track(small_rig, data)
     assert max(surface_rms(small_rig, r.cage, v) for r, v in zip(results, frames)) < 0.005
-    # The rig's tets differ from run to run (fTetWild): 0.010-0.0164 seen.
-    assert max(rms(small_rig, r.cage, v) for r, v in zip(results, frames)) < 0.025
+    # The small rig is the same every run (a tet grid): 0.0141 on it.
+    assert max(rms(small_rig, r.cage, v) for r, v in zip(results, frames)) < 0.015
 
 
 def test_outliers_get_no_pull(small_rig):
