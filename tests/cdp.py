@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import base64
 import json
+import os
 import shutil
 import subprocess
 import tempfile
@@ -21,6 +22,22 @@ from pathlib import Path
 
 CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser",
                                                "google-chrome")) if p), None)
+# Set to 1 (as .ci/run does, where Chromium is installed), a browser test without a
+# browser fails instead of skipping.
+REQUIRE = "CAGETRACK_REQUIRE_BROWSER"
+
+
+def pytest_runtest_setup(item):
+    """The gate of tests marked ``browser`` (imported by conftest.py): skip them without
+    Chromium, or fail them when :data:`REQUIRE` is 1."""
+    if item.get_closest_marker("browser") is None or CHROMIUM is not None:
+        return
+    import pytest
+
+    reason = "no Chromium on this machine (Debian: apt-get install chromium)"
+    if os.environ.get(REQUIRE) == "1":
+        pytest.fail(f"{reason}, and {REQUIRE}=1 requires one", pytrace=False)
+    pytest.skip(reason)
 
 # WebGL2 without a GPU: ANGLE on SwiftShader, Chromium's software rasterizer.
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
@@ -122,6 +139,14 @@ class Chromium:
                 return value
             time.sleep(0.05)
         raise TimeoutError(f"timed out waiting for {expression!r}")
+
+    def next_frames(self, count: int = 2) -> None:
+        """Wait until the page has run ``count`` more animation frames: every
+        requestAnimationFrame callback it had asked for (a drawing of what changed) has
+        run."""
+        self.evaluate("new Promise(done => { let k = %d; const step = () => --k > 0 ? "
+                      "requestAnimationFrame(step) : done(true); "
+                      "requestAnimationFrame(step); })" % count)
 
     def key(self, name: str) -> None:
         """Press and release one key: a name of :data:`_KEYS`, a digit or a letter."""

@@ -12,6 +12,7 @@ from cagetrack.geom.distance import surface_distance
 from cagetrack.geom.mesh import bbox_diagonal, tet_signed_volumes
 from cagetrack.rig.build import build_harmonic_rig
 from cagetrack.synth.figures import capsule
+from cdp import pytest_runtest_setup  # noqa: F401  (the browser tests' gate)
 
 # The small rig's cage and template (see small_cage, small_rig).
 SMALL_BOX = ([-0.55, -0.25, -0.25], [0.55, 0.25, 0.25])

@@ -3,7 +3,6 @@ every section is there and has content, and it renders to a non-blank screenshot
 
 import json
 import re
-import shutil
 import subprocess
 
 import cv2
@@ -18,10 +17,9 @@ from cagetrack.report.summary import summarize
 from cagetrack.score.scoring import draw_view, score_frames
 from cagetrack.synth.capture import default_capture
 
-CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser",
-                                               "google-chrome")) if p), None)
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no Chromium on this machine "
-                                "(Debian: apt-get install chromium)")
+from cdp import CHROMIUM
+
+pytestmark = pytest.mark.browser
 
 # Run in the page after it loads; the result is read back from the dumped DOM.
 CHECK = """<script>

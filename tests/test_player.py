@@ -8,7 +8,6 @@ import json
 import re
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import cv2
@@ -25,7 +24,7 @@ from cagetrack.report.player import (FORMAT, FORMAT_VERSION, build_player,
     subject_rect, vertex_positions)
 from cagetrack.rig.build import build_mean_value_rig
 from cagetrack.synth.capture import default_capture
-from cdp import CHROMIUM, Chromium, player_frame_rate
+from cdp import Chromium
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -250,8 +249,7 @@ def changed(a, b) -> int:
     return int((np.abs(a.astype(int) - b).max(axis=2) > 40).sum())
 
 
-@pytest.mark.skipif(CHROMIUM is None, reason="no Chromium on this machine "
-                    "(Debian: apt-get install chromium)")
+@pytest.mark.browser
 def test_page_plays_in_chromium(synthetic):
     meta, _ = page_parts(synthetic["html"])
     anim = synthetic["animation"]
@@ -278,17 +276,20 @@ def test_page_plays_in_chromium(synthetic):
         page.key("ArrowLeft")
         assert page.evaluate("player.state.frame") == 1
         page.key("End")
-        page.wait_for("player.stats().times.length > 1")
-        time.sleep(0.3)
+        page.next_frames()                                          # End drawn
         last = screenshot(page)
         assert page.evaluate("player.state.frame") == F - 1
         assert changed(last, first) > 500
+        regenerated = len(page.evaluate("player.stats().regen"))
         page.key(" ")
         assert page.evaluate("player.state.playing") is True
-        time.sleep(1.0)
-        page.key(" ")
-        state = page.evaluate("player.state")
+        # Playing on from the last frame, any other frame is past the loop: paused there,
+        # in the same turn of the page's loop that saw it.
+        state = page.wait_for(f"(s => s.playing && s.frame !== {F - 1} ? "
+                              "(player.pause(), player.state) : null)(player.state)")
         assert state["playing"] is False and state["frame"] != F - 1   # looped on
+        page.next_frames()
+        assert len(page.evaluate("player.stats().regen")) > regenerated   # and drawn
 
         # Through capture camera 1, with the mesh and cage hidden: its own picture of
         # each frame, letterboxed (4:3 in 16:9).
@@ -308,7 +309,7 @@ def test_page_plays_in_chromium(synthetic):
         seen = {}
         for key, k in (("Home", 0), ("End", F - 1)):
             page.key(key)
-            time.sleep(0.5)
+            page.next_frames()
             shot = screenshot(page)
             seen[k] = cv2.cvtColor(shot[:, x0:x0 + w], cv2.COLOR_BGR2RGB).astype(int)
         # Mean over the picture but for the control bar and info box drawn over it:
@@ -318,7 +319,7 @@ def test_page_plays_in_chromium(synthetic):
         assert diff[0, 0] < 6 and diff[F - 1, F - 1] < 6, diff
         assert diff[F - 1, F - 1] < diff[F - 1, 0], diff      # this frame's crop pasted
         page.evaluate("player.set({mesh: true, cage: true})")
-        time.sleep(0.3)
+        page.next_frames()
         with_mesh = screenshot(page)
         assert changed(with_mesh, shot) > 500
 
@@ -337,16 +338,20 @@ def test_page_plays_in_chromium(synthetic):
         page.wheel((640, 300), 300)
         assert page.evaluate("player.orbit")["dist"] > turned["dist"]
 
-        # Frame rate over 5 s of playback, orbit view, mesh and cage drawn.
+        # Playback in the orbit view, mesh and cage drawn: two loops' worth of frames
+        # regenerated, each in a drawing (the rate is a benchmark's: software GL here).
         page.key("r")
+        page.evaluate("player.resetStats()")
         page.key(" ")
-        time.sleep(0.5)
-        fps, span, regen = player_frame_rate(page, 5.0)
-        print(f"\nplayer on the synthetic capture at 1280x720: {fps:.1f} frames per "
-              f"second over {span:.1f} s, regeneration + normals "
-              f"{np.median(regen):.2f} ms a frame")
-        assert span >= 5.0
-        assert fps > 5
+        page.wait_for(f"player.stats().regen.length >= {2 * F}")
+        page.key(" ")
+        stats = page.evaluate("player.stats()")
+        assert len(stats["times"]) >= len(stats["regen"]) >= 2 * F
+        assert all(ms >= 0 for ms in stats["regen"])
+        span = (stats["times"][-1] - stats["times"][0]) / 1000.0
+        print(f"\nplayer on the synthetic capture at 1280x720: {len(stats['times']) - 1} "
+              f"drawings in {span:.1f} s, regeneration + normals "
+              f"{np.median(stats['regen']):.2f} ms a frame")
 
 
 def test_stage_reports_a_bad_animation_file_in_one_line(synthetic, tmp_path):
