@@ -3,6 +3,7 @@ the package, and the workflow runs from another directory with the installed cag
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -10,9 +11,37 @@ import sysconfig
 import venv
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parent.parent
 
 
+def build_options(tmp_path, env):
+    """pip's options to build cagetrack here: without isolation when this environment has
+    the build backend pyproject.toml asks for (the test extra brings it), else isolated,
+    when the package index can give it; skips the test when neither can."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    from packaging.requirements import Requirement
+
+    backend = Requirement(re.search(r'^requires = \["([^"]+)"\]$',
+                                    (REPO / "pyproject.toml").read_text(), re.M).group(1))
+    try:
+        if backend.specifier.contains(version(backend.name)):
+            return ["--no-build-isolation"]
+    except PackageNotFoundError:
+        pass
+    probe = subprocess.run([sys.executable, "-m", "pip", "download", "--quiet", "--no-deps",
+                            "--timeout", "10", "--retries", "0", "--dest",
+                            str(tmp_path / "probe"), str(backend)],
+                           capture_output=True, text=True, env=env)
+    if probe.returncode != 0:
+        pytest.skip(f"{backend} is neither installed nor to be had from the package index "
+                    f"(offline?): {probe.stderr.strip().splitlines()[-1:]}")
+    return []
+
+
+@pytest.mark.slow
 def test_installed_package_runs_the_workflow_elsewhere(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}   # nothing but the venv
     env_dir = tmp_path / "venv"
@@ -33,8 +62,8 @@ def test_installed_package_runs_the_workflow_elsewhere(tmp_path):
         shutil.copy(REPO / name, source / name)
     # --ignore-installed: else pip uninstalls this environment's cagetrack first.
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
-                    "--ignore-installed", "--prefix", str(env_dir), str(source)],
-                   check=True, capture_output=True, env=env)
+                    "--ignore-installed", *build_options(tmp_path, env), "--prefix",
+                    str(env_dir), str(source)], check=True, capture_output=True, env=env)
     where = subprocess.run([python, "-c", "import cagetrack, cagetrack.settings as s; "
                             "print(cagetrack.__file__); print(s.SCHEMA_DIR)"],
                            capture_output=True, text=True, check=True, cwd=tmp_path,
