@@ -1,6 +1,9 @@
 """Shared fixtures: a small cage and template, and a rig built on them once per session."""
 
 import itertools
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +16,8 @@ from cagetrack.geom.mesh import bbox_diagonal, tet_signed_volumes
 from cagetrack.rig.build import build_harmonic_rig
 from cagetrack.synth.figures import capsule
 from cdp import pytest_runtest_setup  # noqa: F401  (the browser tests' gate)
+
+REPO = Path(__file__).resolve().parent.parent
 
 # The small rig's cage and template (see small_cage, small_rig).
 SMALL_BOX = ([-0.55, -0.25, -0.25], [0.55, 0.25, 0.25])
@@ -110,3 +115,19 @@ def surface_rms(rig, cage, truth):
     dist = surface_distance(rig.weights @ cage, truth, rig.template_faces)[0]
     return np.sqrt(np.mean(dist ** 2)) / bbox_diagonal(rig.template_vertices)
 
+
+def run_workflow(workdir, *args):
+    """``snakemake --cores 2`` of this repository's workflow in ``workdir``."""
+    return subprocess.run([sys.executable, "-m", "snakemake", "--cores", "2", "-s",
+                           str(REPO / "Snakefile"), "--directory", str(workdir), *args],
+                          capture_output=True, text=True)
+
+
+@pytest.fixture(scope="session")
+def synthetic_run(tmp_path_factory):
+    """The workflow run once on its embedded synthetic capture, default settings, for
+    every test that only reads its results (its working directory)."""
+    workdir = tmp_path_factory.mktemp("run")
+    proc = run_workflow(workdir)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return workdir

@@ -62,6 +62,7 @@ def test_odd_input_gives_its_warning(row, base, tmp_path):
     assert len(lines) == 1, log
 
 
+@pytest.mark.slow
 def test_frame_steps_run_end_to_end(base, tmp_path):
     row = next(r for r in ROWS if r.key == "frame-step")
     _, proc, out = run_row(row, base, tmp_path)

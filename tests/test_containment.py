@@ -17,6 +17,7 @@ import pytest
 from cagetrack.synth.capture import default_capture
 
 REPO = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.slow
 ALLOWED_TOP = {"results", "logs", "benchmarks", ".snakemake"}
 # Not watched in the repository: git's and the venv's own files, and .snakemake/ (ignored;
 # a lint run from the repository makes it).

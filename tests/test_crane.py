@@ -18,7 +18,8 @@ from cagetrack.io.meshio import read_mesh
 CRANE = Path(__file__).resolve().parents[2] / "shared" / "data" / "crane" / "meshes"
 FRAMES = (0, 20, 45, 70, 95, 120, 150, 174)
 
-pytestmark = pytest.mark.skipif(not CRANE.is_dir(), reason="crane data not available")
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(not CRANE.is_dir(), reason="crane data not available")]
 
 
 @pytest.fixture(scope="module")

@@ -29,6 +29,7 @@ DOWNSTREAM = ["fit", "regenerated", "scores", "export", "report", "summary.json"
 # Outputs that hold timings: compared without them.
 TIMED = {"summary.json", "report/index.html"}
 TEMPORARY = re.compile(r"^\..*\.tmp")   # the atomic writers' names: .<stem>.XXXX.tmp<suffix>
+pytestmark = pytest.mark.slow
 
 
 def command(workdir, capture, *args):
@@ -230,8 +231,8 @@ def test_full_disk_is_one_line(tmp_path, capture):
 
 
 @pytest.fixture(scope="module")
-def outputs(killed_early):
-    return killed_early["workdir"] / "results" / NAME
+def outputs(synthetic_run):
+    return synthetic_run / "results" / NAME
 
 
 def stage(name, *args):

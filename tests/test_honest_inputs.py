@@ -7,11 +7,13 @@ import sys
 from pathlib import Path
 
 import cv2
+import pytest
 
 from cagetrack.cage.motion import motion_frames
 from cagetrack.capture.frames import evenly_spaced
 
 REPO = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.slow
 FRAMES, PER_JOB, CALIBRATION = 36, 18, 4
 # A block of Snakemake's output per job: "rule fit:" (or "localcheckpoint ...:") and its
 # indented lines, which name the chunk.

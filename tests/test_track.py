@@ -631,6 +631,7 @@ def test_stage_refuses_a_chunk_without_its_previous_cages(track_capture, tmp_pat
 # --- crane ------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not CRANE.is_dir(), reason="crane data not available")
 def test_crane_first_frames_from_points():
     from cagetrack.cage.build import build_cage

@@ -10,23 +10,12 @@ import jsonschema
 import pytest
 import yaml
 
+from conftest import run_workflow as snakemake
+
 REPO = Path(__file__).resolve().parent.parent
 
 
-def snakemake(workdir, *args):
-    return subprocess.run([sys.executable, "-m", "snakemake", "--cores", "2", "-s",
-                           str(REPO / "Snakefile"), "--directory", str(workdir), *args],
-                          capture_output=True, text=True)
-
-
-@pytest.fixture(scope="module")
-def synthetic_run(tmp_path_factory):
-    workdir = tmp_path_factory.mktemp("run")
-    proc = snakemake(workdir)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return workdir
-
-
+@pytest.mark.slow
 def test_summary_follows_schema_and_is_accurate(synthetic_run):
     out = synthetic_run / "results" / "synthetic"
     summary = json.loads((out / "summary.json").read_text())
@@ -49,6 +38,7 @@ def test_summary_follows_schema_and_is_accurate(synthetic_run):
     assert all(v > 0 for v in summary["seconds"].values())
 
 
+@pytest.mark.slow
 def test_outputs_per_frame(synthetic_run):
     out = synthetic_run / "results" / "synthetic"
     rows = (out / "metrics.csv").read_text().splitlines()
@@ -73,6 +63,7 @@ def job_counts(text):
     return counts
 
 
+@pytest.mark.slow
 def test_rerun_is_a_no_op_and_forcerun_fit_reruns_only_downstream(synthetic_run):
     proc = snakemake(synthetic_run, "-n")
     assert proc.returncode == 0 and "Nothing to be done" in proc.stdout + proc.stderr
@@ -83,6 +74,7 @@ def test_rerun_is_a_no_op_and_forcerun_fit_reruns_only_downstream(synthetic_run)
                       "report": 1, "all": 1}
 
 
+@pytest.mark.slow
 def test_mean_value_coordinates_need_no_tets(tmp_path):
     proc = snakemake(tmp_path, "--config", "coordinates=mean_value")
     assert proc.returncode == 0, proc.stderr[-3000:]

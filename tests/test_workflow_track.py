@@ -11,12 +11,17 @@ import pytest
 from cagetrack.synth.capture import default_capture
 
 REPO = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.slow
 
 
 def snakemake(workdir, capture, *args):
+    """The workflow with mean value coordinates: no tets (fTetWild differs from run to
+    run), so the same cage and rig on every run. The tracker reads any rig alike; harmonic
+    coordinates run end to end in tests/test_workflow.py."""
     return subprocess.run([sys.executable, "-m", "snakemake", "--cores", "2", "-s",
                            str(REPO / "Snakefile"), "--directory", str(workdir), "--config",
-                           f"capture={capture}", "frames_per_job=2", *args],
+                           f"capture={capture}", "frames_per_job=2",
+                           "coordinates=mean_value", *args],
                           capture_output=True, text=True)
 
 
@@ -36,10 +41,10 @@ def test_tracked_run_is_scored_against_the_ground_truth(tracked):
     assert summary["mode"] == "track"
     assert "constraint_fraction" not in summary and summary["track_options"]
     # The capsule is a tube bending 14 degrees a frame: a turn about its own axis changes
-    # no cloud, so the vertex error (7.5% here) is far above the surface's; the surface
-    # is followed (silhouettes 6%). Crane's figures are in tests/test_track.py.
-    assert 0 < summary["rms_error_pct_diag"] < 12.0
-    assert summary["silhouette_overlap_error"] < 0.1
+    # no cloud, so the vertex error is far above the surface's. The same on every run:
+    # 3.12 % vertex error, silhouettes 1.3 %. Crane's figures are in tests/test_track.py.
+    assert 0 < summary["rms_error_pct_diag"] < 3.5
+    assert summary["silhouette_overlap_error"] < 0.02
     assert summary["track_options"]["samples"] == 1500
     assert summary["drift_pct_diag"]["last_tenth"] >= 0
     assert sorted(p.name for p in (out / "track").iterdir()) == [
