@@ -3,9 +3,11 @@
 The run must fail with the row's one line on the terminal and no Python traceback."""
 
 import json
+import os
 import shutil
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -31,6 +33,8 @@ def base(tmp_path_factory):
 
 
 def run_row(row, base, tmp_path):
+    """The workflow on a copy of the base capture that the row breaks, in ``tmp_path``:
+    (the copy, the finished process, its output)."""
     cap = tmp_path / "capture"
     shutil.copytree(base(row.track_from), cap)
     extra = row.breaks(cap)
@@ -43,10 +47,28 @@ def run_row(row, base, tmp_path):
     return cap, proc, proc.stdout + proc.stderr
 
 
+@pytest.fixture(scope="module")
+def outcomes(request, base, tmp_path_factory):
+    """Every row that this session's tests below ask for, run as :func:`run_row` does,
+    one per core at a time (the runs are independent, and each spends most of its time
+    starting Snakemake): {key: (folder, its run_row result)}."""
+    rows = {item.callspec.params["row"].key: item.callspec.params["row"]
+            for item in request.session.items
+            if item.module is request.module and hasattr(item, "callspec")
+            and "row" in item.callspec.params}
+    for row in rows.values():                 # the bases once, before the threads
+        base(row.track_from)
+    folders = {key: tmp_path_factory.mktemp(key) for key in rows}
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
+        futures = {key: pool.submit(run_row, row, base, folders[key])
+                   for key, row in rows.items()}
+    return {key: (folders[key], future.result()) for key, future in futures.items()}
+
+
 @pytest.mark.parametrize("row", [r for r in ROWS if r.message and not r.warns],
                          ids=lambda r: r.key)
-def test_bad_input_gives_its_line(row, base, tmp_path):
-    cap, proc, out = run_row(row, base, tmp_path)
+def test_bad_input_gives_its_line(row, outcomes):
+    _, (cap, proc, out) = outcomes[row.key]
     expected = row.message.replace("<capture>", str(cap))
     assert proc.returncode != 0, out[-2000:]
     assert expected in out.splitlines(), f"expected line:\n{expected}\ngot:\n{out[-3000:]}"
@@ -54,10 +76,10 @@ def test_bad_input_gives_its_line(row, base, tmp_path):
 
 
 @pytest.mark.parametrize("row", [r for r in ROWS if r.warns], ids=lambda r: r.key)
-def test_odd_input_gives_its_warning(row, base, tmp_path):
-    _, proc, out = run_row(row, base, tmp_path)
+def test_odd_input_gives_its_warning(row, outcomes):
+    folder, (_, proc, out) = outcomes[row.key]
     assert proc.returncode == 0, out[-3000:]
-    log = (tmp_path / "work" / "logs" / "synthetic" / f"{row.until}.log").read_text()
+    log = (folder / "work" / "logs" / "synthetic" / f"{row.until}.log").read_text()
     lines = [line for line in log.splitlines() if line.endswith(row.message)]
     assert len(lines) == 1, log
 
