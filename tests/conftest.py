@@ -1,6 +1,8 @@
 """Shared fixtures: a small cage and template, and a rig built on them once per session."""
 
 import itertools
+import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -116,18 +118,43 @@ def surface_rms(rig, cage, truth):
     return np.sqrt(np.mean(dist ** 2)) / bbox_diagonal(rig.template_vertices)
 
 
+def workflow_command(workdir, *args):
+    """``snakemake --cores 2`` of this repository's workflow in ``workdir``, as a list."""
+    return [sys.executable, "-m", "snakemake", "--cores", "2", "-s", str(REPO / "Snakefile"),
+            "--directory", str(workdir), *args]
+
+
 def run_workflow(workdir, *args):
-    """``snakemake --cores 2`` of this repository's workflow in ``workdir``."""
-    return subprocess.run([sys.executable, "-m", "snakemake", "--cores", "2", "-s",
-                           str(REPO / "Snakefile"), "--directory", str(workdir), *args],
-                          capture_output=True, text=True)
+    """:func:`workflow_command`, run to its end (output captured)."""
+    return subprocess.run(workflow_command(workdir, *args), capture_output=True, text=True)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _shared_run_started(request, tmp_path_factory):
+    """Starts :func:`synthetic_run`'s workflow when the session begins, if any selected
+    test uses it: it runs beside the tests before them (most of them use one core of
+    two). Yields (working directory, process, its output file) or None; the process is
+    ended at the end of the session if it is still running."""
+    if not any("synthetic_run" in item.fixturenames for item in request.session.items):
+        yield None
+        return
+    root = tmp_path_factory.mktemp("shared")
+    output = root / "snakemake.out"
+    with open(output, "w") as out:
+        proc = subprocess.Popen(workflow_command(root / "work"), stdout=out,
+                                stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        yield root / "work", proc, output
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGTERM)
+            proc.wait()
 
 
 @pytest.fixture(scope="session")
-def synthetic_run(tmp_path_factory):
+def synthetic_run(_shared_run_started):
     """The workflow run once on its embedded synthetic capture, default settings, for
-    every test that only reads its results (its working directory)."""
-    workdir = tmp_path_factory.mktemp("run")
-    proc = run_workflow(workdir)
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    every test that only reads its results: its working directory."""
+    workdir, proc, output = _shared_run_started
+    assert proc.wait() == 0, output.read_text()[-3000:]
     return workdir

@@ -1,6 +1,7 @@
 """A capture's files are the inputs of the jobs that read them: editing one frame reruns
 the chunk that frame is in and what depends on it, and nothing else."""
 
+import json
 import re
 import subprocess
 import sys
@@ -39,15 +40,32 @@ def jobs_run(text):
     return ran
 
 
-def test_editing_one_frame_reruns_its_chunk_and_what_depends_on_it(tmp_path):
-    capture = tmp_path / "capture"
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory):
+    """A capture of FRAMES frames and the workflow run on it once: (capture, workdir)."""
+    root = tmp_path_factory.mktemp("honest")
+    capture = root / "capture"
     proc = subprocess.run([sys.executable, str(REPO / "stages" / "synth_capture.py"),
                            "--out", str(capture), "--frames", str(FRAMES)],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    work = tmp_path / "work"
+    work = root / "work"
     proc = snakemake(work, capture)
     assert proc.returncode == 0, proc.stderr[-3000:]
+    return capture, work
+
+
+def test_mean_value_coordinates_need_no_tets(first_run):
+    # The run above is one with mean value coordinates (before any edit below).
+    out = first_run[1] / "results" / "synthetic"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["coordinates"] == "mean_value"
+    assert summary["rms_error_pct_diag"] < 1.0
+    assert not (out / "cage" / "tetmesh.h5").exists()
+
+
+def test_editing_one_frame_reruns_its_chunk_and_what_depends_on_it(first_run):
+    capture, work = first_run
     out = work / "results" / "synthetic"
     first, second = "0000-0017", "0018-0035"
     assert sorted(p.name for p in (out / "fit").glob("cages_*.h5")) == \

@@ -74,17 +74,6 @@ def test_rerun_is_a_no_op_and_forcerun_fit_reruns_only_downstream(synthetic_run)
                       "report": 1, "all": 1}
 
 
-@pytest.mark.slow
-def test_mean_value_coordinates_need_no_tets(tmp_path):
-    proc = snakemake(tmp_path, "--config", "coordinates=mean_value")
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    out = tmp_path / "results" / "synthetic"
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["coordinates"] == "mean_value"
-    assert summary["rms_error_pct_diag"] < 1.0
-    assert not (out / "cage" / "tetmesh.h5").exists()
-
-
 def test_lint_is_clean():
     """No lint but the one we answer by design: the rules' software is the Python
     environment cagetrack is installed in (pip, see pyproject.toml), not a conda
