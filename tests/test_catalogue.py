@@ -65,6 +65,7 @@ def outcomes(request, base, tmp_path_factory):
     return {key: (folders[key], future.result()) for key, future in futures.items()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("row", [r for r in ROWS if r.message and not r.warns],
                          ids=lambda r: r.key)
 def test_bad_input_gives_its_line(row, outcomes):
@@ -75,6 +76,7 @@ def test_bad_input_gives_its_line(row, outcomes):
     assert "Traceback" not in out, out[-3000:]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("row", [r for r in ROWS if r.warns], ids=lambda r: r.key)
 def test_odd_input_gives_its_warning(row, outcomes):
     folder, (_, proc, out) = outcomes[row.key]
