@@ -33,7 +33,7 @@ rule all:
         # would not redo a missing file that only feeds up-to-date results, and a rerun
         # would pass over the broken capture with "Nothing to be done".
         f"{OUT}/capture.json",
-        # The meshes of the rebind_meshes setting, driven by the same cage.
+        # The meshes of the rebind.meshes setting, driven by the same cage.
         expand(f"{OUT}/rebind/{{mesh}}/cage_rig.glb", mesh=REBIND),
 
 

@@ -34,18 +34,3 @@ def run(main: Callable[[argparse.Namespace], None], parser: argparse.ArgumentPar
         sys.exit(2)
     log.info("%s done in %.2f s", parser.prog, time.perf_counter() - start)
 
-
-def number_or_auto(minimum: float, maximum: float | None = None) -> Callable[[str], object]:
-    """An argparse type: the word ``auto``, or a number in [minimum, maximum]."""
-    bounds = f">= {minimum:g}" if maximum is None else f"in [{minimum:g}, {maximum:g}]"
-
-    def parse(text: str):
-        if text == "auto":
-            return text
-        value = float(text)
-        if not (minimum <= value and (maximum is None or value <= maximum)):
-            raise argparse.ArgumentTypeError(f"must be {bounds} or 'auto', got {text}")
-        return value
-
-    parse.__name__ = "number or 'auto'"       # argparse's "invalid ... value" message
-    return parse

@@ -31,7 +31,7 @@ rules:
   prepare_cage:
     memory: {base_mb: 148, kb_per_vertex: 16.1, mb_per_megapixel: 0, scales_with: []}
     time: {seconds: 7.8, scales_with: [vertices]}
-  tetrahedralize:        # the tets grow with the cage and tet_edge_length
+  tetrahedralize:        # the tets grow with the cage and tets.edge_length
     memory: {base_mb: 160, kb_per_vertex: 0, mb_per_megapixel: 0, scales_with: []}
     time: {seconds: 4.5, scales_with: []}
   rig:

@@ -18,16 +18,12 @@ rule prepare_cage:
         runtime=runtime("prepare_cage"),
     params:
         run=stage("prepare_cage"),
-        vertices=config["cage_vertices"],
-        clearance=config["cage_clearance"],
-        motion="--motion" if config["cage_from_motion"] else "--no-motion",
-        reference=config["cage_reference"],
+        settings=stage_settings("cage"),
     # BLAS on one thread: its matrices here are small, and spinning BLAS threads slowed a
     # QR 100x on a busy machine.
     shell:
         "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture}"
-        " --cage-vertices {params.vertices} --clearance {params.clearance}"
-        " {params.motion} --reference {params.reference}"
+        " --settings {params.settings}"
         " --out-cage {output.cage} --out-report {output.report} 2> {log}"
 
 
@@ -46,10 +42,7 @@ rule tetrahedralize:
         runtime=runtime("tetrahedralize"),
     params:
         run=stage("tetrahedralize"),
-        edge=config["tet_edge_length"],
-        refinements=config["tet_refinements"],
-        stop=config["tet_stop_energy"],
+        settings=stage_settings("tets"),
     shell:
-        "{params.run} --cage {input} --edge-length {params.edge}"
-        " --refinements {params.refinements} --stop-energy {params.stop}"
+        "{params.run} --cage {input} --settings {params.settings}"
         " --threads {threads} --out {output} 2> {log}"

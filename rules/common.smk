@@ -4,6 +4,7 @@
 import functools
 import json
 import re
+import shlex
 import sys
 from pathlib import Path
 
@@ -22,12 +23,11 @@ try:
     check_config(config)
 except InputError as exc:
     sys.exit(f"error: {exc}")
-# Fills in the defaults of keys the config leaves out.
+# Fills in the defaults of keys the config leaves out, inside the blocks too.
 validate(config, Path(workflow.basedir) / "schemas" / "config.schema.yaml")
-if config["constraints_file"] and not Path(config["constraints_file"]).is_file():
-    sys.exit(
-        f"error: setting constraints_file: {config['constraints_file']}: not found"
-    )
+CONSTRAINTS = config["fit"]["constraints_file"]
+if CONSTRAINTS and not Path(CONSTRAINTS).is_file():
+    sys.exit(f"error: setting fit.constraints_file: {CONSTRAINTS}: not found")
 
 SYNTHETIC = config["capture"] == "synthetic"
 if SYNTHETIC:
@@ -49,15 +49,15 @@ BENCH = f"benchmarks/{NAME}"
 CAGES = f"{OUT}/{MODE}/cages_{{chunk}}.h5"
 
 # Only harmonic coordinates need the tets.
-HARMONIC = config["coordinates"] == "harmonic"
+HARMONIC = config["rig"]["coordinates"] == "harmonic"
 
 
 def rebind_table():
-    """{name: path} of the rebind_meshes setting: each a file inside the capture folder,
+    """{name: path} of the rebind.meshes setting: each a file inside the capture folder,
     named by its file name without the extension (unique)."""
     table = {}
-    for entry in config["rebind_meshes"]:
-        where = f"error: setting rebind_meshes: {entry}"
+    for entry in config["rebind"]["meshes"]:
+        where = f"error: setting rebind.meshes: {entry}"
         if SYNTHETIC:
             sys.exit(f"{where}: needs a capture folder (capture=PATH)")
         path = (Path(CAPTURE_DIR) / entry).resolve()
@@ -106,7 +106,7 @@ def chunk_frames(wildcards):
 
 def chunk_overlay_frames(chunk):
     """The chunk's share of the evenly spaced overlay frames."""
-    count = config["overlay_frames"]
+    count = config["score"]["overlay_frames"]
     picked = set(evenly_spaced(capture_info()["frames"], count)) if count else set()
     return [f for f in chunk_table()[chunk] if f in picked]
 
@@ -116,17 +116,17 @@ def overlay_frames(wildcards):
     return ",".join(str(f) for f in chunk_overlay_frames(wildcards.chunk))
 
 
-def overlay_cameras():
-    """The overlay_cameras setting as the score stage's argument: "all" or "1,5"."""
-    chosen = config["overlay_cameras"]
-    return chosen if chosen == "all" else ",".join(str(c) for c in chosen)
-
-
 def stage(name):
     """Command line of a stage script: run by the interpreter that runs Snakemake, from
     this repository, so the workflow works from any --directory without an active venv.
     """
     return f"{sys.executable} {Path(workflow.basedir) / 'stages' / name}.py"
+
+
+def stage_settings(block):
+    """The config's ``block`` as its stage's --settings argument: JSON, quoted for the
+    shell."""
+    return shlex.quote(json.dumps(config[block]))
 
 
 def per_chunk(pattern):
@@ -191,14 +191,10 @@ def cage_sources(wildcards):
 def calibration_sources(wildcards):
     """What plan_fit reads: the frames the automatic Laplacian weight is chosen on, and
     the adaptive constraints are placed on."""
-    if (
-        config["laplacian_weight"] != "auto"
-        and config["constraint_strategy"] != "adaptive"
-    ):
+    fit = config["fit"]
+    if fit["laplacian_weight"] != "auto" and fit["constraint_strategy"] != "adaptive":
         return capture_files()
-    frames = evenly_spaced(
-        capture_info()["frames"], config["weight_calibration_frames"]
-    )
+    frames = evenly_spaced(capture_info()["frames"], fit["calibration_frames"])
     return capture_files(frames, ("meshes",))
 
 
@@ -211,7 +207,7 @@ def score_sources(wildcards):
     observed = (
         ("silhouettes",) if capture.has("silhouettes") else ("images", "backgrounds")
     )
-    chosen = config["overlay_cameras"]
+    chosen = config["score"]["overlay_cameras"]
     chosen = None if chosen == "all" else [str(c) for c in chosen]
     paths = capture_files(
         frames, ("meshes", "ground_truth", *observed), calibration=True
@@ -243,7 +239,7 @@ def player_sources(wildcards):
     """What player reads: every frame's mesh (the error colours; a track capture's ground
     truth through check_truth's file), the cameras and, when it embeds them, the images.
     """
-    kinds = ("meshes",) + (("images",) if config["player_images"] else ())
+    kinds = ("meshes",) + (("images",) if config["player"]["images"] else ())
     return capture_files(capture_info()["frames"], kinds, calibration=True)
 
 
@@ -285,7 +281,7 @@ def job_size(wildcards):
         "frames": frames,
         "job_frames": len(chunk_table()[chunk]) if chunk else frames,
         "megapixels": sum(c.width * c.height for c in cameras) / 1e6,
-        "cage": config["cage_vertices"],
+        "cage": config["cage"]["vertices"],
     }
 
 

@@ -8,7 +8,7 @@ rule plan_fit:
         capture=capture_json(),
         sources=calibration_sources,
         # An explicit constraint list is an input: editing it refits.
-        constraints=[config["constraints_file"]] if config["constraints_file"] else [],
+        constraints=[CONSTRAINTS] if CONSTRAINTS else [],
     output:
         f"{OUT}/fit/solver.h5",
     log:
@@ -21,26 +21,10 @@ rule plan_fit:
         runtime=runtime("plan_fit"),
     params:
         run=stage("plan_fit"),
-        fraction=config["constraint_fraction"],
-        strategy=config["constraint_strategy"],
-        constraints=lambda wildcards, input: (
-            f"--constraints-file {input.constraints}" if input.constraints else ""
-        ),
-        rotations="--rotations" if config["fit_rotations"] else "--no-rotations",
-        loss=config["fit_loss"],
-        huber=config["fit_huber_threshold"],
-        iterations=config["fit_iterations"],
-        temporal=config["fit_temporal_weight"],
-        weight=config["laplacian_weight"],
-        calibration=config["weight_calibration_frames"],
-        seed=config["seed"],
+        settings=stage_settings("fit"),
     shell:
         "OMP_NUM_THREADS=1 {params.run} --rig {input.rig} --capture-json {input.capture}"
-        " --constraint-fraction {params.fraction} --constraint-strategy {params.strategy}"
-        " {params.constraints} --laplacian-weight {params.weight}"
-        " --calibration-frames {params.calibration} {params.rotations} --loss {params.loss}"
-        " --huber-threshold {params.huber} --fit-iterations {params.iterations}"
-        " --temporal-weight {params.temporal} --seed {params.seed} --out {output} 2> {log}"
+        " --settings {params.settings} --out {output} 2> {log}"
 
 
 rule fit:

@@ -21,12 +21,10 @@ rule player:
         runtime=runtime("player"),
     params:
         run=stage("player"),
-        images="--camera-images" if config["player_images"] else "--no-camera-images",
-        weights=config["player_weights"],
+        settings=stage_settings("player"),
         truth=lambda wildcards, input: f"--truth {input.truth}" if input.truth else "",
     shell:
         "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture}"
-        " --animation {input.animation} {params.images} --weights {params.weights}"
-        " --threads {threads}"
-        " {params.truth}"
+        " --animation {input.animation} --settings {params.settings}"
+        " --threads {threads} {params.truth}"
         " --out {output.html} --stats {output.stats} 2> {log}"

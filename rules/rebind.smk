@@ -1,4 +1,4 @@
-# Other meshes in the cage (setting rebind_meshes): their coordinates in the rig and their
+# Other meshes in the cage (setting rebind.meshes): their coordinates in the rig and their
 # animation in the export's forms.
 
 
@@ -25,10 +25,11 @@ rule rebind:
     params:
         run=stage("rebind"),
         mesh=lambda wildcards: REBIND[wildcards.mesh],
-        weights=config["rig_weights"],
+        # The export's settings: the rebound mesh is exported in the same forms.
+        settings=stage_settings("export"),
         tets=lambda wildcards, input: f"--tets {input.tets}" if input.tets else "",
     shell:
         "OMP_NUM_THREADS={threads} {params.run} --capture-json {input.capture}"
         " --rig {input.rig} {params.tets} --animation {input.animation}"
-        " --mesh {params.mesh} --rig-weights {params.weights} --out {output.animation}"
+        " --mesh {params.mesh} --settings {params.settings} --out {output.animation}"
         " --usd {output.usd} --usd-rig {output.usd_rig} --glb {output.glb} 2> {log}"

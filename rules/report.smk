@@ -23,14 +23,12 @@ rule export:
         runtime=runtime("export"),
     params:
         run=stage("export"),
-        sequence_format=config["sequence_format"],
-        weights=config["rig_weights"],
+        settings=stage_settings("export"),
     shell:
         "OMP_NUM_THREADS={threads} {params.run} --capture-json {input.capture}"
         " --rig {input.rig} --cages {input.cages} --out {output.animation}"
         " --usd {output.usd} --usd-rig {output.usd_rig} --glb {output.glb}"
-        " --rig-weights {params.weights} --sequence {output.sequence}"
-        " --sequence-format {params.sequence_format} 2> {log}"
+        " --sequence {output.sequence} --settings {params.settings} 2> {log}"
 
 
 rule report:
@@ -79,7 +77,7 @@ rule report:
         runtime=runtime("report"),
     params:
         run=stage("report"),
-        worst=config["report_worst_views"],
+        settings=stage_settings("report"),
         made_by=lambda wildcards, input: (
             f"--solver {input.made_by}"
             if MODE == "fit"
@@ -89,7 +87,7 @@ rule report:
         "{params.run} --capture-json {input.capture} --cage-report {input.cage}"
         " --rig {input.rig} {params.made_by} --animation {input.animation}"
         " --usd {input.usd} --usd-rig {input.usd_rig} --glb {input.glb}"
-        " --worst-views {params.worst}"
+        " --settings {params.settings}"
         " --scores {input.scores} --bench-check {input.b_check}"
         " --bench-prepare {input.b_prepare} --bench-rig {input.b_rig}"
         " --bench-fit {input.b_plan} {input.b_fit} --bench-regenerate {input.b_regenerate}"

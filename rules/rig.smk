@@ -21,12 +21,9 @@ rule rig:
         runtime=runtime("rig"),
     params:
         run=stage("rig"),
-        coordinates=config["coordinates"],
-        solver=config["solver"],
+        settings=stage_settings("rig"),
         tets=lambda wildcards, input: f"--tets {input.tets}" if input.tets else "",
     shell:
         "OMP_NUM_THREADS={threads} {params.run} --capture-json {input.capture}"
         " --cage {input.cage} {params.tets} --cage-report {input.report}"
-        " --coordinates {params.coordinates}"
-        " --solver {params.solver} --out {output}"
-        " 2> {log}"
+        " --settings {params.settings} --out {output} 2> {log}"

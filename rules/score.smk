@@ -21,9 +21,9 @@ rule score:
         run=stage("score"),
         frames=chunk_frames,
         overlays=overlay_frames,
-        cameras=overlay_cameras(),
+        settings=stage_settings("score"),
     shell:
         "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture}"
         " --regenerated {input.regenerated} --frames {params.frames}"
-        " --overlay-frames '{params.overlays}' --overlay-cameras '{params.cameras}'"
+        " --overlay-frames '{params.overlays}' --settings {params.settings}"
         " --out {output} 2> {log}"

@@ -25,18 +25,8 @@ rule track:
         previous=lambda wildcards, input: (
             f"--previous {input.previous}" if input.previous else ""
         ),
-        samples=config["track_samples"],
-        shape=config["track_temporal_shape"],
-        loss=config["track_loss_factor"],
-        silhouettes=config["track_silhouette_weight"],
-        edges=config["track_edge_prior"],
-        velocity="--velocity" if config["track_velocity"] else "--no-velocity",
-        motion=config["track_motion_gate"],
-        reconstruction=config["track_reconstruction"],
+        settings=stage_settings("track"),
     shell:
         "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture} --rig {input.rig}"
-        " --frames {params.frames} {params.previous} --samples {params.samples}"
-        " --temporal-shape {params.shape} --loss-factor {params.loss} {params.velocity}"
-        " --silhouette-weight {params.silhouettes} --edge-prior {params.edges}"
-        " --motion-gate {params.motion} --reconstruction {params.reconstruction}"
+        " --frames {params.frames} {params.previous} --settings {params.settings}"
         " --out {output} 2> {log}"

@@ -7,15 +7,16 @@ from pathlib import Path
 
 import numpy as np
 
+from cagetrack import settings
 from cagetrack.cage import read_cages
 from cagetrack.cli import log, run
-from cagetrack.export import SEQUENCE_FORMATS, capture_scene, write_bundle, write_sequence
+from cagetrack.export import capture_scene, write_bundle, write_sequence
 from cagetrack.io import read_json
 from cagetrack.rig import read_rig
-from cagetrack.settings import default
 
 
 def main(args):
+    export = settings.block("export", args.settings)
     info = read_json(args.capture_json)
     units, up = capture_scene(info["root"])
     rig = read_rig(args.rig)
@@ -24,13 +25,13 @@ def main(args):
     order = np.argsort(frames)
     frames, cages = frames[order], np.concatenate([c for _, c in chunks])[order]
     made = write_bundle(rig, frames, cages, animation=args.out, usd=args.usd,
-                        usd_rig=args.usd_rig, glb=args.glb, weights=args.rig_weights,
+                        usd_rig=args.usd_rig, glb=args.glb, weights=export["rig_weights"],
                         fps=info["fps"], name=info["name"], units=units, up=up)
     args.sequence.mkdir(parents=True, exist_ok=True)
     write_sequence(args.sequence, frames, made["meshes"], rig.template_faces, stem="mesh",
-                   fmt=args.sequence_format)
+                   fmt=export["sequence_format"])
     write_sequence(args.sequence, frames, cages, rig.cage_faces, stem="cage",
-                   fmt=args.sequence_format)
+                   fmt=export["sequence_format"])
     diagonal = info["template_diagonal"]
     log.info("exported %d frames: %s (%d bytes), %s (%d bytes), %s/", frames.size, args.out,
              args.out.stat().st_size, args.usd, args.usd.stat().st_size, args.sequence)
@@ -50,12 +51,9 @@ parser.add_argument("--usd", required=True, type=Path,
 parser.add_argument("--usd-rig", required=True, type=Path,
                     help="USD rig (UsdSkel) to write (.usda, .usd, .usdc)")
 parser.add_argument("--glb", required=True, type=Path, help="glTF rig (.glb) to write")
-parser.add_argument("--rig-weights", type=int, default=default("rig_weights"),
-                    help="skin weights per vertex in the rigs")
 parser.add_argument("--sequence", required=True, type=Path,
                     help="folder for mesh_NNNN and cage_NNNN files")
-parser.add_argument("--sequence-format", choices=SEQUENCE_FORMATS,
-                    default=default("sequence_format"))
+settings.add_option(parser, "export")
 
 if __name__ == "__main__":
     run(main, parser)

@@ -8,21 +8,22 @@ from pathlib import Path
 
 import numpy as np
 
+from cagetrack import settings
 from cagetrack.capture import load_capture, read_truth
 from cagetrack.cli import log, run
 from cagetrack.export import read_animation
 from cagetrack.io import read_image, read_json, write_json, write_text
 from cagetrack.report import build_player
-from cagetrack.settings import default
 
 
 def main(args):
+    player = settings.block("player", args.settings)
     info = read_json(args.capture_json)
     capture = load_capture(info["root"])
     animation = read_animation(args.animation)
     cameras = capture.load_cameras()
     image = None
-    if args.camera_images and capture.has("images"):
+    if player["images"] and capture.has("images"):
         sizes = {c.name: (c.width, c.height) for c in cameras}
 
         def image(camera, frame):
@@ -34,7 +35,7 @@ def main(args):
     truth = (read_truth(args.truth, animation["frames"]) if args.truth is not None else
              np.stack([capture.read_truth(int(f), expect_vertices=m)
                        for f in animation["frames"]]) if capture.truth_key else None)
-    html, stats = build_player(animation, k=args.weights, cameras=cameras, image=image,
+    html, stats = build_player(animation, k=player["weights"], cameras=cameras, image=image,
                                truth=truth, image_width=args.image_width,
                                quality=args.jpeg_quality, threads=args.threads,
                                progress=log.info)
@@ -55,16 +56,12 @@ parser.add_argument("--truth", type=Path,
 parser.add_argument("--out", required=True, type=Path, help="player.html to write")
 parser.add_argument("--stats", required=True, type=Path,
                     help="JSON to write: the page's size and compression error")
-parser.add_argument("--camera-images", action=argparse.BooleanOptionalAction,
-                    default=default("player_images"),
-                    help="embed the capture's images behind the camera views")
+settings.add_option(parser, "player")
 parser.add_argument("--image-width", type=int, default=400,
                     help="width of the embedded full pictures, pixels")
 parser.add_argument("--jpeg-quality", type=int, default=60)
 parser.add_argument("--threads", type=int, default=1,
                     help="camera pictures read and encoded at once")
-parser.add_argument("--weights", type=int, default=default("player_weights"),
-                    help="largest weights of H kept per vertex")
 
 if __name__ == "__main__":
     run(main, parser)

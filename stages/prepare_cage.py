@@ -2,8 +2,8 @@
 
 In track mode (no meshes in correspondence) a generated cage is built around the template
 alone. Otherwise a generated cage is built around the reference pose: the template, or with
-``--reference auto`` the frame whose limbs touch least (``reference_frame`` in the
-report; the rig stage computes the coordinates in that pose).
+the setting ``reference: auto`` the frame whose limbs touch least (``reference_frame`` in
+the report; the rig stage computes the coordinates in that pose).
 """
 
 import argparse
@@ -11,19 +11,21 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.cage import REFERENCES, build_cage, build_sequence_cage, check_cage, motion_frames
+from cagetrack import settings
+from cagetrack.cage import build_cage, build_sequence_cage, check_cage, motion_frames
 from cagetrack.capture import load_capture
 from cagetrack.cli import log, run
 from cagetrack.geom import bbox_diagonal
 from cagetrack.io import read_json, read_mesh, write_json, write_mesh
-from cagetrack.settings import default
 
 
 def main(args):
+    cage_settings = settings.block("cage", args.settings)
     info = read_json(args.capture_json)
     capture = load_capture(info["root"])
     template, template_faces = read_mesh(capture.template_path)
-    clearance = args.clearance * bbox_diagonal(template)
+    vertices = cage_settings["vertices"]
+    clearance = cage_settings["clearance"] * bbox_diagonal(template)
     reference, model, extra = None, template, {}
     if capture.cage_path is not None:
         cage, cage_faces = read_mesh(capture.cage_path)
@@ -31,26 +33,26 @@ def main(args):
         log.info("using the capture's cage %s", source)
     elif capture.mode == "track":
         # No frames in correspondence to learn the motion from: the template alone.
-        log.info("building a cage of about %d vertices around the template",
-                 args.cage_vertices)
-        cage, cage_faces = build_cage(template, template_faces,
-                                      target_vertices=args.cage_vertices, clearance=clearance)
+        log.info("building a cage of about %d vertices around the template", vertices)
+        cage, cage_faces = build_cage(template, template_faces, target_vertices=vertices,
+                                      clearance=clearance)
         source = "generated from the template"
     else:
         picks = [capture.frames[i] for i in motion_frames(len(capture.frames))]
         log.info("reading %d frames for the cage", len(picks))
         frames = np.stack([capture.read_frame(f, expect_vertices=template.shape[0])
                            for f in picks])
-        log.info("building a cage of about %d vertices", args.cage_vertices)
+        log.info("building a cage of about %d vertices", vertices)
+        motion = cage_settings["from_motion"]
         cage, cage_faces, index, extra = build_sequence_cage(
-            template, template_faces, frames, target_vertices=args.cage_vertices,
-            clearance=clearance, motion=args.motion, reference=args.reference)
+            template, template_faces, frames, target_vertices=vertices,
+            clearance=clearance, motion=motion, reference=cage_settings["reference"])
         if index is not None:
             reference, model = picks[index], frames[index]
             log.info("built around frame %d: %d limb contacts, the template has %d",
                      reference, extra["limb_contacts_reference"],
                      extra["limb_contacts_template"])
-        source = f"generated, weighed by {len(frames)} frames" if args.motion else "generated"
+        source = f"generated, weighed by {len(frames)} frames" if motion else "generated"
     report = check_cage(cage, cage_faces, model_vertices=model,
                         path=capture.cage_path or args.out_cage)
     log.info("cage: %d vertices, genus %d, %.3g from the model at the closest",
@@ -62,16 +64,7 @@ def main(args):
 
 parser = argparse.ArgumentParser(prog="prepare_cage", description=__doc__)
 parser.add_argument("--capture-json", required=True, type=Path)
-parser.add_argument("--cage-vertices", type=int, default=default("cage_vertices"))
-parser.add_argument("--clearance", type=float, default=default("cage_clearance"),
-                    help="least distance between template and cage, fraction of the diagonal")
-parser.add_argument("--motion", action=argparse.BooleanOptionalAction,
-                    default=default("cage_from_motion"),
-                    help="spend the generated cage's vertices where the frames move least "
-                         "rigidly (reads up to 35 frames)")
-parser.add_argument("--reference", choices=REFERENCES, default=default("cage_reference"),
-                    help="pose the generated cage is built and rigged around: the template, "
-                         "or (auto) the frame with the fewest limb contacts")
+settings.add_option(parser, "cage")
 parser.add_argument("--out-cage", required=True, type=Path)
 parser.add_argument("--out-report", required=True, type=Path)
 

@@ -1,21 +1,22 @@
 """Drive another mesh with the fitted cage: its coordinates in the rig (harmonic:
 interpolated in the rig's tets, no new solve; mean value: in closed form) and its
 animation in the export's forms: cage_animation.h5, the USD point cache, and the USD and
-glTF rigs."""
+glTF rigs (the export block's settings)."""
 
 import argparse
 from pathlib import Path
 
+from cagetrack import settings
 from cagetrack.cli import log, run
 from cagetrack.coords import read_tetmesh
 from cagetrack.errors import InputError
 from cagetrack.export import capture_scene, read_animation, write_bundle
 from cagetrack.io import read_json, read_mesh
 from cagetrack.rig import OutsideCage, read_rig, rebound_rig
-from cagetrack.settings import default
 
 
 def main(args):
+    export = settings.block("export", args.settings)
     info = read_json(args.capture_json)
     units, up = capture_scene(info["root"])
     rig = read_rig(args.rig, tet_weights=True)
@@ -32,7 +33,7 @@ def main(args):
     animation = read_animation(args.animation)
     made = write_bundle(rebound, animation["frames"], animation["cages"],
                         animation=args.out, usd=args.usd, usd_rig=args.usd_rig, glb=args.glb,
-                        weights=args.rig_weights, fps=animation["fps"],
+                        weights=export["rig_weights"], fps=animation["fps"],
                         name=f"{info['name']}_{args.mesh.stem}", units=units, up=up)
     diagonal = info["template_diagonal"]
     log.info("%s: %d vertices rebound, %d frames exported to %s; its rig with %d weights "
@@ -54,8 +55,7 @@ parser.add_argument("--out", required=True, type=Path, help="its cage_animation.
 parser.add_argument("--usd", required=True, type=Path, help="its USD point cache")
 parser.add_argument("--usd-rig", required=True, type=Path, help="its USD rig")
 parser.add_argument("--glb", required=True, type=Path, help="its glTF rig")
-parser.add_argument("--rig-weights", type=int, default=default("rig_weights"),
-                    help="skin weights per vertex in the rigs")
+settings.add_option(parser, "export")
 
 if __name__ == "__main__":
     run(main, parser)

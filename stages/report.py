@@ -5,6 +5,7 @@ import argparse
 import time
 from pathlib import Path
 
+from cagetrack import settings
 from cagetrack.capture import load_capture
 from cagetrack.cli import log, run
 from cagetrack.export import read_animation, regenerate_frame, rig_file_errors, storage_bytes
@@ -13,12 +14,12 @@ from cagetrack.io import (get_json, open_checked, read_json, read_table, write_j
 from cagetrack.report import (benchmark_stats, render_figures, render_report, summarize,
                               validate_summary, worst_views)
 from cagetrack.score import draw_view, find_overlays
-from cagetrack.settings import default
 
 START = time.perf_counter()
 
 
 def main(args):
+    worst_count = settings.block("report", args.settings)["worst_views"]
     info = read_json(args.capture_json)
     with open_checked(args.rig, "rig") as f:
         rig_parameters, rig_checks = get_json(f, "parameters"), get_json(f, "checks")
@@ -52,7 +53,7 @@ def main(args):
     animation = read_animation(args.animation)
     index = {int(f): k for k, f in enumerate(animation["frames"])}
     worst = []
-    for view in worst_views(camera_rows, count=args.worst_views):
+    for view in worst_views(camera_rows, count=worst_count):
         k = index[view["frame"]]
         pictures = draw_view(capture, cameras[view["camera"]], view["frame"],
                              regenerate_frame(animation, k), animation["template/faces"],
@@ -77,7 +78,7 @@ def main(args):
                         rig_parameters=rig_parameters, rig_checks=rig_checks,
                         cage_vertices=cage_vertices, fit=fit, frame_rows=frame_rows,
                         camera_rows=camera_rows, timings=timings, storage=storage,
-                        rig_files=rig_files, worst_count=args.worst_views)
+                        rig_files=rig_files, worst_count=worst_count)
     validate_summary(summary)
     write_table(args.metrics, "frame_metrics", frame_rows)
     write_table(args.camera_metrics, "camera_metrics", camera_rows)
@@ -105,8 +106,7 @@ parser.add_argument("--glb", required=True, type=Path, help="export/cage_rig.glb
 parser.add_argument("--scores", required=True, type=Path, nargs="+", help="score folders")
 for stage in ("check", "prepare", "rig", "fit", "regenerate", "score", "export"):
     parser.add_argument(f"--bench-{stage}", type=Path, nargs="+", required=True)
-parser.add_argument("--worst-views", type=int, default=default("report_worst_views"),
-                    help="views with the largest silhouette error to draw (one per frame)")
+settings.add_option(parser, "report")
 parser.add_argument("--summary", required=True, type=Path)
 parser.add_argument("--metrics", required=True, type=Path, help="per-frame table (CSV)")
 parser.add_argument("--camera-metrics", required=True, type=Path,

@@ -3,15 +3,17 @@
 import argparse
 from pathlib import Path
 
+from cagetrack import settings
 from cagetrack.capture import load_capture
 from cagetrack.cli import log, run
-from cagetrack.coords import SOLVERS, read_tetmesh
+from cagetrack.coords import read_tetmesh
 from cagetrack.io import read_json, read_mesh
-from cagetrack.rig import COORDINATES, build_harmonic_rig, build_mean_value_rig, write_rig
-from cagetrack.settings import default
+from cagetrack.rig import build_harmonic_rig, build_mean_value_rig, write_rig
 
 
 def main(args):
+    rig_settings = settings.block("rig", args.settings)
+    harmonic = rig_settings["coordinates"] == "harmonic"
     capture = load_capture(read_json(args.capture_json)["root"])
     template, template_faces = read_mesh(capture.template_path)
     reference = read_json(args.cage_report).get("reference_frame")
@@ -21,14 +23,14 @@ def main(args):
         log.info("rigging in the pose of frame %d (prepare_cage's reference)", reference)
     cage, cage_faces = read_mesh(args.cage)
     params = {"cage": str(args.cage), "reference_frame": reference}
-    if args.coordinates == "harmonic":
+    if harmonic:
         if args.tets is None:
-            parser.error("--coordinates harmonic needs --tets")
+            parser.error("harmonic coordinates need --tets")
         mesh = read_tetmesh(args.tets)
         log.info("solving %d harmonic functions on %d tet vertices", cage.shape[0],
                  mesh.vertices.shape[0])
         rig = build_harmonic_rig(mesh, cage, cage_faces, template, template_faces,
-                                 solver=args.solver, parameters=params)
+                                 solver=rig_settings["solver"], parameters=params)
     else:
         log.info("mean value coordinates of %d vertices in %d cage vertices",
                  template.shape[0], cage.shape[0])
@@ -36,10 +38,10 @@ def main(args):
                                    parameters=params)
     for key, value in rig.checks.items():
         log.info("check %s = %s", key, value)
-    if args.coordinates == "harmonic" and rig.checks["min_weight"] < -1e-3:
+    if harmonic and rig.checks["min_weight"] < -1e-3:
         # Exact harmonic coordinates are non-negative: this is discretization error.
         log.warning("harmonic weights go down to %.3g: the tets are poor; lower "
-                    "tet_stop_energy or tet_edge_length", rig.checks["min_weight"])
+                    "tets.stop_energy or tets.edge_length", rig.checks["min_weight"])
     write_rig(args.out, rig)
 
 
@@ -49,9 +51,7 @@ parser.add_argument("--cage", required=True, type=Path)
 parser.add_argument("--tets", type=Path, help="tet mesh of the cage (harmonic coordinates)")
 parser.add_argument("--cage-report", required=True, type=Path,
                     help="cage.json of prepare_cage (names the reference frame)")
-parser.add_argument("--coordinates", default=default("coordinates"), choices=COORDINATES)
-parser.add_argument("--solver", default=default("solver"), choices=SOLVERS,
-                    help="sparse factorization for harmonic coordinates")
+settings.add_option(parser, "rig")
 parser.add_argument("--out", required=True, type=Path)
 
 if __name__ == "__main__":

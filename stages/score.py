@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cagetrack import settings
 from cagetrack.capture import load_capture, parse_frames
 from cagetrack.cli import log, run
 from cagetrack.errors import InputError
@@ -19,8 +20,8 @@ def main(args):
     cameras = capture.load_cameras()
     frames = parse_frames(args.frames)
     names = [c.name for c in cameras]
-    chosen = names if args.overlay_cameras == "all" else \
-        [n for n in args.overlay_cameras.split(",") if n]
+    chosen = settings.block("score", args.settings)["overlay_cameras"]
+    chosen = names if chosen == "all" else [str(n) for n in chosen]
     unknown = sorted(set(chosen) - set(names))
     if unknown:
         raise InputError(None, f"overlay cameras {', '.join(unknown)} are not cameras of "
@@ -55,8 +56,7 @@ parser.add_argument("--regenerated", required=True, type=Path, help="folder of m
 parser.add_argument("--frames", required=True, help="frames of this chunk, e.g. 0-24")
 parser.add_argument("--overlay-frames", default="",
                     help="frames of this chunk to draw overlays for, e.g. 0,12 (default none)")
-parser.add_argument("--overlay-cameras", default="all",
-                    help="comma-separated camera names to draw overlays in, or 'all'")
+settings.add_option(parser, "score")
 parser.add_argument("--out", required=True, type=Path, help="folder for CSVs and overlays")
 
 if __name__ == "__main__":

@@ -2,11 +2,11 @@
 
 Each frame is tracked from its reconstruction (a point cloud or a mesh), if the capture
 has them, and from its silhouettes in every camera (or the images cut against the
-backgrounds), unless --silhouette-weight is 0; the silhouettes also drop the points of
-the reconstruction outside them and measure how well every frame fits. The first chunk
-starts from the rig's rest cage (the template in the first frame's pose) and decides
-what the reconstructions are (--reconstruction auto); a later chunk goes on from the
-chunk before (--previous). Ground truth, if the capture has any, is never read.
+backgrounds), unless the setting silhouette_weight is 0; the silhouettes also drop the
+points of the reconstruction outside them and measure how well every frame fits. The
+first chunk starts from the rig's rest cage (the template in the first frame's pose) and
+decides what the reconstructions are (reconstruction: auto); a later chunk goes on from
+the chunk before (--previous). Ground truth, if the capture has any, is never read.
 """
 
 import argparse
@@ -14,25 +14,27 @@ from pathlib import Path
 
 import numpy as np
 
+from cagetrack import settings
 from cagetrack.cage import read_cage_parameters, read_cages, write_cages
 from cagetrack.capture import load_capture, parse_frames, read_observation, read_observed
-from cagetrack.cli import log, number_or_auto, run
+from cagetrack.cli import log, run
 from cagetrack.errors import InputError
 from cagetrack.geom import bbox_diagonal
 from cagetrack.io import read_ahead, read_json
 from cagetrack.rig import read_rig
-from cagetrack.track import KINDS, Tracker, TrackOptions, auto_temporal_shape, classify
+from cagetrack.track import Tracker, TrackOptions, auto_temporal_shape, classify
 
 
 def main(args):
+    track = settings.block("track", args.settings)
     capture = load_capture(read_json(args.capture_json)["root"])
     manifest = capture.root / "capture.yaml"
     silhouettes = capture.has("silhouettes") or (capture.has("images")
                                                  and capture.has("backgrounds"))
     clouds = capture.has("reconstructions")
-    if not clouds and not (silhouettes and args.silhouette_weight > 0):
+    if not clouds and not (silhouettes and track["silhouette_weight"] > 0):
         raise InputError(manifest, "has no reconstructions to track from, and silhouettes "
-                                   "are off (track_silhouette_weight 0) or missing")
+                                   "are off (track.silhouette_weight 0) or missing")
     frames = parse_frames(args.frames)
     outside = sorted(set(frames) - set(capture.frames))
     if outside:
@@ -40,17 +42,18 @@ def main(args):
     rig = read_rig(args.rig)
     cameras = capture.load_cameras() if silhouettes else []
     previous = None if args.previous is None else read_cage_parameters(args.previous)
-    decision = reconstruction_kind(args, capture, frames, cameras, previous,
-                                   diagonal=bbox_diagonal(rig.template_vertices))
+    decision = reconstruction_kind(track["reconstruction"], capture, frames, cameras,
+                                   previous, diagonal=bbox_diagonal(rig.template_vertices))
     surface = clouds and decision["kind"] == "surface"
-    shape = args.temporal_shape
+    shape = track["temporal_shape"]
     if shape == "auto":
         shape = auto_temporal_shape(clouds=surface)
     try:
-        options = TrackOptions(samples=args.samples, data_samples=args.data_samples,
-                               temporal_shape=shape, loss_factor=args.loss_factor,
-                               velocity=args.velocity, silhouette_weight=args.silhouette_weight,
-                               edge_prior=args.edge_prior, motion_gate=args.motion_gate)
+        options = TrackOptions(samples=track["samples"], data_samples=args.data_samples,
+                               temporal_shape=shape, loss_factor=track["loss_factor"],
+                               velocity=track["velocity"],
+                               silhouette_weight=track["silhouette_weight"],
+                               edge_prior=track["edge_prior"], motion_gate=track["motion_gate"])
     except ValueError as exc:
         parser.error(str(exc))
     tracker = Tracker(rig, options)
@@ -89,12 +92,12 @@ def main(args):
              sum(r.lost and r.reliable for r in results))
 
 
-def reconstruction_kind(args, capture, frames, cameras, previous, *, diagonal) -> dict:
+def reconstruction_kind(setting, capture, frames, cameras, previous, *, diagonal) -> dict:
     """What the reconstructions are (``KindDecision.as_dict()`` with ``"source"``): as
-    set, as the chunk before decided, or decided from up to three of the chunk's frames
-    against their silhouettes."""
-    if args.reconstruction != "auto" or not capture.has("reconstructions"):
-        kind = "surface" if args.reconstruction == "auto" else args.reconstruction
+    set (``setting``, the track block's ``reconstruction``), as the chunk before decided,
+    or decided from up to three of the chunk's frames against their silhouettes."""
+    if setting != "auto" or not capture.has("reconstructions"):
+        kind = "surface" if setting == "auto" else setting
         return {"kind": kind, "share_off_cones": None, "points": 0, "source": "setting"}
     if previous is not None and "reconstruction" in previous:
         return previous["reconstruction"]
@@ -142,37 +145,10 @@ parser.add_argument("--frames", required=True, help="consecutive frames, e.g. 0-
 parser.add_argument("--previous", type=Path,
                     help="cages file of the chunk just before (absent for the first chunk)")
 parser.add_argument("--out", required=True, type=Path)
-_defaults = TrackOptions()
-parser.add_argument("--samples", type=int, default=_defaults.samples,
-                    help="template vertices tracked (default %(default)s)")
-parser.add_argument("--data-samples", type=int, default=_defaults.data_samples,
+settings.add_option(parser, "track")
+parser.add_argument("--data-samples", type=int, default=TrackOptions().data_samples,
                     help="data points matched to the surface per iteration (default "
                          "%(default)s)")
-parser.add_argument("--temporal-shape", type=number_or_auto(0.0, 1.0), default="auto",
-                    help="share of the previous frame's shape in the Laplacian prior, 0-1, "
-                         "or auto: by what the capture is tracked from (default "
-                         "%(default)s)")
-parser.add_argument("--loss-factor", type=float, default=_defaults.loss_factor,
-                    help="a frame whose residual passes this multiple of the recent median "
-                         "is lost and tracked again (default %(default)s)")
-parser.add_argument("--silhouette-weight", type=float, default=_defaults.silhouette_weight,
-                    help="weight of the silhouette terms against the reconstruction's, 0: "
-                         "reconstructions only (default %(default)s)")
-parser.add_argument("--edge-prior", type=float, default=_defaults.edge_prior,
-                    help="in frames without a reconstruction, share of the prior's weight on "
-                         "the cage's edges rather than its Laplacian, 0-1 (default "
-                         "%(default)s)")
-parser.add_argument("--motion-gate", type=float, default=_defaults.motion_gate,
-                    help="coarser levels first until the first gate is this many times the "
-                         "recent frames' largest prediction miss, 0: the fixed levels "
-                         "(default %(default)s)")
-parser.add_argument("--reconstruction", choices=("auto",) + KINDS, default="auto",
-                    help="what the reconstructions are: a surface (stereo, a scan), a visual "
-                         "hull, or auto: decided from the first frames against the "
-                         "silhouettes (default %(default)s)")
-parser.add_argument("--velocity", action=argparse.BooleanOptionalAction,
-                    default=_defaults.velocity,
-                    help="start each frame from a constant-velocity prediction")
 
 if __name__ == "__main__":
     run(main, parser)

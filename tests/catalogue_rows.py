@@ -238,22 +238,32 @@ ROWS = [
         lambda cap: ["colour=red"],
         "error: setting colour: unknown setting (the settings are the keys of "
         "config/config.yaml)"),
+    Row("setting-unknown-in-block", "an unknown key in a block of settings",
+        lambda cap: ["track={loss: 2}"],
+        "error: setting track.loss: unknown setting (the settings are the keys of "
+        "config/config.yaml)"),
+    Row("setting-moved", "a flat key of earlier versions",
+        lambda cap: ["track_loss_factor=2"],
+        "error: setting track_loss_factor: moved to track.loss_factor (see "
+        "config/config.yaml)"),
     Row("setting-choice", "a setting outside its choices",
-        lambda cap: ["coordinates=barycentric"],
-        "error: setting coordinates: got 'barycentric'; allowed: one of harmonic, "
+        lambda cap: ["rig={coordinates: barycentric}"],
+        "error: setting rig.coordinates: got 'barycentric'; allowed: one of harmonic, "
         "mean_value"),
     Row("setting-range", "a setting out of range",
         lambda cap: ["frames_per_job=0"],
         "error: setting frames_per_job: got 0; allowed: an integer >= 1"),
     Row("setting-type", "a setting of the wrong type",
-        lambda cap: ["laplacian_weight=heavy"],
-        "error: setting laplacian_weight: got 'heavy'; allowed: a number >= 0 or 'auto'"),
-    Row("constraints-missing", "constraints_file names a file that does not exist",
-        lambda cap: [f"constraints_file={cap}/no_such_list.txt"],
-        "error: setting constraints_file: <capture>/no_such_list.txt: not found"),
-    Row("constraints-range", "constraints_file lists a vertex the template does not have",
+        lambda cap: ["fit={laplacian_weight: heavy}"],
+        "error: setting fit.laplacian_weight: got 'heavy'; allowed: a number >= 0 or "
+        "'auto'"),
+    Row("constraints-missing", "fit.constraints_file names a file that does not exist",
+        lambda cap: [f"fit={{constraints_file: {cap}/no_such_list.txt}}"],
+        "error: setting fit.constraints_file: <capture>/no_such_list.txt: not found"),
+    Row("constraints-range",
+        "fit.constraints_file lists a vertex the template does not have",
         lambda cap: ((cap / "constraints.txt").write_text("0 5 99999\n"),
-                     [f"constraints_file={cap}/constraints.txt"])[1],
+                     [f"fit={{constraints_file: {cap}/constraints.txt}}"])[1],
         "error: <capture>/constraints.txt: constraint indices must be in 0..817, got "
         "0..99999", until="plan_fit"),
 ]

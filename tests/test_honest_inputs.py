@@ -23,8 +23,8 @@ def snakemake(workdir, capture, *args):
     return subprocess.run(
         [sys.executable, "-m", "snakemake", "--cores", "2", "-s", str(REPO / "Snakefile"),
          "--workflow-profile", "none", "--directory", str(workdir), "--config",
-         f"capture={capture}", f"frames_per_job={PER_JOB}", "coordinates=mean_value",
-         f"weight_calibration_frames={CALIBRATION}", *args],
+         f"capture={capture}", f"frames_per_job={PER_JOB}", "rig={coordinates: mean_value}",
+         f"fit={{calibration_frames: {CALIBRATION}}}", *args],
         capture_output=True, text=True)
 
 

@@ -178,7 +178,7 @@ def synthetic(tmp_path_factory):
     proc = subprocess.run([sys.executable, str(REPO / "stages" / "player.py"),
                            "--animation", str(animation), "--capture-json", str(info),
                            "--out", str(page), "--stats", str(root / "player.json"),
-                           "--weights", "4", "--image-width", "160"],
+                           "--settings", '{"weights": 4}', "--image-width", "160"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return {"capture": capture, "animation": read_animation(animation), "truth": truth,

@@ -186,7 +186,7 @@ def capture_with_meshes(tmp_path_factory):
 def test_the_workflow_drives_a_rebound_mesh(capture_with_meshes, tmp_path):
     capture, m, edges = capture_with_meshes
     proc = snakemake(tmp_path, "--config", f"capture={capture}",
-                     "rebind_meshes=[extra/finer.obj]")
+                     "rebind={meshes: [extra/finer.obj]}")
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = tmp_path / "results" / "synthetic"
     template = read_animation(out / "export" / "cage_animation.h5")
@@ -211,7 +211,7 @@ def test_the_workflow_drives_a_rebound_mesh(capture_with_meshes, tmp_path):
     # A mesh partly outside the cage: one line naming the file and the count.
     shutil.copytree(tmp_path / "results", tmp_path / "kept", copy_function=shutil.copy2)
     proc = snakemake(tmp_path, "--config", f"capture={capture}",
-                     "rebind_meshes=[extra/outside.ply]")
+                     "rebind={meshes: [extra/outside.ply]}")
     assert proc.returncode != 0
     log = (tmp_path / "logs" / "synthetic" / "rebind" / "outside.log").read_text()
     outside = capture / "extra" / "outside.ply"
@@ -225,5 +225,5 @@ def test_the_workflow_drives_a_rebound_mesh(capture_with_meshes, tmp_path):
     for entry, problem in (("../elsewhere.obj", "is outside the capture folder"),
                            ("extra/none.obj", "not found")):
         proc = snakemake(tmp_path, "--config", f"capture={capture}",
-                         f"rebind_meshes=[{entry}]", "-n")
+                         f"rebind={{meshes: [{entry}]}}", "-n")
         assert proc.returncode != 0 and problem in proc.stderr, proc.stderr[-2000:]

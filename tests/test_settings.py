@@ -1,110 +1,212 @@
-"""One home per setting: the config schema. config.yaml, the README's table, the stage
-scripts' defaults and the library's choice lists must agree with it."""
+"""One home per setting: the config schema. config.yaml, the README's table, the stages'
+blocks and the library's defaults, bounds and choice lists must agree with it."""
 
-import importlib.util
+import re
+import subprocess
+import sys
 from pathlib import Path
 
-import jsonschema
 import pytest
 import yaml
+from snakemake.cli import parse_config
+from snakemake.utils import update_config, validate
 
 from cagetrack import settings
-from cagetrack.cage.build import REFERENCES
-from cagetrack.coords.harmonic import SOLVERS
-from cagetrack.export.animation import SEQUENCE_FORMATS
-from cagetrack.fit.placement import STRATEGIES
-from cagetrack.fit.robust import LOSSES
-from cagetrack.rig.build import COORDINATES
+from cagetrack.cage import REFERENCES
+from cagetrack.coords import SOLVERS
+from cagetrack.errors import InputError
+from cagetrack.export import SEQUENCE_FORMATS
+from cagetrack.fit import LOSSES, STRATEGIES
+from cagetrack.rig import COORDINATES
+from cagetrack.track import KINDS
 
 REPO = Path(__file__).resolve().parent.parent
-
-# (stage script, argument dest, setting)
-STAGE_ARGUMENTS = [
-    ("prepare_cage", "cage_vertices", "cage_vertices"),
-    ("prepare_cage", "clearance", "cage_clearance"),
-    ("prepare_cage", "motion", "cage_from_motion"),
-    ("prepare_cage", "reference", "cage_reference"),
-    ("tetrahedralize", "edge_length", "tet_edge_length"),
-    ("tetrahedralize", "refinements", "tet_refinements"),
-    ("tetrahedralize", "stop_energy", "tet_stop_energy"),
-    ("rig", "coordinates", "coordinates"),
-    ("rig", "solver", "solver"),
-    ("plan_fit", "constraint_fraction", "constraint_fraction"),
-    ("plan_fit", "constraint_strategy", "constraint_strategy"),
-    ("plan_fit", "laplacian_weight", "laplacian_weight"),
-    ("plan_fit", "calibration_frames", "weight_calibration_frames"),
-    ("plan_fit", "rotations", "fit_rotations"),
-    ("plan_fit", "loss", "fit_loss"),
-    ("plan_fit", "huber_threshold", "fit_huber_threshold"),
-    ("plan_fit", "fit_iterations", "fit_iterations"),
-    ("plan_fit", "temporal_weight", "fit_temporal_weight"),
-    ("plan_fit", "seed", "seed"),
-    ("export", "sequence_format", "sequence_format"),
-    ("report", "worst_views", "report_worst_views"),
-    ("player", "camera_images", "player_images"),
-    ("player", "weights", "player_weights"),
-    ("track", "samples", "track_samples"),
-    ("track", "temporal_shape", "track_temporal_shape"),
-    ("track", "loss_factor", "track_loss_factor"),
-    ("track", "edge_prior", "track_edge_prior"),
-    ("track", "motion_gate", "track_motion_gate"),
-    ("track", "velocity", "track_velocity"),
-]
+SCHEMA = REPO / "cagetrack" / "schemas" / "config.schema.yaml"
 
 
-def stage_parser(name):
-    spec = importlib.util.spec_from_file_location(f"stage_{name}", REPO / "stages" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)   # the scripts run main() only under __main__
-    return module.parser
+def blocks():
+    """{block: its schema} of the schema's blocks."""
+    return {k: s for k, s in settings.schema()["properties"].items() if "properties" in s}
 
 
-def test_config_yaml_is_the_schema_defaults():
-    config = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
-    assert list(config) == list(settings.defaults())
-    assert config == settings.defaults()
-
-
-def test_defaults_are_valid():
-    jsonschema.Draft202012Validator(settings.schema()).validate(settings.defaults())
-
-
-def test_every_setting_has_a_meaning():
+def leaves():
+    """{"block.key" or "key": its schema} of every setting."""
+    out = {}
     for key, spec in settings.schema()["properties"].items():
+        if "properties" in spec:
+            out.update({f"{key}.{k}": s for k, s in spec["properties"].items()})
+        else:
+            out[key] = spec
+    return out
+
+
+def config_yaml():
+    return yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+
+
+def test_config_yaml_is_the_schema_defaults_in_its_order():
+    config, defaults = config_yaml(), settings.defaults()
+    assert config == defaults
+    assert list(config) == list(defaults)
+    for name in blocks():
+        assert list(config[name]) == list(defaults[name]), name
+
+
+def test_every_setting_and_block_has_a_meaning_and_a_default():
+    for key, spec in {**leaves(), **blocks()}.items():
         assert len(spec.get("description", "")) > 20, key
+        assert "default" in spec, key
+    for name, spec in blocks().items():
+        # A block's keys are its settings alone; empty by default, filled key by key.
+        assert spec["additionalProperties"] is False and spec["default"] == {}, name
+
+
+def test_snakemake_validate_fills_the_defaults_of_nested_keys():
+    config = {"capture": "somewhere", "track": {"samples": 10}}
+    validate(config, str(SCHEMA))
+    assert config == {**settings.defaults(), "capture": "somewhere",
+                      "track": {**settings.block_defaults("track"), "samples": 10}}
+
+
+def test_one_key_of_a_block_from_the_command_line_keeps_the_others():
+    """What Snakemake does with --config: merges a block into config.yaml's, and hands the
+    values inside it over as text, which check_config reads as YAML."""
+    config = config_yaml()
+    update_config(config, parse_config(["track={loss_factor: 2, velocity: false}",
+                                        "fit={constraints_file: null}", "frames_per_job=5"]))
+    assert config["track"]["loss_factor"] == "2"      # Snakemake's own reading
+    settings.check_config(config)
+    validate(config, str(SCHEMA))
+    assert config == {**settings.defaults(), "frames_per_job": 5,
+                      "track": {**settings.block_defaults("track"), "loss_factor": 2,
+                                "velocity": False}}
+
+
+def test_text_stays_text_where_the_schema_takes_it():
+    config = {"capture": "2024", "fit": {"laplacian_weight": "auto", "constraints_file": "7"},
+              "score": {"overlay_cameras": ["01", "5"]}}
+    settings.check_config(config)
+    assert config == {"capture": "2024", "fit": {"laplacian_weight": "auto",
+                                                 "constraints_file": "7"},
+                      "score": {"overlay_cameras": ["01", "5"]}}
+
+
+@pytest.mark.parametrize("old,new", sorted(settings.MOVED.items()))
+def test_a_moved_key_names_its_new_place(old, new):
+    assert new in leaves() and old not in settings.schema()["properties"]
+    with pytest.raises(InputError) as err:
+        settings.check_config({**settings.defaults(), old: 2})
+    assert str(err.value) == f"setting {old}: moved to {new} (see config/config.yaml)"
+
+
+def test_every_setting_but_the_top_level_ones_moved_from_one_flat_key():
+    assert sorted(settings.MOVED.values()) == sorted(k for k in leaves() if "." in k)
+
+
+@pytest.mark.parametrize("config,line", [
+    ({"track": {"loss_factor": 0.5}},
+     "setting track.loss_factor: got 0.5; allowed: a number > 1"),
+    ({"track": {"loss_factor": "0.5"}},
+     "setting track.loss_factor: got 0.5; allowed: a number > 1"),
+    ({"track": {"temporal_shape": 2}},
+     "setting track.temporal_shape: got 2; allowed: a number >= 0 and <= 1 or 'auto'"),
+    ({"rig": {"coordinates": "barycentric"}},
+     "setting rig.coordinates: got 'barycentric'; allowed: one of harmonic, mean_value"),
+    ({"fit": {"laplacian_weight": "heavy"}},
+     "setting fit.laplacian_weight: got 'heavy'; allowed: a number >= 0 or 'auto'"),
+    ({"player": {"images": "maybe"}},
+     "setting player.images: got 'maybe'; allowed: true or false"),
+    ({"track": {"loss": 2}},
+     "setting track.loss: unknown setting (the settings are the keys of config/config.yaml)"),
+    ({"colour": "red"},
+     "setting colour: unknown setting (the settings are the keys of config/config.yaml)"),
+    ({"track": 2},
+     "setting track: got 2; allowed: a block of settings (see config/config.yaml)"),
+    ({"frames_per_job": 0}, "setting frames_per_job: got 0; allowed: an integer >= 1"),
+])
+def test_a_bad_setting_is_one_line_naming_its_key(config, line):
+    with pytest.raises(InputError) as err:
+        settings.check_config(config)
+    assert str(err.value) == line
+
+
+def test_the_first_bad_key_in_the_schema_order_is_named():
+    with pytest.raises(InputError, match=r"^setting cage\.vertices: "):
+        settings.check_config({"track": {"samples": 1}, "cage": {"vertices": 1}})
 
 
 def test_readme_table_is_generated_from_the_schema():
     readme = (REPO / "README.md").read_text()
     assert settings.markdown_table() in readme, (
         "README settings table is stale: paste python -m cagetrack.settings")
+    for key in leaves():
+        assert f"| `{key}` |" in settings.markdown_table(), key
 
 
 @pytest.mark.parametrize("key,choices", [
-    ("coordinates", COORDINATES), ("solver", SOLVERS), ("constraint_strategy", STRATEGIES),
-    ("fit_loss", LOSSES), ("sequence_format", SEQUENCE_FORMATS),
-    ("cage_reference", REFERENCES)])
+    ("rig.coordinates", COORDINATES), ("rig.solver", SOLVERS),
+    ("fit.constraint_strategy", STRATEGIES), ("fit.loss", LOSSES),
+    ("export.sequence_format", SEQUENCE_FORMATS), ("track.reconstruction", ("auto",) + KINDS),
+    ("cage.reference", REFERENCES)])
 def test_schema_choices_are_the_library_choices(key, choices):
-    assert sorted(settings.schema()["properties"][key]["enum"]) == sorted(choices)
+    assert sorted(leaves()[key]["enum"]) == sorted(choices)
 
 
-@pytest.mark.parametrize("stage,dest,key", STAGE_ARGUMENTS)
-def test_stage_defaults_are_the_schema_defaults(stage, dest, key):
-    parser = stage_parser(stage)
-    assert parser.get_default(dest) == settings.default(key)
-    action = next(a for a in parser._actions if a.dest == dest)
-    if action.choices is not None:
-        assert sorted(action.choices) == sorted(settings.schema()["properties"][key]["enum"])
+def handed_blocks():
+    """{stage script: block} as the rules hand them (``--settings`` of ``stage_settings``)."""
+    text = "".join(p.read_text() for p in sorted((REPO / "rules").glob("*.smk")))
+    out = {}
+    for body in re.split(r"\n(?=rule |checkpoint )", text):
+        run = re.search(r'run=stage\("(\w+)"\)', body)
+        handed = re.search(r'settings=stage_settings\("(\w+)"\)', body)
+        if run and handed:
+            assert "--settings {params.settings}" in body, run.group(1)
+            out[run.group(1)] = handed.group(1)
+    return out
 
 
 def test_every_setting_reaches_the_workflow():
-    """Every key is read by the workflow (rules/*.smk), so none is dead."""
-    text = "".join(p.read_text() for p in (REPO / "rules").glob("*.smk"))
-    for key in settings.defaults():
-        assert f'config["{key}"]' in text, key
+    """Every key is read: by the rules, or by a stage the rules hand its block; and a
+    stage reads the block it is handed, defaults filled (a run by hand needs none)."""
+    rules = "".join(p.read_text() for p in (REPO / "rules").glob("*.smk"))
+    handed = handed_blocks()
+    assert set(handed.values()) == set(blocks()) - {"rebind"}   # rebind: read by the rules
+    sources = {stage: (REPO / "stages" / f"{stage}.py").read_text() for stage in handed}
+    for stage, name in handed.items():
+        assert f'settings.block("{name}", args.settings)' in sources[stage], stage
+        assert f'settings.add_option(parser, "{name}")' in sources[stage], stage
+    for key in leaves():
+        name, _, leaf = key.rpartition(".")
+        if not name:
+            assert f'config["{leaf}"]' in rules, key
+            continue
+        by_stage = any(f'["{leaf}"]' in sources[s] for s, b in handed.items() if b == name)
+        assert by_stage or f'config["{name}"]["{leaf}"]' in rules, key
 
 
-def test_booleans_from_the_command_line_are_read_as_booleans():
-    config = {**settings.defaults(), "fit_rotations": "false", "track_velocity": "True"}
-    settings.check_config(config)
-    assert config["fit_rotations"] is False and config["track_velocity"] is True
+def test_a_stage_given_a_bad_block_stops_with_one_line(tmp_path):
+    def run(text):
+        return subprocess.run([sys.executable, str(REPO / "stages" / "tetrahedralize.py"),
+                               "--cage", str(tmp_path / "cage.obj"), "--out",
+                               str(tmp_path / "tets.h5"), "--settings", text],
+                              capture_output=True, text=True)
+
+    proc = run('{"edge_length": 0}')
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == [
+        "error: setting tets.edge_length: got 0; allowed: a number > 0 and <= 0.5"]
+    proc = run('{"edge": 0.1}')
+    assert proc.stderr.splitlines()[-1] == (
+        "error: setting tets.edge: unknown setting (the settings are the keys of "
+        "config/config.yaml)")
+    proc = run("[1]")
+    assert proc.returncode == 2 and "--settings: not a JSON object: [1]" in proc.stderr
+    assert not (tmp_path / "tets.h5").exists()
+
+
+def test_a_block_is_its_defaults_under_the_keys_given():
+    assert settings.block("track", {}) == settings.block_defaults("track")
+    assert settings.block("track", {"samples": 40}) == {**settings.block_defaults("track"),
+                                                        "samples": 40}
+    with pytest.raises(KeyError):
+        settings.block("capture", {})

@@ -72,7 +72,7 @@ def test_a_mesh_that_cannot_be_snapped_is_redone_then_named(monkeypatch):
         raise tetmesh._SnapError("inverted 1 tets")
 
     monkeypatch.setattr(tetmesh, "_tetrahedralize_once", broken)
-    with pytest.raises(InputError, match=r"^setting tet_edge_length: no tet mesh .* smaller "
+    with pytest.raises(InputError, match=r"^setting tets.edge_length: no tet mesh .* smaller "
                                          r"value than 0\.02$"):
         tetmesh.tetrahedralize_cage(*cube, edge_length=0.02)
 

@@ -692,7 +692,7 @@ def test_stage_tracks_from_silhouettes_alone(silhouette_capture, tmp_path):
     assert "reconstructions" not in yaml.safe_load((cap / "capture.yaml").read_text())
     frames, cages = run_track(root, tmp_path / "sil.h5", "0-5")
     np.testing.assert_array_equal(frames, np.arange(6))
-    # --temporal-shape auto: the rest shape held firmer without reconstructions.
+    # temporal_shape auto: the rest shape held firmer without reconstructions.
     assert read_cage_parameters(tmp_path / "sil.h5")["options"]["temporal_shape"] == 0.7
     truth = [read_mesh(cap / "meshes" / f"mesh_{k:04d}.obj")[0] for k in range(6)]
     errors = [surface_rms(rig, c, v) for c, v in zip(cages, truth)]
@@ -700,9 +700,9 @@ def test_stage_tracks_from_silhouettes_alone(silhouette_capture, tmp_path):
     assert max(errors) < 0.02 and errors[-1] < 0.5 * start, (errors, start)
     proc = subprocess.run([sys.executable, str(REPO / "stages" / "track.py"), "--capture-json",
                            str(root / "capture.json"), "--rig", str(root / "rig.h5"),
-                           "--frames", "0-5", "--silhouette-weight", "0", "--out",
+                           "--frames", "0-5", "--settings", '{"silhouette_weight": 0}', "--out",
                            str(tmp_path / "x.h5")], capture_output=True, text=True)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1] == (
         f"error: {cap / 'capture.yaml'}: has no reconstructions to track from, and "
-        "silhouettes are off (track_silhouette_weight 0) or missing")
+        "silhouettes are off (track.silhouette_weight 0) or missing")

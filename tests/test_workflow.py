@@ -90,7 +90,8 @@ def test_rerun_is_a_no_op_and_forcerun_fit_reruns_only_downstream(synthetic_run)
 
 
 def test_mean_value_coordinates_need_no_tets(tmp_path):
-    proc = snakemake(tmp_path, "--config", "coordinates=mean_value")
+    # One key of a block from the command line: the block's other keys keep their values.
+    proc = snakemake(tmp_path, "--config", "rig={coordinates: mean_value}")
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = tmp_path / "results" / "synthetic"
     summary = json.loads((out / "summary.json").read_text())

@@ -185,7 +185,7 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
     Raises
     ------
     InputError
-        Naming the setting ``tet_edge_length`` when no attempt could be snapped onto the
+        Naming the setting ``tets.edge_length`` when no attempt could be snapped onto the
         cage without inverting tets.
     """
     if int(refinements) != refinements or refinements < 0:
@@ -198,10 +198,10 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
                                         stop_energy, threads)
         except _SnapError as exc:
             log.warning("%s (edge length %.4g); trying again", exc, edge_length * scale)
-    raise InputError("setting tet_edge_length", f"no tet mesh of the cage could be snapped "
-                                                f"onto it without inverting tets in "
-                                                f"{len(_ATTEMPTS)} attempts; try a smaller "
-                                                f"value than {edge_length:g}")
+    raise InputError("setting tets.edge_length", f"no tet mesh of the cage could be snapped "
+                                                 f"onto it without inverting tets in "
+                                                 f"{len(_ATTEMPTS)} attempts; try a smaller "
+                                                 f"value than {edge_length:g}")
 
 
 class _SnapError(RuntimeError):

@@ -46,7 +46,7 @@ prims:
       subdivisionScheme: "none"
       orientation: "rightHanded (counter-clockwise seen from outside)"
       primvars:displayColor: "constant colour"
-      primvars:skel:jointIndices: "int[], vertex interpolation, elementSize k (setting rig_weights): each vertex's cage vertices"
+      primvars:skel:jointIndices: "int[], vertex interpolation, elementSize k (setting export.rig_weights): each vertex's cage vertices"
       primvars:skel:jointWeights: "float[], vertex interpolation, elementSize k: their weights, >= 0, summing to 1"
       primvars:skel:geomBindTransform: "identity"
     relationships:
