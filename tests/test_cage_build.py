@@ -140,7 +140,7 @@ def test_bad_arguments():
         build_cage(v, f[:, 0])
     with pytest.raises(ValueError, match=r"faces index vertices outside 0\.\.9"):
         build_cage(v, f + 10)
-    with pytest.raises(ValueError, match=r"target_vertices must be an integer >= 8, got 4"):
+    with pytest.raises(ValueError, match=r"setting cage.vertices: got 4; allowed: an integer >= 8"):
         build_cage(v, f, target_vertices=4)
     with pytest.raises(ValueError, match=r"clearance must be positive, got -1.0"):
         build_cage(v, f, clearance=-1.0)

@@ -4,21 +4,23 @@ blocks and the library's defaults, bounds and choice lists must agree with it.""
 import re
 import subprocess
 import sys
+from dataclasses import fields
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from snakemake.cli import parse_config
 from snakemake.utils import update_config, validate
 
 from cagetrack import settings
-from cagetrack.cage import REFERENCES
-from cagetrack.coords import SOLVERS
+from cagetrack.cage import build_cage, build_sequence_cage
+from cagetrack.coords import SOLVERS, tetrahedralize_cage
 from cagetrack.errors import InputError
 from cagetrack.export import SEQUENCE_FORMATS
-from cagetrack.fit import LOSSES, STRATEGIES
+from cagetrack.fit import LOSSES, STRATEGIES, FitOptions
 from cagetrack.rig import COORDINATES
-from cagetrack.track import KINDS
+from cagetrack.track import KINDS, TrackOptions
 
 REPO = Path(__file__).resolve().parent.parent
 SCHEMA = REPO / "cagetrack" / "schemas" / "config.schema.yaml"
@@ -146,8 +148,7 @@ def test_readme_table_is_generated_from_the_schema():
 @pytest.mark.parametrize("key,choices", [
     ("rig.coordinates", COORDINATES), ("rig.solver", SOLVERS),
     ("fit.constraint_strategy", STRATEGIES), ("fit.loss", LOSSES),
-    ("export.sequence_format", SEQUENCE_FORMATS), ("track.reconstruction", ("auto",) + KINDS),
-    ("cage.reference", REFERENCES)])
+    ("export.sequence_format", SEQUENCE_FORMATS), ("track.reconstruction", ("auto",) + KINDS)])
 def test_schema_choices_are_the_library_choices(key, choices):
     assert sorted(leaves()[key]["enum"]) == sorted(choices)
 
@@ -210,3 +211,51 @@ def test_a_block_is_its_defaults_under_the_keys_given():
                                                         "samples": 40}
     with pytest.raises(KeyError):
         settings.block("capture", {})
+
+
+def test_options_take_their_defaults_from_the_schema():
+    for options, name in ((TrackOptions(), "track"), (FitOptions(), "fit")):
+        defaults = settings.block_defaults(name)
+        shared = [f.name for f in fields(options) if f.name in defaults]
+        assert shared, name
+        for key in shared:
+            if key != "temporal_shape":     # "auto": the tracker needs a number
+                assert getattr(options, key) == defaults[key], (name, key)
+    # Every FitOptions field is a fit setting; every track setting but the stage's own
+    # (what the reconstructions are) is a TrackOptions field.
+    assert {f.name for f in fields(FitOptions)} <= set(settings.block_defaults("fit"))
+    assert {f.name for f in fields(TrackOptions)} >= (set(settings.block_defaults("track"))
+                                                      - {"reconstruction"})
+
+
+@pytest.mark.parametrize("make,line", [
+    (lambda: TrackOptions(loss_factor=1.0),
+     "setting track.loss_factor: got 1.0; allowed: a number > 1"),
+    (lambda: TrackOptions(samples=np.int64(3)),
+     "setting track.samples: got 3; allowed: an integer >= 4"),
+    (lambda: TrackOptions(edge_prior=1.5),
+     "setting track.edge_prior: got 1.5; allowed: a number >= 0 and <= 1"),
+    (lambda: FitOptions(loss="tukey"), "setting fit.loss: got 'tukey'; allowed: one of l2, huber"),
+    (lambda: FitOptions(iterations=0), "setting fit.iterations: got 0; allowed: an integer >= 1"),
+    (lambda: build_cage(np.eye(4, 3), np.array([[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]]),
+                        target_vertices=4),
+     "setting cage.vertices: got 4; allowed: an integer >= 8"),
+    (lambda: build_sequence_cage(np.eye(4, 3), np.zeros((4, 3), dtype=int), np.eye(4, 3)[None],
+                                 reference="best"),
+     "setting cage.reference: got 'best'; allowed: one of auto, template"),
+    (lambda: tetrahedralize_cage(np.zeros((8, 3)), np.zeros((12, 3), dtype=int),
+                                 refinements=4),
+     "setting tets.refinements: got 4; allowed: an integer >= 0 and <= 3"),
+])
+def test_options_out_of_the_schemas_bounds_are_refused_in_its_words(make, line):
+    with pytest.raises(InputError) as err:
+        make()
+    assert str(err.value) == line
+
+
+def test_numpy_scalars_are_numbers_and_booleans():
+    options = TrackOptions(samples=np.int64(40), velocity=np.bool_(False),
+                           loss_factor=np.float32(2.0))
+    assert options.samples == 40 and not options.velocity
+    with pytest.raises(ValueError, match="temporal_shape must be a number, got 'auto'"):
+        TrackOptions(temporal_shape="auto")

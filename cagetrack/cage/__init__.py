@@ -7,7 +7,7 @@ May import: cagetrack.errors, io, geom, settings, resources, capture, coords.
 from cagetrack import _public_names
 
 __all__, __getattr__, __dir__ = _public_names(__name__, {
-    "build": ["REFERENCES", "build_cage", "build_sequence_cage", "local_clearance"],
+    "build": ["build_cage", "build_sequence_cage", "local_clearance"],
     "check": ["bridged_pairs", "check_cage"],
     "motion": [
         "limb_contacts", "motion_frames", "motion_nonrigidity", "parting_gaps", "parting_pairs",

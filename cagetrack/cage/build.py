@@ -59,6 +59,7 @@ import logging
 import numpy as np
 import pymeshlab
 
+from cagetrack import settings
 from cagetrack.cage.check import check_cage
 from cagetrack.cage.clearance import (_VERTEX_TOLERANCE, _fit_clearance, _guarded,
                                       _shortest_edges)
@@ -81,8 +82,9 @@ _ALPHAS = (0.01, 0.02, 0.03)
 # Wrap offset, fraction of the clearance: a tight wrap keeps gaps open; the fit adds the
 # rest where the coarse cage cuts inside.
 _OFFSET = 0.5
-# Default clearance, fraction of the bounding-box diagonal.
-_CLEARANCE = 0.005
+# The workflow's cage settings: the defaults and bounds of target_vertices (vertices),
+# clearance (a fraction of the diagonal there), motion (from_motion) and reference.
+_SETTINGS = settings.block_defaults("cage")
 # Where the body parts (parting_gaps), the cage must pass between the two sides: a model
 # vertex there keeps _PARTING_SHARE of its gap as clearance (two cage sheets and the space
 # between them fit), the full clearance at most and _PARTING_FLOOR of it at least. Gaps
@@ -102,11 +104,8 @@ _SCORE_POINTS = 2000
 _REFINE_POINTS = 1000
 _REFINE_ITERATIONS = 8
 _REFINE_REACH = 0.3
-# Poses a generated cage is built around: the template, or the least touching frame.
-REFERENCES = ("auto", "template")
-
-
-def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int = 141,
+def build_cage(vertices: np.ndarray, faces: np.ndarray, *,
+               target_vertices: int = _SETTINGS["vertices"],
                clearance: float | None = None,
                frames: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Generate a coarse, closed, outward-oriented cage strictly enclosing a model.
@@ -118,10 +117,11 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
     faces : (f, 3) int array
         Zero-based model triangles.
     target_vertices : int, keyword-only
-        Wanted cage vertex count; the result is within 10 %.
+        Wanted cage vertex count (the setting ``cage.vertices``); the result is within
+        10 %.
     clearance : float, keyword-only
         Smallest allowed distance from a model vertex to the cage surface, model units.
-        Default: 0.5 % of the model's bounding-box diagonal.
+        Default: the setting ``cage.clearance`` times the model's bounding-box diagonal.
     frames : (t, m, 3) float array, keyword-only
         The sequence the cage will animate, in correspondence with ``vertices`` (model
         units; at most 35 evenly spaced frames are used). When given, the cage spends its
@@ -143,11 +143,10 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
         If no valid cage with the requested size and clearance could be made.
     """
     vertices, faces, frames = checked_sequence(vertices, faces, frames)
-    if int(target_vertices) != target_vertices or target_vertices < 8:
-        raise ValueError(f"target_vertices must be an integer >= 8, got {target_vertices!r}")
+    settings.check("cage", {"vertices": target_vertices})
     target_vertices = int(target_vertices)
     diag = float(np.linalg.norm(np.ptp(vertices, axis=0)))
-    clearance = _CLEARANCE * diag if clearance is None else float(clearance)
+    clearance = _SETTINGS["clearance"] * diag if clearance is None else float(clearance)
     if not clearance > 0:
         raise ValueError(f"clearance must be positive, got {clearance!r}")
     # A rigid sequence has zero non-rigidity everywhere: the tiny floor makes its weights
@@ -190,10 +189,11 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
 
 
 def build_sequence_cage(template: np.ndarray, faces: np.ndarray, frames: np.ndarray, *,
-                        target_vertices: int = 141, clearance: float | None = None,
-                        motion: bool = True,
-                        reference: str = "auto") -> tuple[np.ndarray, np.ndarray, int | None,
-                                                          dict]:
+                        target_vertices: int = _SETTINGS["vertices"],
+                        clearance: float | None = None,
+                        motion: bool = _SETTINGS["from_motion"],
+                        reference: str = _SETTINGS["reference"]
+                        ) -> tuple[np.ndarray, np.ndarray, int | None, dict]:
     """A cage for a sequence: around the pose whose limbs touch least, weighed by the motion.
 
     Parameters
@@ -209,10 +209,11 @@ def build_sequence_cage(template: np.ndarray, faces: np.ndarray, frames: np.ndar
         As :func:`build_cage`.
     motion : bool, keyword-only
         Weigh the simplification by the frames' non-rigidity (:func:`build_cage`'s
-        ``frames``).
+        ``frames``; the setting ``cage.from_motion``).
     reference : {"auto", "template"}, keyword-only
         Pose the cage is built around: the template, or the template or frame with the
-        fewest :func:`limb_contacts` (the template wins ties).
+        fewest :func:`limb_contacts` (the template wins ties; the setting
+        ``cage.reference``).
 
     Returns
     -------
@@ -223,8 +224,7 @@ def build_sequence_cage(template: np.ndarray, faces: np.ndarray, frames: np.ndar
     contacts : dict
         ``limb_contacts_template`` and ``limb_contacts_reference`` (empty without auto).
     """
-    if reference not in REFERENCES:
-        raise ValueError(f"reference must be 'auto' or 'template', got {reference!r}")
+    settings.check("cage", {"from_motion": motion, "reference": reference})
     template = np.asarray(template, dtype=np.float64)
     frames = np.asarray(frames, dtype=np.float64)
     index, model, contacts = None, template, {}

@@ -12,6 +12,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from cagetrack import settings
 from cagetrack.coords.tetmesh import TetMesh
 from cagetrack.geom.mesh import locate_in_tets
 
@@ -81,7 +82,8 @@ def _solve_spd(a: sp.csr_matrix, b: np.ndarray, solver: str) -> np.ndarray:
 
 
 def harmonic_weights_on_tets(mesh: TetMesh, cage_faces: np.ndarray, n_cage: int, *,
-                             solver: str = "cholespy") -> np.ndarray:
+                             solver: str = settings.block_defaults("rig")["solver"]
+                             ) -> np.ndarray:
     """Harmonic coordinates at every tet vertex.
 
     Parameters

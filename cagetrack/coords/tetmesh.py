@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cagetrack import settings
 from cagetrack.errors import InputError
 from cagetrack.geom.distance import surface_distance
 from cagetrack.geom.kdtree import KDTree
@@ -35,6 +36,9 @@ _ATTEMPTS = (1.0, 1.0, 0.7)
 # fTetWild's optimization passes (its default 80): 10 meet the energy target or leave
 # non-negative weights, while the time of a pass varies widely.
 _OPTIMIZATION_PASSES = 10
+# The workflow's tets settings: the defaults and bounds of edge_length, refinements and
+# stop_energy.
+_SETTINGS = settings.block_defaults("tets")
 
 
 @dataclass(frozen=True)
@@ -150,8 +154,9 @@ def refine_tets(vertices: np.ndarray, tets: np.ndarray) -> tuple[np.ndarray, np.
 
 
 def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
-                        edge_length: float = 0.05, refinements: int = 1,
-                        epsilon: float = 1e-3, stop_energy: float = 10.0,
+                        edge_length: float = _SETTINGS["edge_length"],
+                        refinements: int = _SETTINGS["refinements"],
+                        epsilon: float = 1e-3, stop_energy: float = _SETTINGS["stop_energy"],
                         threads: int = 1) -> TetMesh:
     """Tetrahedralize the interior of a closed cage and snap its boundary onto the cage.
 
@@ -186,10 +191,11 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
     ------
     InputError
         Naming the setting ``tets.edge_length`` when no attempt could be snapped onto the
-        cage without inverting tets.
+        cage without inverting tets; naming the setting of ``edge_length``,
+        ``refinements`` or ``stop_energy`` when it is out of its bounds.
     """
-    if int(refinements) != refinements or refinements < 0:
-        raise ValueError(f"refinements must be an integer >= 0, got {refinements!r}")
+    settings.check("tets", {"edge_length": edge_length, "refinements": refinements,
+                            "stop_energy": stop_energy})
     cv = np.asarray(cage_vertices, dtype=np.float64)
     cf = np.asarray(cage_faces, dtype=np.int64)
     for scale in _ATTEMPTS:

@@ -33,14 +33,17 @@ import numpy as np
 import scipy.linalg as la
 import scipy.sparse as sp
 
+from cagetrack import settings
 from cagetrack.errors import InputError
 from cagetrack.fit import temporal
-from cagetrack.fit.robust import LOSSES, huber_weights
+from cagetrack.fit.robust import huber_weights
 from cagetrack.geom.rotations import OneRings
 from cagetrack.io import h5store
 
 FORMAT = "fit_solver"
 FORMAT_VERSION = 1
+# The workflow's fit settings: FitOptions' defaults and bounds.
+_SETTINGS = settings.block_defaults("fit")
 
 
 def effective_weight(weights_s: np.ndarray, laplacian: sp.spmatrix, weight: float) -> float:
@@ -57,6 +60,9 @@ def effective_weight(weights_s: np.ndarray, laplacian: sp.spmatrix, weight: floa
 @dataclass(frozen=True)
 class FitOptions:
     """How each frame is fitted beyond the paper's linear solve.
+
+    Each is the setting of that name in the workflow's ``fit`` block, with its default and
+    bounds (out of bounds: :class:`~cagetrack.errors.InputError`, a ``ValueError``).
 
     Attributes
     ----------
@@ -77,21 +83,14 @@ class FitOptions:
         Weight of the temporal smoothing of :mod:`cagetrack.fit.temporal`, >= 0 (0: off).
     """
 
-    rotations: bool = True
-    loss: str = "l2"
-    huber_threshold: float = 4.0
-    iterations: int = 1
-    temporal_weight: float = 0.0
+    rotations: bool = _SETTINGS["rotations"]
+    loss: str = _SETTINGS["loss"]
+    huber_threshold: float = _SETTINGS["huber_threshold"]
+    iterations: int = _SETTINGS["iterations"]
+    temporal_weight: float = _SETTINGS["temporal_weight"]
 
     def __post_init__(self):
-        if self.loss not in LOSSES:
-            raise ValueError(f"loss must be one of {LOSSES}, got {self.loss!r}")
-        if not self.huber_threshold > 0:
-            raise ValueError(f"huber_threshold must be > 0, got {self.huber_threshold}")
-        if int(self.iterations) != self.iterations or self.iterations < 1:
-            raise ValueError(f"iterations must be an integer >= 1, got {self.iterations}")
-        if not self.temporal_weight >= 0:
-            raise ValueError(f"temporal_weight must be >= 0, got {self.temporal_weight}")
+        settings.check("fit", asdict(self))
 
     @property
     def refines(self) -> bool:

@@ -25,6 +25,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from markupsafe import Markup
 
+from cagetrack import settings
 from cagetrack.geom.mesh import unique_edges
 from cagetrack.report.datauri import jpeg_data_uri
 from cagetrack.report.templates import render
@@ -277,7 +278,8 @@ def _script_json(value) -> str:
     return json.dumps(value, separators=(",", ":")).replace("</", "<\\/")
 
 
-def build_player(animation: dict, *, k: int = 16, cameras: Sequence = (),
+def build_player(animation: dict, *, k: int = settings.block_defaults("player")["weights"],
+                 cameras: Sequence = (),
                  image: Callable[[str, int], np.ndarray] | None = None,
                  truth: np.ndarray | None = None, image_width: int = 400,
                  quality: int = 60, threads: int = 1,
@@ -289,7 +291,8 @@ def build_player(animation: dict, *, k: int = 16, cameras: Sequence = (),
     animation : dict
         As :func:`cagetrack.export.animation.read_animation` returns it.
     k : int, keyword-only
-        Weights kept per vertex (:func:`compress_weights`).
+        Weights kept per vertex (:func:`compress_weights`; the setting
+        ``player.weights``).
     cameras : list of cagetrack cameras, keyword-only
         Views to look through (may be empty).
     image : callable or None, keyword-only

@@ -11,6 +11,7 @@ import jsonschema
 import numpy as np
 import yaml
 
+from cagetrack import settings
 from cagetrack.io.h5store import SCHEMA_DIR
 
 FORMAT_VERSION = 2
@@ -80,7 +81,7 @@ def worst_views(camera_rows: list[dict], *, count: int) -> list[dict]:
 def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: dict,
               cage_vertices: int, fit: dict, frame_rows: list[dict], camera_rows: list[dict],
               timings: dict, storage: dict, rig_files: dict | None = None,
-              worst_count: int = 4) -> dict:
+              worst_count: int = settings.block_defaults("report")["worst_views"]) -> dict:
     """The summary of a run.
 
     Parameters

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cagetrack import settings
 from cagetrack.coords.harmonic import harmonic_weights_on_tets, interpolate_on_tets
 from cagetrack.coords.mean_value import mean_value_coordinates
 from cagetrack.coords.tetmesh import TetMesh
@@ -51,7 +52,8 @@ def _assemble(weights, cage_vertices, cage_faces, template_vertices, template_fa
 
 def build_harmonic_rig(mesh: TetMesh, cage_vertices: np.ndarray, cage_faces: np.ndarray,
                        template_vertices: np.ndarray, template_faces: np.ndarray, *,
-                       solver: str = "cholespy", parameters: dict | None = None) -> Rig:
+                       solver: str = settings.block_defaults("rig")["solver"],
+                       parameters: dict | None = None) -> Rig:
     """Harmonic coordinates of the template vertices in the cage.
 
     Parameters

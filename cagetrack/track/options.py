@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
+
+from cagetrack import settings
+
+# The workflow's track settings: the defaults and bounds of the TrackOptions of their names.
+_SETTINGS = settings.block_defaults("track")
 
 
 @dataclass(frozen=True)
@@ -39,6 +44,10 @@ def auto_temporal_shape(*, clouds: bool) -> float:
 @dataclass(frozen=True)
 class TrackOptions:
     """How the tracker runs; every length is a fraction of the template's diagonal.
+
+    A field named like a setting of the workflow's ``track`` block has its default and
+    bounds (out of bounds: :class:`~cagetrack.errors.InputError`, a ``ValueError``);
+    ``temporal_shape`` is a number, :func:`auto_temporal_shape` gives the setting's auto.
 
     Attributes
     ----------
@@ -117,7 +126,7 @@ class TrackOptions:
     ``docs/benchmarks.md``, section "Tracking".
     """
 
-    samples: int = 1500
+    samples: int = _SETTINGS["samples"]
     data_samples: int = 2500
     factor_samples: int = 500
     levels: tuple[Level, ...] = field(default_factory=_default_levels)
@@ -125,21 +134,21 @@ class TrackOptions:
     min_normal_cosine: float = 0.5
     balance: float = 1.0
     scale_factor: float = 0.5
-    velocity: bool = True
-    temporal_shape: float = 0.9
+    velocity: bool = _SETTINGS["velocity"]
+    temporal_shape: float = auto_temporal_shape(clouds=True)
     refactor: int = 3
     converged: float = 0.05
-    silhouette_weight: float = 1.0
-    edge_prior: float = 1.0
+    silhouette_weight: float = _SETTINGS["silhouette_weight"]
+    edge_prior: float = _SETTINGS["edge_prior"]
     rim_cosine: float = 0.7
     contour_reuse: float = 0.5
     retry_factor: float = 1.25
-    loss_factor: float = 3.0
+    loss_factor: float = _SETTINGS["loss_factor"]
     loss_fit: float = 0.01
     wide_silhouettes: float = 3.0
     loss_window: int = 10
     seed: int = 0
-    motion_gate: float = 2.0
+    motion_gate: float = _SETTINGS["motion_gate"]
 
     def __post_init__(self):
         levels = tuple(lv if isinstance(lv, Level) else Level(**lv) for lv in self.levels)
@@ -148,8 +157,13 @@ class TrackOptions:
             raise ValueError("levels must be a non-empty list of (gate > 0, "
                              "prior_weight > 0, iterations >= 1)")
         object.__setattr__(self, "levels", levels)
-        for name, low in (("samples", 4), ("factor_samples", 4), ("data_samples", 1),
-                          ("refactor", 1), ("loss_window", 1)):
+        settings.check("track", {f.name: getattr(self, f.name) for f in fields(self)
+                                 if f.name in _SETTINGS})
+        if isinstance(self.temporal_shape, str):
+            raise ValueError(f"temporal_shape must be a number, got {self.temporal_shape!r} "
+                             "(auto_temporal_shape gives the setting's auto)")
+        for name, low in (("factor_samples", 4), ("data_samples", 1), ("refactor", 1),
+                          ("loss_window", 1)):
             value = getattr(self, name)
             if int(value) != value or value < low:
                 raise ValueError(f"{name} must be an integer >= {low}, got {value}")
@@ -158,17 +172,12 @@ class TrackOptions:
                 ("min_normal_cosine", lambda v: -1 <= v <= 1, "in [-1, 1]"),
                 ("balance", lambda v: v > 0, "> 0"),
                 ("scale_factor", lambda v: v > 0, "> 0"),
-                ("temporal_shape", lambda v: 0 <= v <= 1, "in [0, 1]"),
                 ("converged", lambda v: v >= 0, ">= 0"),
-                ("silhouette_weight", lambda v: v >= 0, ">= 0"),
-                ("edge_prior", lambda v: 0 <= v <= 1, "in [0, 1]"),
                 ("rim_cosine", lambda v: 0 < v <= 1, "in (0, 1]"),
                 ("contour_reuse", lambda v: v >= 0, ">= 0"),
                 ("retry_factor", lambda v: v > 1, "> 1"),
-                ("loss_factor", lambda v: v > 1, "> 1"),
                 ("loss_fit", lambda v: v > 0, "> 0"),
-                ("wide_silhouettes", lambda v: v >= 1, ">= 1"),
-                ("motion_gate", lambda v: v >= 0, ">= 0")):
+                ("wide_silhouettes", lambda v: v >= 1, ">= 1")):
             if not ok(getattr(self, name)):
                 raise ValueError(f"{name} must be {bound}, got {getattr(self, name)}")
 
