@@ -13,7 +13,7 @@ cage:                       # a generated cage (the capture has none)
 tets:                       # the cage's interior as tets (harmonic coordinates only)
   edge_length: 0.02         # tet edge length, fraction of the cage's diagonal
   refinements: 1            # fTetWild meshes 2^this coarser, then each tet is split in 8
-  stop_energy: 10           # fTetWild's tet quality target (larger: faster, worse tets)
+  stop_energy: 10.0         # fTetWild's tet quality target (larger: faster, worse tets)
 rig:
   coordinates: harmonic     # generalized barycentric coordinates: harmonic, mean_value
   solver: cholespy          # sparse factorization of the harmonic solve

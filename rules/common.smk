@@ -125,8 +125,9 @@ def stage(name):
 
 def stage_settings(block):
     """The config's ``block`` as its stage's --settings argument: JSON, quoted for the
-    shell."""
-    return shlex.quote(json.dumps(config[block]))
+    shell, its keys sorted (the same settings give the same params, whatever the order
+    Snakemake merged them in)."""
+    return shlex.quote(json.dumps(config[block], sort_keys=True))
 
 
 def per_chunk(pattern):

@@ -59,7 +59,7 @@ properties:
         description: "fTetWild optimizes the tets until their AMIPS energy is below this (at most 10 passes). Larger is faster with worse tets, whose harmonic weights go further below 0 (docs/benchmarks.md)."
         type: number
         exclusiveMinimum: 3
-        default: 10
+        default: 10.0
   rig:
     description: The coordinates H of the template in the cage (rig).
     type: object
