@@ -72,9 +72,10 @@ class TrackOptions:
     min_normal_cosine : float
         Cosine of the largest angle between matched normals, in [-1, 1].
     hull_weight : float
-        Weight of a visual hull's one-sided terms against a surface cloud's, >= 0: a hull
-        says no more than the silhouettes it was carved from, and its concave creases
-        pull samples inside it further in.
+        Weight of a visual hull's one-sided terms and residual against the silhouettes'
+        in frames that have both, >= 0 (0: the hull adds nothing to the silhouettes it
+        was carved from; its concave creases pull samples inside it further in). Without
+        silhouettes a hull's terms weigh as a surface's.
     balance : float
         Weight of the data -> surface matches against the surface -> data ones, > 0.
     scale_factor : float
@@ -137,7 +138,7 @@ class TrackOptions:
     point_weight: float = 0.1
     min_normal_cosine: float = 0.5
     balance: float = 1.0
-    hull_weight: float = 0.25
+    hull_weight: float = 0.0
     scale_factor: float = 0.5
     velocity: bool = _SETTINGS["velocity"]
     temporal_shape: float = auto_temporal_shape(clouds=True)

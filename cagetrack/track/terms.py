@@ -59,19 +59,20 @@ class FrameTerms:
     def at(self, x: np.ndarray, normals: np.ndarray, gate: float) -> tuple[Pull, float]:
         """The terms at samples ``x`` (s, 3) with unit ``normals`` (s, 3) for a level's
         ``gate`` (scene units), and their residual: the RMS of the cloud's and the
-        silhouettes' residuals at the residual gate, scene units."""
+        silhouettes' residuals at the residual gate, each weighted as its terms are (a
+        hull's by ``hull_weight`` where there are silhouettes), scene units."""
         opts = self.options
         scale = opts.scale_factor * gate
-        terms, residuals = [], []
+        terms, residuals, weights = [], [], []
         if self.cloud is not None:
             found = match(x, normals, self.cloud, gate=gate, scale=scale, spacing=self.spacing,
                           min_cosine=opts.min_normal_cosine, balance=opts.balance,
                           residual_gate=self.residual_gate)
             pull = found.pull(x, normals, point_weight=opts.point_weight)
-            if self.cloud.one_sided:
-                pull = pull.scaled(opts.hull_weight)
-            terms.append(pull)
+            weight = opts.hull_weight if self.cloud.one_sided and self.contours else 1.0
+            terms.append(pull.scaled(weight))
             residuals.append(found.residual)
+            weights.append(weight)
         if self.contours is not None:
             if self._pairs is not None and np.abs(x - self._found_at).max() < self._keep:
                 seen = self._pairs.terms(x, gate=gate, scale=scale,
@@ -86,4 +87,6 @@ class FrameTerms:
                 self.matchings += 1
             terms.append(seen.pull)
             residuals.append(seen.residual)
-        return sum(terms[1:], terms[0]), float(np.sqrt(np.mean(np.square(residuals))))
+            weights.append(1.0)
+        residual = np.sqrt(np.dot(weights, np.square(residuals)) / sum(weights))
+        return sum(terms[1:], terms[0]), float(residual)

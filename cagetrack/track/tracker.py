@@ -178,7 +178,8 @@ class Tracker:
         points, normals : (p, 3) float arrays or None, keyword-only
             The frame's reconstruction, scene units, and its unit normals if known.
         kind : {"surface", "visual_hull"}, keyword-only
-            What the reconstruction is (:mod:`cagetrack.track.reconstruction`).
+            What the reconstruction is (:mod:`cagetrack.track.reconstruction`); a visual
+            hull beside silhouette terms is left out at ``hull_weight`` 0.
         masks : list of (height, width) bool or None, keyword-only
             Its silhouettes in ``cameras`` (None: no silhouette terms, no misfit); they
             also drop the reconstruction's points that fall outside them. No silhouette
@@ -186,14 +187,6 @@ class Tracker:
         cameras : list of cagetrack.capture.cameras.Camera, keyword-only
         """
         cloud = contours = grid = None
-        if points is not None:
-            points, normals, oriented = prepare_points(points, normals, kind=kind,
-                                                       masks=masks, cameras=cameras)
-            # A hull is as precise as the silhouettes it was carved from.
-            cloud = Cloud.build(points, normals, samples=self.options.data_samples,
-                                seed=self.options.seed, oriented=oriented,
-                                one_sided=kind == "visual_hull",
-                                margin=pixel_footprint(points, cameras))
         if masks is not None:
             template = self._template[0]
             if self.options.silhouette_weight > 0:
@@ -201,6 +194,16 @@ class Tracker:
                                          sample_spacing=self.spacing)
             grid = SilhouetteGrid.build(masks, cameras, edge=self.edge, reference=template)
             grid = grid if grid.cameras else None
+        # A hull without weight beside the silhouettes is not matched at all.
+        hull = kind == "visual_hull"
+        if points is not None and not (hull and contours is not None
+                                       and self.options.hull_weight == 0):
+            points, normals, oriented = prepare_points(points, normals, kind=kind,
+                                                       masks=masks, cameras=cameras)
+            # A hull is as precise as the silhouettes it was carved from.
+            cloud = Cloud.build(points, normals, samples=self.options.data_samples,
+                                seed=self.options.seed, oriented=oriented, one_sided=hull,
+                                margin=pixel_footprint(points, cameras))
         return Frame(cloud=cloud, contours=contours, grid=grid)
 
     def predict(self, *, velocity: bool) -> np.ndarray:
