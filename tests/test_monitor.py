@@ -8,7 +8,7 @@ from cagetrack.score.scoring import render_silhouette
 from cagetrack.synth.cameras import ring_cameras
 from cagetrack.synth.figures import capsule
 from cagetrack.track.monitor import SilhouetteGrid, misfit
-from cagetrack.track.quality import FIT_FLOOR, Judge, best
+from cagetrack.track.quality import FIT_FLOOR, SPREAD, SPREAD_FRAMES, Judge, best
 
 
 @pytest.fixture(scope="module")
@@ -96,10 +96,26 @@ def test_judge_by_residual_and_by_misfit():
     crept = judge(fits=[0.02] * 5, early_fits=[0.003] * 5)
     assert crept.lost(At(1.0, 0.0131)) and not crept.lost(At(1.0, 0.0129))
     assert judge(fits=[0.004] * 5, early_fits=[0.02] * 5).lost(At(1.0, 0.0141))
-    # Without recent frames nothing is out of line by its residual.
-    assert not judge(residuals=[], fits=[]).lost(At(1e9, 0.001))
+    # Without recent frames nothing is out of line, by its residual or its misfit.
+    assert not judge(residuals=[], fits=[]).lost(At(1e9, 0.5))
     # The floor: residuals below it all fit.
     assert not judge(residuals=[1e-6] * 3, residual_floor=0.1).lost(At(0.29))
+
+
+def test_noisy_silhouettes_widen_the_misfit_margin():
+    # Misfits of 14 % +- 1 % (median absolute deviation 1 %): the margin is SPREAD robust
+    # standard deviations, 1.4826 * SPREAD %, not loss_fit's 1 %.
+    noisy = judge(fits=[0.13, 0.14, 0.15, 0.14, 0.13, 0.15, 0.14])
+    margin = SPREAD * 1.4826 * 0.01
+    assert margin > 0.01
+    assert not noisy.lost(At(1.0, 0.14 + margin - 1e-4))
+    assert noisy.lost(At(1.0, 0.14 + margin + 1e-4))
+    assert noisy.suspicious(At(1.0, 0.14 + margin / 2 + 1e-4))
+    assert not noisy.suspicious(At(1.0, 0.14 + margin / 2 - 1e-4))
+    # Steady misfits keep loss_fit's margin; too few frames have no spread.
+    assert judge(fits=[0.14] * 7).lost(At(1.0, 0.1501))
+    few = [0.10, 0.14, 0.18][:SPREAD_FRAMES - 1]
+    assert judge(fits=few).lost(At(1.0, float(np.median(few)) + 0.0101))
 
 
 def test_best_prefers_the_silhouettes_and_breaks_near_ties_by_residual():

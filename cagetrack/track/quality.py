@@ -13,6 +13,11 @@ FIT_FLOOR = 0.002
 # Two attempts whose misfits differ by less than this share are told apart by their
 # residuals.
 _FIT_TIE = 0.0025
+# A misfit is out of line beyond this many robust standard deviations of the recent
+# reliable frames' misfits (noisy silhouettes vary from frame to frame), and beyond
+# ``loss_fit``; the spread needs at least SPREAD_FRAMES frames.
+SPREAD = 4.0
+SPREAD_FRAMES = 5
 
 
 @dataclass(frozen=True)
@@ -20,7 +25,9 @@ class Judge:
     """The recent reliable frames' residuals and misfits, and what counts as out of line.
 
     A residual is measured against its recent median (at least ``residual_floor``), a
-    misfit against its recent median (at least :data:`FIT_FLOOR`).
+    misfit against its recent median (at least :data:`FIT_FLOOR`), by a margin that
+    grows with the recent misfits' spread. Before any reliable frame, nothing is out
+    of line.
 
     Attributes
     ----------
@@ -37,8 +44,9 @@ class Judge:
     retry_factor, loss_factor : float
         A residual above these multiples of the recent median is suspicious, lost.
     loss_fit : float
-        A misfit this far above the recent median (share of the silhouette) is lost;
-        half as far, suspicious.
+        A misfit this far above the recent median (share of the silhouette), or
+        :data:`SPREAD` robust standard deviations of the recent misfits if more, is
+        lost; half as far, suspicious.
     """
 
     residuals: list
@@ -49,26 +57,33 @@ class Judge:
     loss_factor: float
     loss_fit: float
 
-    def _usual(self) -> tuple[float, float]:
+    def _usual(self) -> tuple[float, float, float]:
+        """The usual residual and misfit, and the misfit's margin (inf: no baseline)."""
         res = max(float(np.median(self.residuals)), self.residual_floor) \
             if self.residuals else np.inf
         fits = [float(np.median(f)) for f in (self.fits, self.early_fits) if f]
-        fit = max(min(fits), FIT_FLOOR) if fits else FIT_FLOOR
-        return res, fit
+        if not fits:
+            return res, FIT_FLOOR, np.inf
+        margin = self.loss_fit
+        if len(self.fits) >= SPREAD_FRAMES:
+            recent = np.asarray(self.fits, dtype=np.float64)
+            spread = 1.4826 * float(np.median(np.abs(recent - np.median(recent))))
+            margin = max(margin, SPREAD * spread)
+        return res, max(min(fits), FIT_FLOOR), margin
 
     def suspicious(self, attempt) -> bool:
         """Whether an attempt (with ``residual`` and ``fit``, as
         :class:`~cagetrack.track.tracker.FrameResult`) should be followed by another."""
-        res, fit = self._usual()
+        res, fit, margin = self._usual()
         factor = min(self.retry_factor, self.loss_factor)
         return attempt.residual > factor * res or (
-            attempt.fit is not None and attempt.fit > fit + 0.5 * self.loss_fit)
+            attempt.fit is not None and attempt.fit > fit + 0.5 * margin)
 
     def lost(self, attempt) -> bool:
         """Whether an attempt is out of line with the recent frames."""
-        res, fit = self._usual()
+        res, fit, margin = self._usual()
         return attempt.residual > self.loss_factor * res or (
-            attempt.fit is not None and attempt.fit > fit + self.loss_fit)
+            attempt.fit is not None and attempt.fit > fit + margin)
 
 
 def best(attempts: list) -> int:
