@@ -44,7 +44,8 @@ def main(args):
     previous = None if args.previous is None else read_cage_parameters(args.previous)
     decision = reconstruction_kind(track["reconstruction"], capture, frames, cameras,
                                    previous, diagonal=bbox_diagonal(rig.template_vertices))
-    surface = clouds and decision["kind"] == "surface"
+    kind = decision["kind"] if decision else "surface"
+    surface = clouds and kind == "surface"
     shape = track["temporal_shape"]
     if shape == "auto":
         shape = auto_temporal_shape(clouds=surface)
@@ -64,7 +65,7 @@ def main(args):
         if clouds:
             points, normals = read_observation(capture.reconstruction_path(frame))
         masks = [read_observed(capture, c, frame) for c in cameras] if cameras else None
-        observed = tracker.observe(points=points, normals=normals, kind=decision["kind"],
+        observed = tracker.observe(points=points, normals=normals, kind=kind,
                                    masks=masks, cameras=cameras)
         if observed.cloud is None and observed.contours is None:
             raise InputError(manifest, f"frame {frame}: no silhouette has a contour inside "
@@ -92,13 +93,16 @@ def main(args):
              sum(r.lost and r.reliable for r in results))
 
 
-def reconstruction_kind(setting, capture, frames, cameras, previous, *, diagonal) -> dict:
-    """What the reconstructions are (``KindDecision.as_dict()`` with ``"source"``): as
-    set (``setting``, the track block's ``reconstruction``), as the chunk before decided,
-    or decided from up to three of the chunk's frames against their silhouettes."""
-    if setting != "auto" or not capture.has("reconstructions"):
-        kind = "surface" if setting == "auto" else setting
-        return {"kind": kind, "share_off_cones": None, "points": 0, "source": "setting"}
+def reconstruction_kind(setting, capture, frames, cameras, previous, *,
+                        diagonal) -> dict | None:
+    """What the reconstructions are (``KindDecision.as_dict()`` with ``"source"``; None
+    without reconstructions): as set (``setting``, the track block's ``reconstruction``),
+    as the chunk before decided, or decided from up to three of the chunk's frames against
+    their silhouettes."""
+    if not capture.has("reconstructions"):
+        return None
+    if setting != "auto":
+        return {"kind": setting, "share_off_cones": None, "points": 0, "source": "setting"}
     if previous is not None and "reconstruction" in previous:
         return previous["reconstruction"]
     if not cameras:
