@@ -114,8 +114,10 @@ class TrackOptions:
         best attempt is lost too, > 1.
     loss_fit : float
         A frame whose silhouette misfit (:func:`cagetrack.track.monitor.misfit`) is this
-        share of the silhouette above the recent frames' median is lost, and searched
-        for more widely; half as much, tracked again, > 0.
+        share of the silhouette above the recent frames' median (or
+        :data:`~cagetrack.track.quality.SPREAD` robust standard deviations of their
+        misfits, if more) is lost, and searched for more widely; half as much, tracked
+        again, > 0.
     wide_silhouettes : float
         In a wide search, the silhouette terms weigh this many times more, >= 1: unlike
         the reconstruction's nearest points, the outline of a limb that was left behind
