@@ -12,6 +12,7 @@ __all__, __getattr__, __dir__ = _public_names(__name__, {
         "read_constraint_list", "select_constraints",
     ],
     "placement": ["STRATEGIES", "WORST_SHARE", "adaptive_constraints"],
+    "plan": ["plan_fit"],
     "robust": ["LOSSES", "huber_weights", "residual_scale"],
     "solver": [
         "CageFitter", "FitOptions", "effective_weight", "fit_frames", "read_solver",
