@@ -17,9 +17,7 @@ def main(args):
     fit = settings.block("fit", args.settings)
     rig = read_rig(args.rig)
     m = rig.weights.shape[0]
-    options = FitOptions(rotations=fit["rotations"], loss=fit["loss"],
-                         huber_threshold=fit["huber_threshold"], iterations=fit["iterations"],
-                         temporal_weight=fit["temporal_weight"])
+    options = FitOptions.from_settings(fit)
     explicit = fit["constraints_file"]
     frames, whole = [], None
     if fit["laplacian_weight"] == "auto" or (fit["constraint_strategy"] == "adaptive"

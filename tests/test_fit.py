@@ -4,6 +4,7 @@ import pytest
 import scipy.linalg as la
 from scipy.spatial.transform import Rotation
 
+from cagetrack import settings
 from cagetrack.errors import InputError
 from cagetrack.fit.constraints import select_constraints
 from cagetrack.fit.robust import huber_weights
@@ -157,6 +158,15 @@ def test_bad_inputs(small_rig):
                 {"temporal_weight": -1.0}):
         with pytest.raises(ValueError):
             FitOptions(**bad)
+
+
+def test_options_from_a_fit_block_take_its_options_and_leave_the_rest():
+    assert FitOptions.from_settings(settings.block_defaults("fit")) == FitOptions()
+    block = {**settings.block_defaults("fit"), "loss": "huber", "iterations": 3,
+             "constraint_fraction": 0.5}
+    assert FitOptions.from_settings(block) == FitOptions(loss="huber", iterations=3)
+    with pytest.raises(ValueError):
+        FitOptions.from_settings({"iterations": 0})
 
 
 def test_fit_frames_chunks_agree_with_the_whole_sequence(small_rig):

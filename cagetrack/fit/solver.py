@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from functools import cached_property
 
 import numpy as np
@@ -91,6 +91,12 @@ class FitOptions:
 
     def __post_init__(self):
         settings.check("fit", asdict(self))
+
+    @classmethod
+    def from_settings(cls, block: dict) -> "FitOptions":
+        """The options of a ``fit`` settings block (its keys of these names; the others,
+        such as the constraints', are not options of a fitter)."""
+        return cls(**{f.name: block[f.name] for f in fields(cls) if f.name in block})
 
     @property
     def refines(self) -> bool:
