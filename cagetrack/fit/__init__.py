@@ -1,5 +1,6 @@
 """The fit of the paper's eq. 3: the constrained vertices S, the cage Laplacian prior
-(rotation-aware), the weight, robust and temporal variants; fit/solver.h5.
+(rotation-aware), the weight, robust and temporal variants; fit/solver.h5; the accuracy
+against the share of constrained vertices (the paper's Fig. 5).
 
 May import: cagetrack.errors, io, geom, settings, resources, capture, coords.
 """
@@ -11,8 +12,11 @@ __all__, __getattr__, __dir__ = _public_names(__name__, {
         "PER_CAGE_VERTEX", "constraint_count", "even_order", "farthest_points",
         "read_constraint_list", "select_constraints",
     ],
+    "curve": [
+        "FRACTIONS", "accuracy_curve", "read_accuracy_curve", "write_accuracy_curve",
+    ],
     "placement": ["STRATEGIES", "WORST_SHARE", "adaptive_constraints"],
-    "plan": ["plan_fit"],
+    "plan": ["least_constraints", "plan_fit"],
     "robust": ["LOSSES", "huber_weights", "residual_scale"],
     "solver": [
         "CageFitter", "FitOptions", "effective_weight", "fit_frames", "read_solver",

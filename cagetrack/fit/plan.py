@@ -14,6 +14,12 @@ from cagetrack.fit.solver import CageFitter, FitOptions
 from cagetrack.fit.weight import CANDIDATES, choose_weight
 
 
+def least_constraints(rig) -> int:
+    """The fewest constraints a plan takes by default: ``PER_CAGE_VERTEX`` per cage vertex,
+    so a large cage is not left to the prior between the constraints."""
+    return PER_CAGE_VERTEX * rig.cage_vertices.shape[0]
+
+
 def plan_fit(rig, *, fraction: float, strategy: str, seed: int, weight,
              options: FitOptions = FitOptions(), calibration: np.ndarray | None = None,
              calibration_frames: Sequence[int] = (), constraints: np.ndarray | None = None,
@@ -43,8 +49,7 @@ def plan_fit(rig, *, fraction: float, strategy: str, seed: int, weight,
         An explicit list of constrained vertices: ``fraction`` and ``strategy`` are not
         used (the strategy recorded is ``"explicit"``).
     minimum : int, keyword-only, optional
-        Least number of constraints; default ``PER_CAGE_VERTEX`` per cage vertex, so a
-        large cage is not left to the prior between the constraints.
+        Least number of constraints; default :func:`least_constraints`.
 
     Returns
     -------
@@ -70,8 +75,7 @@ def plan_fit(rig, *, fraction: float, strategy: str, seed: int, weight,
     whole = None if calibration is None else np.asarray(calibration, dtype=np.float64)
     if whole is not None and (whole.ndim != 3 or whole.shape[1:] != (m, 3)):
         raise ValueError(f"calibration must be (C, {m}, 3), got {whole.shape}")
-    if minimum is None:
-        minimum = PER_CAGE_VERTEX * rig.cage_vertices.shape[0]
+    minimum = least_constraints(rig) if minimum is None else minimum
     if constraints is not None:
         chosen, strategy = np.sort(np.asarray(constraints, dtype=np.int64)), "explicit"
     elif adaptive:

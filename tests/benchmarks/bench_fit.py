@@ -2,6 +2,7 @@
 
     python tests/benchmarks/bench_fit.py --rig RIG.h5 --frames FRAMES.npy   # all tables
     python tests/benchmarks/bench_fit.py ... --only fig5,seeds               # some of them
+    python tests/benchmarks/bench_fit.py ... --only fig5 --fig5-frames 50    # as the report
     python tests/benchmarks/bench_fit.py --only scaling                      # synthetic H only
 
 RIG.h5 is a crane rig (cagetrack.rig.write_rig); FRAMES.npy the 175 crane frames as one
@@ -37,14 +38,15 @@ from benchtable import table  # noqa: E402
 
 from cagetrack.capture.frames import evenly_spaced  # noqa: E402
 from cagetrack.coords.deform import deform  # noqa: E402
+from cagetrack import settings  # noqa: E402
 from cagetrack.fit.constraints import select_constraints  # noqa: E402
+from cagetrack.fit.curve import accuracy_curve  # noqa: E402
 from cagetrack.fit.solver import CageFitter, FitOptions  # noqa: E402
 from cagetrack.fit.temporal import smooth_in_time  # noqa: E402
 from cagetrack.fit.weight import choose_weight  # noqa: E402
 from cagetrack.geom.mesh import bbox_diagonal  # noqa: E402
 from cagetrack.score.metrics import shape_errors  # noqa: E402
 
-FRACTIONS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
 TEMPORAL = (0.03, 0.1, 0.3)                 # temporal smoothing weights tried on LS fits
 PAPER = FitOptions(rotations=False)
 OURS = FitOptions()
@@ -116,24 +118,31 @@ class Crane:
         return self.errors(fitter.fit(v)), 1e3 * per_frame
 
 
-def fig5(crane: Crane, repeat: int) -> None:
+def fig5(crane: Crane, count: int | None = None) -> None:
+    """The accuracy curve of the report (cagetrack.fit.accuracy_curve) on ``count`` evenly
+    spaced frames (None: all): the paper's fit and the workflow's defaults."""
+    frames = np.arange(crane.frames.shape[0])
+    picked = frames if count is None else np.array(evenly_spaced(frames, count))
     floor = crane.errors(crane.subspace_optimum())
-    for label, strategy, weight, options in (
-            ("the paper: random S (seed 0), fixed weight 0.1, fixed delta", "random", 0.1, PAPER),
-            ("this fit (defaults): even S, weight by leave-one-out, rotation-aware delta",
-             "even", "auto", OURS)):
-        rows = []
-        for fraction in FRACTIONS:
-            fitter, s, w = crane.plan(fraction, strategy=strategy, seed=0, weight=weight,
-                                      options=options)
-            e, ms = crane.fit_row(fitter, s, repeat)
-            rows.append([f"{100 * fraction:g} %", s.size, w, e["rms"], e["max_diag"], e["max"],
-                         e["edge"], e["volume"], ms])
-        rows.append(["subspace optimum", crane.m, "-", floor["rms"], floor["max_diag"],
-                     floor["max"], floor["edge"], floor["volume"], "-"])
-        show(f"Fig. 5 on crane, {label}",
-              ["constraints", "s", "weight", "RMS % diag", "max % diag", "max cm", "edge var",
-               "volume var", "fit ms/frame"], rows)
+    fit = settings.block_defaults("fit")
+    for label, plan in (
+            ("the paper: random S (seed 0), fixed weight 0.1, fixed delta, no least count",
+             {"strategy": "random", "seed": 0, "weight": 0.1, "options": PAPER, "minimum": 1}),
+            ("the workflow's defaults (fit block), as the report's accuracy curve",
+             {"strategy": fit["constraint_strategy"], "seed": fit["seed"],
+              "weight": fit["laplacian_weight"],
+              "options": FitOptions.from_settings(fit),
+              "calibration": crane.frames[evenly_spaced(frames, fit["calibration_frames"])]})):
+        rows = [[f"{100 * r['fraction']:g} %", r["constraints"], r["laplacian_weight"],
+                 r["weight_choice"], r["rms_error_pct_diag"], r["max_error_pct_diag"],
+                 100 * r["max_error"]]
+                for r in accuracy_curve(crane.rig, crane.frames[picked], positions=picked,
+                                        diagonal=crane.diag, **plan)]
+        rows.append(["subspace optimum (all frames)", crane.m, "-", "-", floor["rms"],
+                     floor["max_diag"], floor["max"]])
+        show(f"Fig. 5 on crane ({picked.size} of {frames.size} frames), {label}",
+             ["constraints", "s", "weight", "chosen", "RMS % diag", "max % diag", "max cm"],
+             rows)
 
 
 def ablation(crane: Crane, repeat: int) -> None:
@@ -339,6 +348,8 @@ def main() -> None:
                         "first use from ../shared's meshes)")
     parser.add_argument("--repeat", type=int, default=7)
     parser.add_argument("--only", default="fig5,ablation,seeds,robustness,speed,scaling")
+    parser.add_argument("--fig5-frames", type=int, help="fig5: this many evenly spaced "
+                        "frames, as the report's accuracy curve (default: all)")
     parser.add_argument("--scaling-frames", type=int, default=25)
     parser.add_argument("--scaling-sizes", default="10000x141,10000x300,10000x1000,"
                         "100000x141,100000x300,100000x1000,1000000x141,1000000x300,"
@@ -358,7 +369,9 @@ def main() -> None:
         crane = Crane(args.rig, args.frames)
         print(f"# crane: {crane.frames.shape[0]} frames, m = {crane.m}, n = {crane.n}, "
               f"diagonal {crane.diag:.4g} m; rig {args.rig}")
-        for name, fn in (("fig5", fig5), ("ablation", ablation), ("seeds", seeds),
+        if "fig5" in parts:
+            fig5(crane, args.fig5_frames)
+        for name, fn in (("ablation", ablation), ("seeds", seeds),
                          ("robustness", robustness), ("speed", speed)):
             if name in parts:
                 fn(crane, args.repeat)
