@@ -173,6 +173,8 @@ def test_every_setting_reaches_the_workflow():
     handed = handed_blocks()
     assert set(handed.values()) == set(blocks()) - {"rebind"}   # rebind: read by the rules
     sources = {stage: (REPO / "stages" / f"{stage}.py").read_text() for stage in handed}
+    # FitOptions.from_settings reads the keys of the fit block named as its fields.
+    options = {f.name for f in fields(FitOptions)}
     for stage, name in handed.items():
         assert f'settings.block("{name}", args.settings)' in sources[stage], stage
         assert f'settings.add_option(parser, "{name}")' in sources[stage], stage
@@ -181,7 +183,9 @@ def test_every_setting_reaches_the_workflow():
         if not name:
             assert f'config["{leaf}"]' in rules, key
             continue
-        by_stage = any(f'["{leaf}"]' in sources[s] for s, b in handed.items() if b == name)
+        by_stage = any(f'["{leaf}"]' in sources[s]
+                       or (leaf in options and "FitOptions.from_settings(fit)" in sources[s])
+                       for s, b in handed.items() if b == name)
         assert by_stage or f'config["{name}"]["{leaf}"]' in rules, key
 
 
