@@ -40,6 +40,10 @@ rules:
   plan_fit:
     memory: {base_mb: 138, kb_per_vertex: 1.1, mb_per_megapixel: 0, scales_with: []}
     time: {seconds: 0.9, scales_with: [vertices]}
+  accuracy_curve:        # 7 plans (the time) and the fit of its frames at each; memory from
+    # the 50-frame job (report.accuracy_frames' default) as a share of 175: 395 MB at 175
+    memory: {base_mb: 95, kb_per_vertex: 65, mb_per_megapixel: 0, scales_with: [job_frames]}
+    time: {seconds: 19, scales_with: [vertices]}
   fit:
     memory: {base_mb: 85, kb_per_vertex: 1.1, mb_per_megapixel: 0, scales_with: [job_frames]}
     time: {seconds: 1.3, scales_with: [vertices, job_frames]}

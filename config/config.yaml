@@ -43,6 +43,8 @@ score:
   overlay_cameras: all      # "all" or a list of camera names, e.g. ["1", "5"]
 report:
   worst_views: 4            # worst views (one per frame) whose pictures the report draws
+  accuracy_curve: false     # fit mode: the error against the share of constraints (Fig. 5)
+  accuracy_frames: 50       # frames (evenly spaced) the accuracy curve is measured on
 player:
   images: true              # embed the camera images in the player page
   weights: 16               # weights of H kept per vertex in the player page

@@ -50,6 +50,9 @@ CAGES = f"{OUT}/{MODE}/cages_{{chunk}}.h5"
 
 # Only harmonic coordinates need the tets.
 HARMONIC = config["rig"]["coordinates"] == "harmonic"
+# The paper's Fig. 5 (fit mode, setting report.accuracy_curve): the report shows it.
+ACCURACY = f"{OUT}/fit/accuracy_curve.json"
+WANT_ACCURACY = MODE == "fit" and config["report"]["accuracy_curve"]
 
 
 def rebind_table():
@@ -199,6 +202,18 @@ def calibration_sources(wildcards):
     return capture_files(frames, ("meshes",))
 
 
+def accuracy_frames():
+    """The frames accuracy_curve measures: report.accuracy_frames, evenly spaced."""
+    return evenly_spaced(capture_info()["frames"], config["report"]["accuracy_frames"])
+
+
+def accuracy_sources(wildcards):
+    """What accuracy_curve reads: the meshes of the frames it measures, and plan_fit's
+    calibration frames."""
+    meshes = capture_files(accuracy_frames(), ("meshes",))
+    return list(dict.fromkeys(meshes + calibration_sources(wildcards)))
+
+
 def score_sources(wildcards):
     """What score reads for a chunk: the true meshes, the observed silhouettes (or the
     images and backgrounds they are cut from), and the images its overlays are drawn on.
@@ -265,9 +280,10 @@ def all_capture_files(wildcards):
 MIN_RUNTIME = costs.model()["min_runtime"]
 
 
-def job_size(wildcards):
+def job_size(wildcards, frames_read=None):
     """The sizes of a job's work: the reference's before the capture is checked (a dry
-    run)."""
+    run). ``frames_read``: the frames a whole-sequence job reads when not all of them
+    (a function returning their list)."""
     try:
         info = capture_info()
     except IncompleteCheckpointException:
@@ -280,21 +296,30 @@ def job_size(wildcards):
         # A rebind job's work grows with its mesh, not the template.
         "vertices": rebind_vertices(mesh) if mesh else info["model_vertices"],
         "frames": frames,
-        "job_frames": len(chunk_table()[chunk]) if chunk else frames,
+        "job_frames": (
+            len(chunk_table()[chunk])
+            if chunk
+            else len(frames_read()) if frames_read else frames
+        ),
         "megapixels": sum(c.width * c.height for c in cameras) / 1e6,
         "cage": config["cage"]["vertices"],
     }
 
 
-def mem_mb(name):
-    """The memory request of rule ``name``, MB, as a function of a job and its attempt."""
+def mem_mb(name, frames_read=None):
+    """The memory request of rule ``name``, MB, as a function of a job and its attempt
+    (``frames_read`` as for job_size)."""
     return lambda wildcards, attempt: costs.mem_mb(
-        name, job_size(wildcards), attempt, chunk=hasattr(wildcards, "chunk")
+        name,
+        job_size(wildcards, frames_read),
+        attempt,
+        chunk=hasattr(wildcards, "chunk"),
     )
 
 
-def runtime(name):
-    """The time limit of rule ``name``, minutes, as a function of a job."""
+def runtime(name, frames_read=None):
+    """The time limit of rule ``name``, minutes, as a function of a job (``frames_read``
+    as for job_size)."""
     return lambda wildcards: costs.runtime(
-        name, job_size(wildcards), chunk=hasattr(wildcards, "chunk")
+        name, job_size(wildcards, frames_read), chunk=hasattr(wildcards, "chunk")
     )

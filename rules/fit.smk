@@ -1,5 +1,6 @@
 # The fit of eq. 3: planned once, then run per chunk of frames, and eq. 2 regenerating
-# every frame's mesh.
+# every frame's mesh; on request (report.accuracy_curve), its accuracy against the share
+# of constrained vertices (the paper's Fig. 5).
 
 
 rule plan_fit:
@@ -25,6 +26,31 @@ rule plan_fit:
     shell:
         "OMP_NUM_THREADS=1 {params.run} --rig {input.rig} --capture-json {input.capture}"
         " --settings {params.settings} --out {output} 2> {log}"
+
+
+rule accuracy_curve:
+    input:
+        rig=rules.rig.output,
+        capture=capture_json(),
+        sources=accuracy_sources,
+    output:
+        ACCURACY,
+    log:
+        f"{LOGS}/accuracy_curve.log",
+    benchmark:
+        f"{BENCH}/accuracy_curve.tsv"
+    threads: 1
+    resources:
+        mem_mb=mem_mb("accuracy_curve", accuracy_frames),
+        runtime=runtime("accuracy_curve", accuracy_frames),
+    params:
+        run=stage("accuracy_curve"),
+        settings=stage_settings("fit"),
+        frames=config["report"]["accuracy_frames"],
+    shell:
+        "OMP_NUM_THREADS={threads} {params.run} --rig {input.rig}"
+        " --capture-json {input.capture} --settings {params.settings}"
+        " --frame-count {params.frames} --out {output} 2> {log}"
 
 
 rule fit:

@@ -8,14 +8,14 @@ import pytest
 
 from cagetrack import resources
 
-RULES = ["prepare_cage", "tetrahedralize", "rig", "plan_fit", "fit", "regenerate", "score",
-         "export", "rebind", "report", "player", "track"]
+RULES = ["prepare_cage", "tetrahedralize", "rig", "plan_fit", "accuracy_curve", "fit",
+         "regenerate", "score", "export", "rebind", "report", "player", "track"]
 
 
 def test_every_rule_of_the_workflow_has_a_cost():
     rules = Path(__file__).resolve().parent.parent / "rules"
     used = {name for smk in rules.glob("*.smk")
-            for name in re.findall(r'mem_mb\("(\w+)"\)', smk.read_text(encoding="utf-8"))}
+            for name in re.findall(r'mem_mb\("(\w+)"', smk.read_text(encoding="utf-8"))}
     assert used == set(RULES) == set(resources.model()["rules"])
 
 

@@ -101,8 +101,14 @@ def test_a_moved_key_names_its_new_place(old, new):
     assert str(err.value) == f"setting {old}: moved to {new} (see config/config.yaml)"
 
 
+# Settings that came after the flat keys were retired: they had no earlier name.
+ADDED_NESTED = {"report.accuracy_curve", "report.accuracy_frames"}
+
+
 def test_every_setting_but_the_top_level_ones_moved_from_one_flat_key():
-    assert sorted(settings.MOVED.values()) == sorted(k for k in leaves() if "." in k)
+    assert ADDED_NESTED <= set(leaves())
+    assert sorted(settings.MOVED.values()) == sorted(k for k in leaves() if "." in k
+                                                     and k not in ADDED_NESTED)
 
 
 @pytest.mark.parametrize("config,line", [
