@@ -48,6 +48,8 @@ rule report:
         usd_rig=rules.export.output.usd_rig,
         glb=rules.export.output.glb,
         scores=per_chunk(f"{OUT}/scores/{{chunk}}"),
+        # The paper's Fig. 5, when asked for (fit mode).
+        accuracy=[ACCURACY] if WANT_ACCURACY else [],
         # The check's time includes the ground truth's, in track mode.
         b_check=lambda wildcards: [f"{BENCH}/check_capture.tsv"]
         + [f"{BENCH}/check_truth.tsv" for _ in truth_checked(wildcards)],
@@ -83,6 +85,9 @@ rule report:
             if MODE == "fit"
             else f"--track {' '.join(input.made_by)}"
         ),
+        accuracy=lambda wildcards, input: (
+            f"--accuracy-curve {input.accuracy}" if WANT_ACCURACY else ""
+        ),
     shell:
         "{params.run} --capture-json {input.capture} --cage-report {input.cage}"
         " --rig {input.rig} {params.made_by} --animation {input.animation}"
@@ -94,4 +99,4 @@ rule report:
         " --bench-score {input.b_score} --bench-export {input.b_export}"
         " --summary {output.summary} --metrics {output.metrics}"
         " --camera-metrics {output.camera_metrics} --html {output.html}"
-        " --player-stats {input.player} 2> {log}"
+        " --player-stats {input.player} {params.accuracy} 2> {log}"

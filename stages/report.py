@@ -9,16 +9,19 @@ from cagetrack import settings
 from cagetrack.capture import load_capture
 from cagetrack.cli import log, run
 from cagetrack.export import read_animation, regenerate_frame, rig_file_errors, storage_bytes
+from cagetrack.fit import read_accuracy_curve
 from cagetrack.io import (get_json, open_checked, read_json, read_table, write_json, write_table,
                           write_text)
-from cagetrack.report import (benchmark_stats, render_figures, render_report, summarize,
-                              validate_summary, worst_views)
+from cagetrack.report import (benchmark_stats, overall_error, render_figures, render_report,
+                              summarize, validate_summary, worst_views)
 from cagetrack.score import draw_view, find_overlays
 
 START = time.perf_counter()
 
 
 def main(args):
+    if args.accuracy_curve is not None and args.solver is None:
+        parser.error("--accuracy-curve needs --solver (fit mode)")
     worst_count = settings.block("report", args.settings)["worst_views"]
     info = read_json(args.capture_json)
     with open_checked(args.rig, "rig") as f:
@@ -55,8 +58,17 @@ def main(args):
                              cage=(animation["cages"][k].astype(float), animation["cage/faces"]))
         worst.append((view, pictures))
 
+    accuracy = None
+    if args.accuracy_curve is not None:
+        rms, largest = overall_error(frame_rows)
+        run_fit = {k: fit[k] for k in ("constraints", "constraint_fraction",
+                                       "laplacian_weight", "weight_choice")}
+        accuracy = (read_accuracy_curve(args.accuracy_curve),
+                    {**run_fit, "rms_error_pct_diag": 100 * rms / info["template_diagonal"],
+                     "max_error_pct_diag": 100 * largest / info["template_diagonal"]})
     figures = render_figures(frame_rows, camera_rows, units=info["units"],
-                             camera_names=info["cameras"], worst=worst, grid=grid)
+                             camera_names=info["cameras"], worst=worst, grid=grid,
+                             accuracy=accuracy)
     timings = {stage: benchmark_stats(paths) for stage, paths in
                (("check_capture", args.bench_check), ("prepare_cage", args.bench_prepare),
                 ("rig", args.bench_rig),
@@ -126,6 +138,9 @@ parser.add_argument("--metrics", required=True, type=Path, help="per-frame table
 parser.add_argument("--camera-metrics", required=True, type=Path,
                     help="per-frame-and-camera table (CSV)")
 parser.add_argument("--html", required=True, type=Path)
+parser.add_argument("--accuracy-curve", type=Path,
+                    help="fit/accuracy_curve.json, for the section of the paper's Fig. 5 "
+                         "(fit mode, setting report.accuracy_curve)")
 parser.add_argument("--player-stats", type=Path,
                     help="the player stage's statistics, for the link to player.html")
 

@@ -207,6 +207,41 @@ def test_report_page_has_every_section_and_only_inline_images(tmp_path):
     assert "/data/toy" in page and "3n = 300 against 3m = 3000" in page
 
 
+def curve_row(fraction, constraints, rms_pct):
+    """A curve row on CAPTURE's 1000 vertices and 2 m diagonal; max is 4 times RMS."""
+    return {"fraction": fraction, "constraints": constraints,
+            "constraint_fraction": constraints / 1000, "laplacian_weight": 0.1,
+            "weight_choice": "fixed", "rms_error": rms_pct / 50, "max_error": 4 * rms_pct / 50,
+            "rms_error_pct_diag": rms_pct, "max_error_pct_diag": 4 * rms_pct}
+
+
+def test_report_shows_the_accuracy_curve_after_the_curves_when_given():
+    curve = {"frames": [0, 2, 4], "sequence_frames": 6, "strategy": "even",
+             "rows": [curve_row(0.01, 300, 0.9), curve_row(0.05, 300, 0.9),
+                      curve_row(0.5, 500, 0.4), curve_row(1.0, 1000, 0.3)]}
+    run = {k: v for k, v in curve_row(0.05, 300, 0.8).items() if k != "fraction"}
+    plain = render_figures(frame_rows(), camera_rows(), units="m", camera_names=CAMERAS,
+                           worst=[], grid={})
+    page = render_report(make_summary(), CAPTURE, frame_rows(), plain)
+    assert plain["accuracy"] is None and 'id="accuracy"' not in page
+    figures = render_figures(frame_rows(), camera_rows(), units="m", camera_names=CAMERAS,
+                             worst=[], grid={}, accuracy=(curve, run))
+    page = render_report(make_summary(), CAPTURE, frame_rows(), figures)
+    ids = re.findall(r'<section id="(\w+)">', page)
+    assert ids == [k for k, _ in SECTIONS[:3]] + ["accuracy"] + [k for k, _ in SECTIONS[3:]]
+    section = page[page.index('<section id="accuracy">'):page.index('<section id="worst">')]
+    assert len(re.findall(r'<img src="data:image/png;base64,', section)) == 1
+    assert "The fit of 3 of the 6 frames" in section
+    header, *rows = re.findall(r"<tr><th>([^<]*)</th>(.*?)</tr>", section)
+    assert header[0] == "share asked"
+    assert [label for label, _ in rows] == ["1%", "5%", "50%", "100%", "this run, every frame"]
+    # Both shares that round to the run's 300 constraints are its share.
+    marked = [label for label, cells in rows if "this run&#39;s share" in cells]
+    assert marked == ["1%", "5%"]
+    assert rows[-1][1] == ("<td class=\"num\">300</td><td>30.00%</td><td>0.1 (fixed)</td>"
+                           "<td>0.800%</td><td>3.200%</td><td></td>")
+
+
 def test_report_grid_shows_evenly_spaced_frames(tmp_path):
     figures = render_figures(frame_rows(), camera_rows(), units="m", camera_names=CAMERAS,
                              worst=[], grid=grid_files(tmp_path, FRAMES), max_grid_frames=3)

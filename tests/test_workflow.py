@@ -2,6 +2,7 @@
 
 import json
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -11,6 +12,8 @@ import pytest
 import yaml
 
 from conftest import run_workflow as snakemake
+
+from cagetrack.fit import FRACTIONS, read_accuracy_curve
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -78,6 +81,48 @@ def test_rerun_is_a_no_op_and_forcerun_fit_reruns_only_downstream(synthetic_run)
     counts = job_counts(proc.stdout + proc.stderr)
     assert counts == {"fit": 1, "regenerate": 1, "score": 1, "export": 1, "player": 1,
                       "report": 1, "all": 1}
+
+
+@pytest.mark.slow
+def test_the_accuracy_curve_passes_through_the_runs_own_fit(synthetic_run, tmp_path):
+    out = synthetic_run / "results" / "synthetic"
+    # The default run has no accuracy curve: the job is not scheduled.
+    assert not (out / "fit" / "accuracy_curve.json").exists()
+    assert not (synthetic_run / "benchmarks" / "synthetic" / "accuracy_curve.tsv").exists()
+    work = tmp_path / "work"
+    shutil.copytree(synthetic_run, work, symlinks=True)
+    asked = ("--config", "report={accuracy_curve: true}")
+    proc = snakemake(work, "-n", *asked)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert job_counts(proc.stdout + proc.stderr) == {"accuracy_curve": 1, "report": 1,
+                                                     "all": 1}
+    proc = snakemake(work, *asked)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = work / "results" / "synthetic"
+    curve = read_accuracy_curve(out / "fit" / "accuracy_curve.json")
+    summary = json.loads((out / "summary.json").read_text())
+    # Every frame of the 6 (fewer than report.accuracy_frames), every share of Fig. 5 (the
+    # run's 5 % among them); below 3 per cage vertex a share gets 3 per cage vertex.
+    assert curve["frames"] == list(range(6)) and curve["sequence_frames"] == 6
+    assert [r["fraction"] for r in curve["rows"]] == list(FRACTIONS)
+    least = 3 * summary["cage_vertices"]
+    assert curve["minimum_constraints"] == least
+    for row in curve["rows"]:
+        assert row["constraints"] == max(round(row["fraction"] * 818), least)
+    assert curve["rows"][-1]["constraint_fraction"] == 1.0
+    # At the run's share it is the run's fit: the same constraints, weight and errors
+    # (the scores measure the exported float32 cages' meshes).
+    (own,) = [r for r in curve["rows"] if r["fraction"] == 0.05]
+    assert own["constraint_fraction"] == summary["constraint_fraction"]
+    assert own["laplacian_weight"] == summary["laplacian_weight"]
+    assert own["rms_error_pct_diag"] == pytest.approx(summary["rms_error_pct_diag"], rel=1e-5)
+    assert own["max_error"] == pytest.approx(summary["max_error"], rel=1e-5)
+    html = (out / "report" / "index.html").read_text()
+    assert ('<section id="accuracy"><h2>Accuracy against the share of constraints '
+            "(Fig. 5)</h2>") in html
+    assert html.count("this run&#39;s share") == sum(
+        r["constraints"] == own["constraints"] for r in curve["rows"])
+    assert "<th>this run, every frame</th>" in html
 
 
 def test_lint_is_clean():

@@ -13,6 +13,8 @@ __all__, __getattr__, __dir__ = _public_names(__name__, {
         "FORMAT", "FORMAT_VERSION", "build_player", "camera_clip_matrix", "compress_weights",
         "compressed_positions", "regeneration_error", "subject_rect", "vertex_positions",
     ],
-    "plots": ["metric_plots", "view_grid", "view_heatmap"],
-    "summary": ["benchmark_stats", "summarize", "validate_summary", "worst_views"],
+    "plots": ["accuracy_plot", "metric_plots", "view_grid", "view_heatmap"],
+    "summary": [
+        "benchmark_stats", "overall_error", "summarize", "validate_summary", "worst_views",
+    ],
 })

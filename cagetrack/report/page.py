@@ -1,7 +1,8 @@
 """The report page: one self-contained HTML file (plots and pictures inlined).
 
 Sections: the capture and settings, the summary, per-frame curves of every metric (the
-paper's Fig. 6) and the silhouette error of every view, the worst views with the
+paper's Fig. 6) and the silhouette error of every view, the accuracy against the share of
+constrained vertices (Fig. 5) when the run measured it, the worst views with the
 paper's Fig. 4 pictures (cage, wireframe, overlap), the wireframe and overlap pictures
 of evenly spaced frames in every camera (Fig. 7), the storage comparison and the stage
 timings. Pictures are inlined as JPEG thumbnails, plots as PNG, so the page needs no
@@ -17,13 +18,15 @@ import cv2
 
 from cagetrack.errors import InputError
 from cagetrack.report.datauri import data_uri, jpeg_data_uri
-from cagetrack.report.plots import metric_plots, view_heatmap
+from cagetrack.report.plots import accuracy_plot, metric_plots, view_heatmap
 from cagetrack.report.templates import render
 
 SECTIONS = (("settings", "Capture and settings"), ("summary", "Summary"),
             ("curves", "Per-frame metrics (Fig. 6)"),
             ("worst", "Worst views (Fig. 4)"), ("overlays", "Overlays (Fig. 7)"),
             ("storage", "Storage"), ("timings", "Timings"))
+# After the per-frame metrics when the run measured it (setting report.accuracy_curve).
+ACCURACY_SECTION = ("accuracy", "Accuracy against the share of constraints (Fig. 5)")
 
 
 _GRID_HEIGHT = 240     # px of a Fig. 7 thumbnail
@@ -37,8 +40,8 @@ _CAPTIONS = {"cage": "cage over the regenerated mesh",
 
 def render_figures(frame_rows: list[dict], camera_rows: list[dict], *, units: str,
                    camera_names: list[str], worst: list[tuple[dict, dict]],
-                   grid: dict[tuple[int, str], dict[str, Path]], max_grid_frames: int = 6
-                   ) -> dict:
+                   grid: dict[tuple[int, str], dict[str, Path]], max_grid_frames: int = 6,
+                   accuracy: tuple[dict, dict] | None = None) -> dict:
     """The page's plots and pictures, encoded: the slow part of the report, done before
     the report's own time is taken for :func:`render_report`.
 
@@ -58,13 +61,19 @@ def render_figures(frame_rows: list[dict], camera_rows: list[dict], *, units: st
     max_grid_frames : int, keyword-only
         At most this many frames of ``grid`` are shown (evenly spaced), so a long list of
         overlay frames does not make a page of hundreds of megabytes.
+    accuracy : (curve, run), keyword-only, optional
+        An accuracy curve file's content (:mod:`cagetrack.fit.curve`) and the run's own
+        fit over every frame as a curve row (``constraints``, ``constraint_fraction``,
+        ``laplacian_weight``, ``weight_choice``, ``rms_error_pct_diag``,
+        ``max_error_pct_diag``).
 
     Returns
     -------
     dict
         ``curves`` and ``heatmap`` (pictures: ``uri`` a data URI, ``size`` None), ``worst`` (per
-        view its frame, camera, error text and pictures) and ``overlays`` (the grid's
-        cameras, rows of pictures and how many overlay frames there are).
+        view its frame, camera, error text and pictures), ``overlays`` (the grid's
+        cameras, rows of pictures and how many overlay frames there are) and ``accuracy``
+        (None, or its plot, table rows and the frames it was measured on).
 
     Raises
     ------
@@ -77,6 +86,7 @@ def render_figures(frame_rows: list[dict], camera_rows: list[dict], *, units: st
         "heatmap": {"uri": data_uri(view_heatmap(camera_rows), "image/png"), "size": None},
         "worst": _worst_pictures(worst),
         "overlays": _grid_section(camera_names, grid, max_grid_frames),
+        "accuracy": None if accuracy is None else _accuracy_section(*accuracy),
     }
 
 
@@ -103,8 +113,11 @@ def render_report(summary: dict, capture: dict, frame_rows: list[dict],
     -------
     str
     """
+    sections = list(SECTIONS)
+    if figures["accuracy"] is not None:
+        sections.insert([key for key, _ in SECTIONS].index("curves") + 1, ACCURACY_SECTION)
     return render(
-        "report.html", name=summary["capture"], sections=SECTIONS, figures=figures,
+        "report.html", name=summary["capture"], sections=sections, figures=figures,
         settings_rows=_settings_rows(summary, capture),
         summary_rows=_summary_rows(summary), player=_player_link(player),
         camera_rows=[(f"camera {c}", f"{100 * e:.2f}%") for c, e in
@@ -294,6 +307,23 @@ def _grid_section(camera_names: list[str], grid: dict, max_frames: int) -> dict:
                          for path in paths]
         rows.append(row)
     return {"frames": len(frames), "cameras": cameras, "rows": rows}
+
+
+def _accuracy_section(curve: dict, run: dict) -> dict:
+    """Fig. 5: the plot, a row per share of the curve (the row of the run's share marked)
+    and the run's own fit, and the frames the curve was measured on."""
+    def row(label, r, mark):
+        weight = f"{r['laplacian_weight']:.3g} ({r['weight_choice']})"
+        return (label, r["constraints"], f"{100 * r['constraint_fraction']:.2f}%", weight,
+                f"{r['rms_error_pct_diag']:.3f}%", f"{r['max_error_pct_diag']:.3f}%", mark)
+
+    rows = [row(f"{100 * r['fraction']:g}%", r,
+                "this run's share" if r["constraints"] == run["constraints"] else "")
+            for r in curve["rows"]]
+    rows.append(row("this run, every frame", run, ""))
+    return {"plot": {"uri": data_uri(accuracy_plot(curve, run), "image/png"), "size": None},
+            "rows": rows, "frames": len(curve["frames"]),
+            "sequence_frames": curve["sequence_frames"], "strategy": curve["strategy"]}
 
 
 def _mb(n: float) -> str:

@@ -1,4 +1,5 @@
-"""The report's plots as PNG bytes: metrics against frame, and the per-view heatmap."""
+"""The report's plots as PNG bytes: metrics against frame, the per-view heatmap and the
+accuracy against the share of constrained vertices."""
 
 from __future__ import annotations
 
@@ -61,6 +62,41 @@ def view_heatmap(camera_rows: list[dict]) -> bytes:
     ax.set_yticks(range(len(cameras)), [f"camera {c}" for c in cameras], fontsize=8)
     ax.set_xlabel("frame")
     fig.colorbar(image, ax=ax, label="silhouette overlap error (%)", pad=0.01)
+    return _png(fig)
+
+
+def accuracy_plot(curve: dict, run: dict | None = None) -> bytes:
+    """The fit's vertex error against the share of constrained vertices (the paper's
+    Fig. 5), PNG bytes: RMS and max error, % of the template's diagonal, against the share
+    constrained, % of the vertices, both axes logarithmic.
+
+    ``curve`` is an accuracy curve file's content (:mod:`cagetrack.fit.curve`); ``run``,
+    the run's own fit over every frame as a curve row (``constraint_fraction``,
+    ``rms_error_pct_diag``, ``max_error_pct_diag``), is marked beside it.
+    """
+    plt = _pyplot()
+    rows = curve["rows"]
+    share = [100 * r["constraint_fraction"] for r in rows]
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(share, [r["rms_error_pct_diag"] for r in rows], "o-", color="C2", label="RMS")
+    ax.plot(share, [r["max_error_pct_diag"] for r in rows], "s--", color="C1", label="max")
+    if run is not None:
+        for key, color in (("rms_error_pct_diag", "C2"), ("max_error_pct_diag", "C1")):
+            ax.plot([100 * run["constraint_fraction"]], [run[key]], "*", ms=14, color=color,
+                    mec="black")
+        ax.plot([], [], "*", ms=14, color="white", mec="black",
+                label="this run, every frame")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_formatter("{x:g}")
+        axis.set_minor_formatter("{x:g}")
+    ax.set_xlabel("constrained vertices (% of the template's)")
+    ax.set_ylabel("vertex error (% of the diagonal)")
+    ax.set_title(f"{len(curve['frames'])} of {curve['sequence_frames']} frames, "
+                 f"{curve['strategy']} constraints", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, which="both")
     return _png(fig)
 
 

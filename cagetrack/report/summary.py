@@ -121,9 +121,9 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
     column = {key: np.array([r[key] for r in frame_rows]) for key in frame_rows[0]}
     views = np.array([r["silhouette_overlap_error"] for r in camera_rows])
     cameras = list(dict.fromkeys(r["camera"] for r in camera_rows))
-    measured = all(r["rms_error"] is not None for r in frame_rows)
-    rms_all = float(np.sqrt(np.mean(column["rms_error"].astype(float) ** 2))) if measured \
-        else None
+    error = overall_error(frame_rows)
+    measured = error is not None
+    rms_all = error[0] if measured else None
     frames = len(frame_rows)
     tracked = fit.get("mode") == "track"
     diagonal = capture["template_diagonal"]
@@ -152,7 +152,7 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
             "fit_options": fit.get("options", {}),
             "seed": fit["seed"]}),
         "rms_error": rms_all,
-        "max_error": float(column["max_error"].max()) if measured else None,
+        "max_error": error[1] if measured else None,
         "rms_error_pct_diag": (100.0 * rms_all / capture["template_diagonal"] if measured
                                else None),
         "error_by_tenth_pct_diag": (_by_tenth(column["rms_error"].astype(float),
@@ -182,6 +182,17 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         "jobs": {stage: {k: t[k] for k in ("jobs", "longest_seconds", "max_rss_mb")}
                  for stage, t in timings.items()},
     }
+
+
+def overall_error(frame_rows: list[dict]) -> tuple[float, float] | None:
+    """The vertex error over every frame, scene units: (RMS over every vertex of every
+    frame, from the frames' RMS errors; the largest), or None when a frame has none (a
+    track capture without ground truth). ``frame_rows``: ``frame_metrics`` rows."""
+    if any(r["rms_error"] is None for r in frame_rows):
+        return None
+    rms = np.array([r["rms_error"] for r in frame_rows], dtype=np.float64)
+    return (float(np.sqrt(np.mean(rms ** 2))),
+            float(max(r["max_error"] for r in frame_rows)))
 
 
 def _by_tenth(rms: np.ndarray, diagonal: float) -> dict:
