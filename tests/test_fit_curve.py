@@ -4,6 +4,9 @@ every vertex without the prior reaches, and a truth the fit's energy holds exact
 recovered at every share."""
 
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import jsonschema
 import numpy as np
@@ -13,6 +16,7 @@ from cagetrack.errors import InputError
 from cagetrack.fit import (FRACTIONS, FitOptions, accuracy_curve, constraint_count,
                            least_constraints, read_accuracy_curve, write_accuracy_curve)
 from cagetrack.geom.mesh import bbox_diagonal
+from cagetrack.synth.capture import default_capture
 
 PAPER = FitOptions(rotations=False)
 
@@ -149,3 +153,19 @@ def test_a_file_of_another_version_or_shape_is_refused_naming_it(tmp_path, chang
     with pytest.raises(InputError, match=message) as err:
         read_accuracy_curve(path)
     assert str(path) in str(err.value)
+
+
+def test_the_stage_refuses_a_capture_to_track_in_one_line_naming_it(tmp_path):
+    manifest = default_capture(tmp_path / "capture", frames=2, cameras=1,
+                               track_from="silhouettes")
+    info = tmp_path / "capture.json"
+    info.write_text(json.dumps({"root": str(manifest.parent)}))
+    stage = Path(__file__).resolve().parent.parent / "stages" / "accuracy_curve.py"
+    proc = subprocess.run([sys.executable, str(stage), "--rig", str(tmp_path / "rig.h5"),
+                           "--capture-json", str(info), "--out", str(tmp_path / "curve.json")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == [
+        f"error: {manifest}: has no meshes: the accuracy curve measures fits to meshes "
+        "(fit mode)"]
+    assert not (tmp_path / "curve.json").exists()
