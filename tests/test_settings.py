@@ -101,8 +101,14 @@ def test_a_moved_key_names_its_new_place(old, new):
     assert str(err.value) == f"setting {old}: moved to {new} (see config/config.yaml)"
 
 
+# Settings that came after the flat keys were retired: they had no earlier name.
+ADDED_NESTED = {"report.accuracy_curve", "report.accuracy_frames"}
+
+
 def test_every_setting_but_the_top_level_ones_moved_from_one_flat_key():
-    assert sorted(settings.MOVED.values()) == sorted(k for k in leaves() if "." in k)
+    assert ADDED_NESTED <= set(leaves())
+    assert sorted(settings.MOVED.values()) == sorted(k for k in leaves() if "." in k
+                                                     and k not in ADDED_NESTED)
 
 
 @pytest.mark.parametrize("config,line", [
@@ -173,6 +179,8 @@ def test_every_setting_reaches_the_workflow():
     handed = handed_blocks()
     assert set(handed.values()) == set(blocks()) - {"rebind"}   # rebind: read by the rules
     sources = {stage: (REPO / "stages" / f"{stage}.py").read_text() for stage in handed}
+    # FitOptions.from_settings reads the keys of the fit block named as its fields.
+    options = {f.name for f in fields(FitOptions)}
     for stage, name in handed.items():
         assert f'settings.block("{name}", args.settings)' in sources[stage], stage
         assert f'settings.add_option(parser, "{name}")' in sources[stage], stage
@@ -181,7 +189,9 @@ def test_every_setting_reaches_the_workflow():
         if not name:
             assert f'config["{leaf}"]' in rules, key
             continue
-        by_stage = any(f'["{leaf}"]' in sources[s] for s, b in handed.items() if b == name)
+        by_stage = any(f'["{leaf}"]' in sources[s]
+                       or (leaf in options and "FitOptions.from_settings(fit)" in sources[s])
+                       for s, b in handed.items() if b == name)
         assert by_stage or f'config["{name}"]["{leaf}"]' in rules, key
 
 
