@@ -3,7 +3,10 @@
 In track mode (no meshes in correspondence) a generated cage is built around the template
 alone. Otherwise a generated cage is built around the reference pose: the template, or with
 ``--reference auto`` the frame whose limbs touch least (``reference_frame`` in the
-report; the rig stage computes the coordinates in that pose).
+report; the rig stage computes the coordinates in that pose). A generated cage has the
+template's genus and number of components, or the stage stops saying where it joins parts;
+the report gives both (``template_genus``, ``template_components``, ``genus``,
+``components``).
 """
 
 import argparse
@@ -14,6 +17,7 @@ import numpy as np
 from cagetrack.cage.build import REFERENCES, build_cage, build_sequence_cage
 from cagetrack.cage.check import check_cage
 from cagetrack.cage.motion import motion_frames
+from cagetrack.cage.topology import surface_topology
 from cagetrack.capture.folder import load_capture
 from cagetrack.cli import log, run
 from cagetrack.geom.mesh import bbox_diagonal
@@ -37,7 +41,8 @@ def main(args):
         log.info("building a cage of about %d vertices around the template",
                  args.cage_vertices)
         cage, cage_faces = build_cage(template, template_faces,
-                                      target_vertices=args.cage_vertices, clearance=clearance)
+                                      target_vertices=args.cage_vertices, clearance=clearance,
+                                      path=capture.template_path)
         source = "generated from the template"
     else:
         picks = [capture.frames[i] for i in motion_frames(len(capture.frames))]
@@ -47,7 +52,8 @@ def main(args):
         log.info("building a cage of about %d vertices", args.cage_vertices)
         cage, cage_faces, index, extra = build_sequence_cage(
             template, template_faces, frames, target_vertices=args.cage_vertices,
-            clearance=clearance, motion=args.motion, reference=args.reference)
+            clearance=clearance, motion=args.motion, reference=args.reference,
+            path=capture.template_path)
         if index is not None:
             reference, model = picks[index], frames[index]
             log.info("built around frame %d: %d limb contacts, the template has %d",
@@ -56,11 +62,14 @@ def main(args):
         source = f"generated, weighed by {len(frames)} frames" if args.motion else "generated"
     report = check_cage(cage, cage_faces, model_vertices=model,
                         path=capture.cage_path or args.out_cage)
-    log.info("cage: %d vertices, genus %d, %.3g from the model at the closest",
-             cage.shape[0], report["genus"], report["min_clearance"])
+    topology = surface_topology(template, template_faces)
+    log.info("cage: %d vertices, genus %d (the template's %s), %.3g from the model at the "
+             "closest", cage.shape[0], report["genus"], topology["genus"],
+             report["min_clearance"])
     write_mesh(args.out_cage, cage, cage_faces)
     write_json(args.out_report, {"source": source, "reference_frame": reference, **extra,
-                                 **report})
+                                 "template_genus": topology["genus"],
+                                 "template_components": topology["components"], **report})
 
 
 parser = argparse.ArgumentParser(prog="prepare_cage", description=__doc__)

@@ -1,6 +1,7 @@
-"""Tests for the cage between two legs that part (issue 14): a procedural figure whose
-legs meet at a crotch and swing apart; the cage keeps them apart almost as high as the
-body does, which a cage with the same clearance everywhere does not."""
+"""Tests for the cage between two legs that part: a procedural figure whose legs meet at
+a crotch and swing apart; the cage keeps them apart almost as high as the body does,
+given the motion or, from the figure alone, where the legs are far apart along the
+surface."""
 
 import numpy as np
 import pymeshlab
@@ -8,7 +9,7 @@ import pytest
 
 from cagetrack.cage.build import build_cage, local_clearance
 from cagetrack.cage.check import bridged_pairs, check_cage
-from cagetrack.cage.motion import parting_gaps, parting_pairs
+from cagetrack.cage.motion import parting_pairs
 from cagetrack.synth.figures import capsule_union
 
 
@@ -44,14 +45,16 @@ def cages(legs):
 
 
 def test_parting_pairs_are_the_two_legs_below_the_crotch(legs):
-    v, _, frames, clearance, pairs, gaps = legs
+    v, f, frames, clearance, pairs, gaps = legs
     assert len(pairs) > 100
     assert (np.sign(v[pairs[:, 0], 0]) != np.sign(v[pairs[:, 1], 0])).all()   # left-right
     assert v[pairs, 1].max() < 0.95 and (gaps < 8 * clearance).all()
-    # A rigid motion parts nothing.
-    assert np.isinf(parting_gaps(v, np.repeat(v[None] + 0.3, 3, axis=0), 8 * clearance)).all()
+    # A rigid motion parts nothing, and then nothing gets less clearance.
+    rigid = np.repeat(v[None] + 0.3, 3, axis=0)
+    assert parting_pairs(v, rigid, 8 * clearance)[0].size == 0
+    np.testing.assert_array_equal(local_clearance(v, f, rigid, clearance), clearance)
     # The clearance is cut only there, to a third of the gap, never below a quarter.
-    local = local_clearance(v, frames, clearance)
+    local = local_clearance(v, f, frames, clearance)
     cut = local < clearance
     assert cut.any() and np.isin(np.flatnonzero(cut), pairs).all()
     assert local.min() >= 0.25 * clearance - 1e-12
@@ -68,14 +71,14 @@ def test_cage_keeps_the_legs_apart_up_to_the_crotch(legs, cages):
     bridged = bridged_pairs(cage_v, cage_f, v[pairs[:, 0]], v[pairs[:, 1]])
     static = bridged_pairs(static_v, static_f, v[pairs[:, 0]], v[pairs[:, 1]])
     # The cage keeps the legs apart up to within 6 clearances (3.6 cm) of the crotch and
-    # bridges no pair lower than 22 below it (measured: 3.8 and 19); the same budget with
-    # one clearance everywhere and no motion keeps them apart only up to 10 clearances
-    # below the crotch, and bridges half the pairs.
+    # bridges no pair lower than 22 below it. From the figure alone the legs, far apart
+    # along the surface below the crotch, are kept apart as high, and fewer than half the
+    # pairs are bridged.
     assert mid_y[~bridged].max() > crotch - 6 * clearance
     assert not bridged[mid_y < crotch - 22 * clearance].any()
     assert bridged.sum() < 0.3 * len(pairs)
-    assert mid_y[~static].max() < crotch - 7 * clearance
-    assert static.sum() > 0.45 * len(pairs)
+    assert mid_y[~static].max() > crotch - 6 * clearance
+    assert static.sum() < 0.45 * len(pairs)
 
 
 def test_bridged_pairs_of_two_boxes():

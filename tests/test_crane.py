@@ -42,7 +42,7 @@ def test_motion_cage_is_valid_and_spans_the_frames(crane):
     assert abs(report["vertices"] - 141) <= 14 and report["genus"] == 0
     # Every vertex clears the cage by its clearance: 0.5 % of the diagonal, less where the
     # legs part below the crotch (never under a quarter of it).
-    local = local_clearance(seq[0], seq, 0.005 * diag)
+    local = local_clearance(seq[0], faces, seq, 0.005 * diag)
     assert (local < 0.005 * diag).any()
     assert (signed_distance(seq[0], cage_v, cage_f)[0] >= local * (1 - 1e-9)).all()
     assert report["min_clearance"] >= 0.25 * 0.005 * diag * (1 - 1e-9)

@@ -6,9 +6,9 @@ too, or the two sides share cage vertices and move together. Recipe:
 
 1. Wrap the model in an offset surface with CGAL's alpha wrap (through MeshLab; closed,
    2-manifold and free of self-intersections by construction). The carving ball is small
-   (radius 1 % of the bounding-box diagonal) and the offset half the clearance, so the
-   wrap fills creases and contacts but follows the body into every gap wider than about
-   the ball's diameter.
+   (radius 1 % of the bounding-box diagonal) and the offset at most half the clearance,
+   so the wrap fills creases and contacts but follows the body into every gap wider than
+   about the ball's diameter.
 2. Simplify the wrap to the target vertex count with topology-preserving quadric edge
    collapse. Given the capture's frames, each vertex's quadric is weighted by how far its
    neighbourhood is from moving rigidly over the sequence: joints, and places where two
@@ -19,76 +19,94 @@ too, or the two sides share cage vertices and move together. Recipe:
    L1) that puts every model vertex inside with its clearance, with linearized
    constraints that keep nearby, non-adjacent parts of the cage (vertex-face and
    edge-edge pairs) apart; a step that still makes the cage cross itself is halved for
-   the vertices involved.
+   the vertices involved (:mod:`cagetrack.cage.clearance`).
 4. Given the frames, move the fitted cage's vertices (each within 0.3 of its shortest
    edge per axis, and no sliver or crease worse than the decimated cage's worst) to lower
    the subspace residual of the frames, with mean value coordinates of template points
-   as the proxy (:mod:`cagetrack.cage.refine`), then fit the clearance again. Quadrics
-   place the vertices for the surface, not for the motion: on crane (141 vertices) this
-   lowered the harmonic subspace optimum from 0.273 % to 0.218 % of the diagonal and the
-   workflow's fit from 0.287 % to 0.227 % (docs/benchmarks.md, issue 14).
+   as the proxy (:mod:`cagetrack.cage.refine`), then fit the clearance again: quadrics
+   place the vertices for the surface, not for the motion.
 
-Given the frames, the cage is made to pass between two parts of the body that are close
-in the reference pose and move apart in the sequence (the legs below the crotch, an arm
-at the torso: :func:`~cagetrack.cage.motion.parting_pairs`):
+The cage passes between two parts of the body that are close in the model but must stay
+apart, on two sheets, so that the gap is opened before wrapping (each side moved back by
+half the shortfall from the smallest ball's diameter plus the offsets, so the ball passes
+between them) and the model vertices there keep only a share of the gap as clearance;
+the fit then clears the real model. Which parts, and how:
 
-- there a model vertex keeps only a third of the gap as clearance (at least a quarter of
-  the default), so two cage sheets and the space between them fit;
-- the wrap's offset is half the least clearance (with the default offset the wrap fills
-  the gap again and nothing changes on crane);
-- the wrap is made around the model with every such gap narrower than the smallest
-  ball's diameter plus the offsets opened to that width (each side moved back by half
-  the shortfall), so the ball passes between the two sides; the fit then clears the real
-  model.
+- given the frames, pairs that are close in the reference pose and part in the sequence
+  (the legs below the crotch: :func:`~cagetrack.cage.motion.parting_pairs`); a vertex
+  keeps a third of the distance to the nearest vertex it parts from (at least a quarter
+  of the clearance), the offset is half the least clearance, and each end of a pair
+  moves away from the other by the mean over its pairs;
+- without them, pairs that are close in space, face each other and are far apart along
+  the surface (an arm hanging beside the body, a hand on the hip:
+  :func:`~cagetrack.cage.contacts.surface_contacts`); the gap is measured between the
+  surfaces (:func:`~cagetrack.cage.contacts.nearest_across`), each side keeps a quarter
+  of the room that two sheets half the clearance apart leave (at least a tenth of the
+  clearance), gaps narrower than that stay bridged, the offset is half the clearance,
+  and each vertex moves away from the nearest point on the other side: gaps down to 0.9
+  clearances (0.45 % of the diagonal by default) are passed.
 
-With one clearance everywhere the fit had to push the cage's crotch down until both legs
-cleared by the full distance, and the thighs just below the body's crotch shared cage
-vertices: on crane the cage joined the legs 5 cm below the body (0.405 of the height
-against 0.435), the largest error of the fit (6.3 cm, raised leg, frame 96); at 240
-vertices that fit failed and the larger ball bridged the legs to mid-thigh (13 cm).
-
-If the simplified wrap crosses itself or the fit cannot clear the model, the wrap is
-redone with a larger ball, which bridges the narrowest gaps. The result is validated with
-:func:`cagetrack.cage.check.check_cage` before it is returned.
+A cage must have the model's topology (:func:`~cagetrack.cage.topology.surface_topology`:
+components and genus): a handle the model does not have joins two of its parts. Attempts
+in turn, until one gives a valid cage of the model's topology: larger balls when the fit
+cannot clear the model (they bridge the narrowest gaps), then, when a cage had the wrong
+topology, a wider opening and a smaller ball, unless where it joins parts the gap is too
+narrow for two sheets. If none does, the error says where the cage joins the model's
+parts. The result is validated with :func:`cagetrack.cage.check.check_cage` before it is
+returned.
 """
 
 from __future__ import annotations
 
 import logging
+import os
 
 import numpy as np
 import pymeshlab
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from cagetrack.cage.check import check_cage
-from cagetrack.cage.clearance import (_VERTEX_TOLERANCE, _fit_clearance, _guarded,
+from cagetrack.cage.check import bridged_pairs, check_cage
+from cagetrack.cage.clearance import (_GAP_KEEP, _VERTEX_TOLERANCE, _fit_clearance, _guarded,
                                       _shortest_edges)
+from cagetrack.cage.contacts import nearest_across, surface_contacts
 from cagetrack.cage.motion import (checked_sequence, limb_contacts, motion_frames,
-                                   motion_nonrigidity, parting_gaps, parting_pairs)
+                                   motion_nonrigidity, parting_pairs)
 from cagetrack.cage.refine import refine_positions, shape_guarded
+from cagetrack.cage.topology import surface_topology
 from cagetrack.coords.mean_value import mean_value_coordinates
 from cagetrack.coords.subspace import subspace_projection
 from cagetrack.errors import InputError
 from cagetrack.geom.distance import self_intersecting_faces
+from cagetrack.geom.mesh import unique_edges
 
 log = logging.getLogger(__name__)
 
 
-# Alpha-wrap ball sizes tried in turn, fractions of the bounding-box diagonal. The smallest
-# keeps limbs apart (crane's legs are 5 cm, 2.3 %, apart just below the crotch); the larger
-# ones bridge narrow gaps that a cage of the requested size cannot pass through.
-_ALPHAS = (0.01, 0.02, 0.03)
-# Wrap offset, fraction of the clearance: a tight wrap keeps gaps open; the fit adds the
-# rest where the coarse cage cuts inside.
+# Attempts in turn: the alpha-wrap ball's radius (fraction of the bounding-box diagonal)
+# and the width gaps are opened to (multiples of the first ball's diameter plus the
+# offsets). The first ball keeps limbs apart; the larger ones bridge narrow gaps that a
+# cage of the requested size cannot pass through; after a cage of the wrong topology, a
+# wider opening and a smaller ball let the wrap through where that one could not.
+_ATTEMPTS = ((0.01, 1.0), (0.02, 1.0), (0.03, 1.0), (0.01, 2.0), (0.005, 2.0))
+# Wrap offset, fraction of the clearance; the fit adds the rest where the coarse cage cuts
+# inside.
 _OFFSET = 0.5
 # Default clearance, fraction of the bounding-box diagonal.
 _CLEARANCE = 0.005
-# Where the body parts (parting_gaps), the cage must pass between the two sides: a model
-# vertex there keeps _PARTING_SHARE of its gap as clearance (two cage sheets and the space
-# between them fit), the full clearance at most and _PARTING_FLOOR of it at least. Gaps
-# narrower than 3 floors stay bridged: the body itself almost touches there.
+# Given the frames, where two parts part (parting_pairs), the cage passes between them:
+# a model vertex keeps _PARTING_SHARE of the distance to the nearest vertex it parts from
+# as clearance, the full clearance at most and _PARTING_FLOOR of it at least.
 _PARTING_SHARE = 1.0 / 3.0
 _PARTING_FLOOR = 0.25
+# From the model alone, where two parts far apart along the surface come close
+# (surface_contacts), two cage sheets lie in the gap g, kept _GAP_KEEP of the clearance
+# apart by the fit (s); each side keeps _ROOM_SHARE of half the room left, (g - s) / 2, as
+# clearance, between _CONTACT_FLOOR of the clearance and all of it. Gaps whose share would
+# be under that floor are not opened and stay bridged: the body itself almost touches.
+_ROOM_SHARE = 0.5
+_CONTACT_FLOOR = 0.1
 # Quadric weights (residual / median) ** exponent, one candidate cage per exponent: the
 # simplification reacts to small weight changes unpredictably, and which strength is best
 # differs from capture to capture, so the candidate whose span(H) (mean value
@@ -102,13 +120,17 @@ _SCORE_POINTS = 2000
 _REFINE_POINTS = 1000
 _REFINE_ITERATIONS = 8
 _REFINE_REACH = 0.3
+# An error names at most _SPOTS places where the cage joins parts, _SPOT_SPACING of the
+# diagonal apart at least.
+_SPOTS = 3
+_SPOT_SPACING = 0.1
 # Poses a generated cage is built around: the template, or the least touching frame.
 REFERENCES = ("auto", "template")
 
 
 def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int = 141,
-               clearance: float | None = None,
-               frames: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+               clearance: float | None = None, frames: np.ndarray | None = None,
+               path: str | os.PathLike | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Generate a coarse, closed, outward-oriented cage strictly enclosing a model.
 
     Parameters
@@ -120,25 +142,34 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
     target_vertices : int, keyword-only
         Wanted cage vertex count; the result is within 10 %.
     clearance : float, keyword-only
-        Smallest allowed distance from a model vertex to the cage surface, model units.
+        Smallest allowed distance from a model vertex to the cage surface, model units,
+        less where the cage passes between two parts (:func:`local_clearance`).
         Default: 0.5 % of the model's bounding-box diagonal.
     frames : (t, m, 3) float array, keyword-only
         The sequence the cage will animate, in correspondence with ``vertices`` (model
         units; at most 35 evenly spaced frames are used). When given, the cage spends its
-        vertices where the motion is least rigid.
+        vertices where the motion is least rigid and passes between the parts that move
+        apart; without, between the parts that are far apart along the surface.
+    path : str or os.PathLike, keyword-only
+        The model's file, named in the error when no cage has its topology.
 
     Returns
     -------
     cage_vertices : (n, 3) float64 array
         Cage positions, model units.
     cage_faces : (k, 3) int64 array
-        Zero-based triangles, counter-clockwise seen from outside.
+        Zero-based triangles, counter-clockwise seen from outside; as many components
+        and of the same genus as the model (unless the model has edges of more than two
+        faces, whose genus is not defined).
 
     Raises
     ------
     ValueError
         On wrongly shaped arrays, out-of-range indices, non-finite positions, a too small
         ``target_vertices`` or a non-positive ``clearance``.
+    InputError
+        ``"<path>: <problem>"`` if every valid cage had another topology than the model:
+        the problem says how and near which model vertices the cage joins parts.
     RuntimeError
         If no valid cage with the requested size and clearance could be made.
     """
@@ -153,15 +184,23 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
     # A rigid sequence has zero non-rigidity everywhere: the tiny floor makes its weights
     # uniform instead of 0 / 0.
     residual = None if frames is None else motion_nonrigidity(vertices, frames) + 1e-9 * diag
-    local = clearance if frames is None else local_clearance(vertices, frames, clearance)
-
-    # Offset half the least clearance, or the wrap fills the parting gaps; they are opened
-    # for the smallest ball only: the larger ones are there to bridge narrow gaps.
-    offset = _OFFSET * float(np.min(local))
-    model = vertices if frames is None else _opened(vertices, frames,
-                                                    2 * (_ALPHAS[0] * diag + offset))
-    failures = []
-    for alpha in _ALPHAS:
+    # Gaps are opened to the first ball's diameter plus the offsets, so it passes through.
+    separations = (_Contacts(vertices, faces, clearance,
+                             2 * (_ATTEMPTS[0][0] * diag + _OFFSET * clearance))
+                   if frames is None else _Parting(vertices, faces, frames, clearance))
+    local, offset = separations.local, separations.offset
+    width = 2 * (_ATTEMPTS[0][0] * diag + offset)
+    wanted = surface_topology(vertices, faces)
+    if wanted["genus"] is None:
+        log.warning("the model has edges of more than two faces: its genus is not defined, "
+                    "and the cage's is not checked")
+    failures, wrong = [], []
+    for alpha, opening in _ATTEMPTS:
+        # A larger ball or a narrower opening bridges at least as much as an attempt that
+        # already had the wrong topology.
+        if any(a <= alpha and o >= opening for a, o, *_ in wrong):
+            continue
+        model = separations.opened(opening * width)
         wrap_v, wrap_f = _wrap(model, faces, alpha * diag, offset)
         if frames is None:
             cage_v, cage_f = _decimate(wrap_v, wrap_f, target_vertices, None)
@@ -169,31 +208,45 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
             cage_v, cage_f = _best_weighted_decimation(
                 wrap_v, wrap_f, target_vertices, residual[cKDTree(vertices).query(wrap_v)[1]],
                 vertices, frames)
+        attempt = f"alpha {alpha:g}" + (f", opening {opening:g}" if opening != 1 else "")
+        joins = None
         try:
             cage_v = _fit_clearance(cage_v, cage_f, vertices, local, clearance)
             report = check_cage(cage_v, cage_f, model_vertices=vertices)
         except InputError as exc:
-            failures.append(f"alpha {alpha:g}: {exc.problem}")
+            failures.append(f"{attempt}: {exc.problem}")
         except RuntimeError as exc:
-            failures.append(f"alpha {alpha:g}: {exc}")
+            failures.append(f"{attempt}: {exc}")
         else:
-            if abs(report["vertices"] - target_vertices) <= _VERTEX_TOLERANCE * target_vertices:
+            got = surface_topology(cage_v, cage_f)
+            if abs(report["vertices"] - target_vertices) > _VERTEX_TOLERANCE * target_vertices:
+                failures.append(f"{attempt}: {report['vertices']} vertices")
+            elif wanted["genus"] is not None and (
+                    (got["components"], got["genus"]) != (wanted["components"], wanted["genus"])):
+                joins = _bridged(vertices, cage_v, cage_f,
+                                 *separations.contacts(opening * width))
+                wrong.append((alpha, opening, got, joins))
+                failures.append(f"{attempt}: {_topology_text(got)} where the model has "
+                                f"{_topology_text(wanted)}")
+            else:
                 # Refined only once valid: a wrap ball that fails costs no refinement.
                 return (cage_v if frames is None else
                         _refined(cage_v, cage_f, vertices, frames, local, clearance)), cage_f
-            failures.append(f"alpha {alpha:g}: {report['vertices']} vertices")
-        if alpha != _ALPHAS[-1]:
-            log.info("cage with wrap ball %g of the diagonal failed (%s); trying a larger "
-                     "ball", alpha, failures[-1].partition(": ")[2])
+        log.info("cage with %s failed (%s)", attempt, failures[-1].partition(": ")[2])
+        if joins is not None and not separations.may_part(joins, wanted, got):
+            break
+    if wrong:
+        _, _, got, joins = wrong[0]
+        raise InputError(path, _joined(vertices, wanted, got, joins))
     raise RuntimeError(f"could not build a valid {target_vertices}-vertex cage with clearance "
                        f"{clearance:.4g} ({'; '.join(failures)})")
 
 
 def build_sequence_cage(template: np.ndarray, faces: np.ndarray, frames: np.ndarray, *,
                         target_vertices: int = 141, clearance: float | None = None,
-                        motion: bool = True,
-                        reference: str = "auto") -> tuple[np.ndarray, np.ndarray, int | None,
-                                                          dict]:
+                        motion: bool = True, reference: str = "auto",
+                        path: str | os.PathLike | None = None
+                        ) -> tuple[np.ndarray, np.ndarray, int | None, dict]:
     """A cage for a sequence: around the pose whose limbs touch least, weighed by the motion.
 
     Parameters
@@ -205,11 +258,12 @@ def build_sequence_cage(template: np.ndarray, faces: np.ndarray, frames: np.ndar
     frames : (t, m, 3) float array
         Frames in correspondence with the template, model units: those of
         :func:`motion_frames` suffice.
-    target_vertices, clearance : keyword-only
+    target_vertices, clearance, path : keyword-only
         As :func:`build_cage`.
     motion : bool, keyword-only
-        Weigh the simplification by the frames' non-rigidity (:func:`build_cage`'s
-        ``frames``).
+        Weigh the simplification by the frames' non-rigidity and pass between the parts
+        that move apart (:func:`build_cage`'s ``frames``); False: between the parts far
+        apart along the surface.
     reference : {"auto", "template"}, keyword-only
         Pose the cage is built around: the template, or the template or frame with the
         fewest :func:`limb_contacts` (the template wins ties).
@@ -236,50 +290,229 @@ def build_sequence_cage(template: np.ndarray, faces: np.ndarray, frames: np.ndar
         if best > 0:
             index, model = best - 1, frames[best - 1]
     cage_v, cage_f = build_cage(model, faces, target_vertices=target_vertices,
-                                clearance=clearance, frames=frames if motion else None)
+                                clearance=clearance, frames=frames if motion else None,
+                                path=path)
     return cage_v, cage_f, index, contacts
 
 
-def local_clearance(vertices: np.ndarray, frames: np.ndarray, clearance: float) -> np.ndarray:
-    """The clearance each model vertex gets: less where the body parts nearby.
+def local_clearance(vertices: np.ndarray, faces: np.ndarray, frames: np.ndarray | None,
+                    clearance: float) -> np.ndarray:
+    """The clearance each model vertex gets: less where the cage passes between two parts.
 
     Parameters
     ----------
     vertices : (m, 3) float64 array
         Reference pose, model units.
-    frames : (t, m, 3) float64 array
-        The sequence, in correspondence.
+    faces : (f, 3) int64 array
+        Its triangles, outward-oriented.
+    frames : (t, m, 3) float64 array or None
+        The sequence, in correspondence; None for the model alone.
     clearance : float
         The clearance elsewhere, model units.
 
     Returns
     -------
     (m,) float64 array, model units
-        A third of the gap to the nearest vertex the vertex parts from
-        (:func:`~cagetrack.cage.motion.parting_gaps`), between a quarter of
-        ``clearance`` and ``clearance``.
+        Given frames, a third of the distance to the nearest vertex the vertex parts from
+        (:func:`~cagetrack.cage.motion.parting_pairs`), between a quarter of
+        ``clearance`` and ``clearance``. Without, across a gap g to a part far apart
+        along the surface (:func:`~cagetrack.cage.contacts.surface_contacts`; the gap
+        between the surfaces, the smaller of the two ends'), a quarter of the room two
+        cage sheets half ``clearance`` apart leave, ``(g - clearance / 2) / 4``, between
+        a tenth of ``clearance`` and ``clearance``. ``clearance`` elsewhere.
     """
-    gaps = parting_gaps(vertices, frames, clearance / _PARTING_SHARE)
-    return np.clip(_PARTING_SHARE * gaps, _PARTING_FLOOR * clearance, clearance)
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    if frames is None:
+        return _Contacts(vertices, faces, clearance, 0.0).local
+    return _Parting(vertices, faces, np.asarray(frames, dtype=np.float64), clearance).local
 
 
-def _opened(vertices, frames, width):
-    """The model with every parting gap narrower than ``width`` widened to it, (m, 3).
+class _Parting:
+    """How a cage built for a sequence passes between the parts that move apart.
 
-    Each end of a parting pair (:func:`~cagetrack.cage.motion.parting_pairs`) moves away
-    from the other by half the shortfall (the mean over its pairs), so the wrap ball
-    passes between the two sides; the fit then clears the real model.
+    Pairs of :func:`~cagetrack.cage.motion.parting_pairs`. ``local`` (m,) and ``offset``
+    are the model vertices' clearances (:func:`local_clearance`) and the wrap's offset,
+    half the least of them, model units.
     """
-    pairs, gaps = parting_pairs(vertices, frames, width)
-    pairs, gaps = pairs[gaps > 0], gaps[gaps > 0]      # coincident ends: no direction
-    unit = (vertices[pairs[:, 0]] - vertices[pairs[:, 1]]) / gaps[:, None]
-    push = 0.5 * (width - gaps)[:, None] * unit                                  # (p, 3)
-    total = np.zeros_like(vertices)
-    count = np.zeros(vertices.shape[0])
-    np.add.at(total, pairs[:, 0], push)
-    np.add.at(total, pairs[:, 1], -push)
-    np.add.at(count, pairs.ravel(), 1.0)
-    return vertices + total / np.maximum(count, 1.0)[:, None]
+
+    def __init__(self, vertices, faces, frames, clearance):
+        self.vertices, self.faces, self.frames = vertices, faces, frames
+        pairs, gaps = parting_pairs(vertices, frames, clearance / _PARTING_SHARE)
+        self.local = np.clip(_PARTING_SHARE * _least(vertices.shape[0], pairs, gaps),
+                             _PARTING_FLOOR * clearance, clearance)
+        self.offset = _OFFSET * float(self.local.min())
+
+    def opened(self, width):
+        """The model with every parting gap narrower than ``width`` widened to it, (m, 3).
+
+        Each end of a pair moves away from the other by half the shortfall (the mean over
+        its pairs), so the wrap ball passes between the two sides; the fit then clears
+        the real model.
+        """
+        pairs, gaps = parting_pairs(self.vertices, self.frames, width)
+        pairs, gaps = pairs[gaps > 0], gaps[gaps > 0]      # coincident ends: no direction
+        unit = (self.vertices[pairs[:, 0]] - self.vertices[pairs[:, 1]]) / gaps[:, None]
+        push = 0.5 * (width - gaps)[:, None] * unit                              # (p, 3)
+        total = np.zeros_like(self.vertices)
+        count = np.zeros(self.vertices.shape[0])
+        np.add.at(total, pairs[:, 0], push)
+        np.add.at(total, pairs[:, 1], -push)
+        np.add.at(count, pairs.ravel(), 1.0)
+        return self.vertices + total / np.maximum(count, 1.0)[:, None]
+
+    def contacts(self, radius):
+        """Where the model comes close to itself, far apart along the surface, closer than
+        ``radius`` (:func:`~cagetrack.cage.contacts.surface_contacts`)."""
+        return surface_contacts(self.vertices, self.faces, radius)
+
+    def may_part(self, joins, wanted, got):
+        """Whether a later attempt may give the model's topology: here, always."""
+        return True
+
+
+class _Contacts:
+    """How a cage built from the model alone passes between parts far apart along it.
+
+    Pairs of :func:`~cagetrack.cage.contacts.surface_contacts`, found once, as far apart
+    as the clearance or the opening ``width`` asks for, and again if a wider opening
+    needs them. ``local`` (m,) and ``offset`` are the model vertices' clearances
+    (:func:`local_clearance`) and the wrap's offset, half ``clearance``, model units.
+    """
+
+    def __init__(self, vertices, faces, clearance, width):
+        self.vertices, self.faces, self.clearance = vertices, faces, clearance
+        self._full = _GAP_KEEP * clearance + 2 * clearance / _ROOM_SHARE  # local = clearance
+        self._reach = 0.0
+        self._find(max(self._full, width))
+        self.local = np.clip(self._room(self._across(self._full)[0]),
+                             _CONTACT_FLOOR * clearance, clearance)
+        self.offset = _OFFSET * clearance
+
+    def _find(self, radius):
+        if radius > self._reach:
+            self._pairs, self._gaps = surface_contacts(self.vertices, self.faces, radius)
+            self._reach = radius
+
+    def _room(self, gaps):
+        """Each side's share of the room two cage sheets leave in gaps, model units."""
+        return _ROOM_SHARE * 0.5 * (gaps - _GAP_KEEP * self.clearance)
+
+    def _across(self, radius):
+        """Per vertex the gap across the contacts closer than ``radius``, and the nearest
+        point on the other side: (m,) float64 (``inf`` for none) and (m, 3).
+
+        The gap of a pair is the smaller of its two ends' distances to the other side
+        (:func:`~cagetrack.cage.contacts.nearest_across`), and a vertex's the least of
+        its pairs': both sides of a gap then leave each other the same room.
+        """
+        pairs, _ = self.contacts(radius)
+        across, nearest = nearest_across(self.vertices, self.faces, pairs)
+        shared = np.minimum(across[pairs[:, 0]], across[pairs[:, 1]])
+        return _least(self.vertices.shape[0], pairs, shared), nearest
+
+    def opened(self, width):
+        """The model with every gap narrower than ``width`` that the cage passes widened
+        to it, (m, 3).
+
+        Each vertex across such a gap moves away from the nearest point on the other side
+        by half the shortfall, so the wrap ball passes between the two sides; the fit
+        then clears the real model.
+        """
+        gaps, nearest = self._across(width)
+        moved = self.vertices.copy()
+        push = np.flatnonzero((self._room(gaps) >= _CONTACT_FLOOR * self.clearance)
+                              & (gaps < width))
+        away = (moved[push] - nearest[push]) / gaps[push, None]
+        moved[push] += 0.5 * (width - gaps[push])[:, None] * away
+        return moved
+
+    def contacts(self, radius):
+        """The contacts closer than ``radius``: (p, 2) int64 pairs, (p,) float64 distances."""
+        self._find(radius)
+        near = self._gaps <= radius
+        return self._pairs[near], self._gaps[near]
+
+    def may_part(self, joins, wanted, got):
+        """Whether a later attempt may give the model's topology after one that did not.
+
+        A cage that fills a hole (too few handles, too many components) may, with a
+        smaller ball. One that joins parts may only if some place where it does lets the
+        cage pass everywhere: a group of bridged pairs (``joins``, of :func:`_bridged`;
+        midpoints within two median edges of each other) in all of whose gaps two
+        sheets fit. Where one of them is narrower, the wrap stays joined whatever the
+        opening.
+        """
+        if got["genus"] < wanted["genus"] or got["components"] > wanted["components"]:
+            return True
+        pairs, _ = joins
+        across, _ = nearest_across(self.vertices, self.faces, pairs)
+        shared = np.minimum(across[pairs[:, 0]], across[pairs[:, 1]])
+        narrow = self._room(shared) < _CONTACT_FLOOR * self.clearance
+        edges = unique_edges(self.faces)
+        link = 2 * float(np.median(np.linalg.norm(
+            self.vertices[edges[:, 0]] - self.vertices[edges[:, 1]], axis=1)))
+        near = cKDTree(self.vertices[pairs].mean(axis=1)).query_pairs(link,
+                                                                       output_type="ndarray")
+        count, group = connected_components(
+            coo_matrix((np.ones(len(near)), (near[:, 0], near[:, 1])),
+                       shape=(len(pairs),) * 2), directed=False)
+        return bool(count > np.unique(group[narrow]).size)
+
+
+def _least(count, pairs, values):
+    """Per vertex the least of ``values`` (p,) over the ``pairs`` (p, 2) it is in, (count,)
+    float64; ``inf`` for a vertex in none."""
+    least = np.full(count, np.inf)
+    for side in (0, 1):
+        np.minimum.at(least, pairs[:, side], values)
+    return least
+
+
+def _topology_text(topology):
+    """``genus 2`` or ``2 components of genus 0 in all``, from :func:`surface_topology`."""
+    if topology["components"] == 1:
+        return f"genus {topology['genus']}"
+    return f"{topology['components']} components of genus {topology['genus']} in all"
+
+
+def _bridged(vertices, cage_v, cage_f, pairs, gaps):
+    """The ``pairs`` (p, 2) of model vertices, with their ``gaps`` (p,), that the cage
+    bridges (:func:`~cagetrack.cage.check.bridged_pairs`): where it joins parts."""
+    bridged = bridged_pairs(cage_v, cage_f, vertices[pairs[:, 0]], vertices[pairs[:, 1]])
+    return pairs[bridged], gaps[bridged]
+
+
+def _joined(vertices, wanted, got, joins):
+    """One line saying how the cage's topology differs from the model's, and where.
+
+    Where: at most ``_SPOTS`` of the pairs the cage bridges (``joins``, of
+    :func:`_bridged`), the narrowest first, ``_SPOT_SPACING`` of the diagonal apart.
+    """
+    counts = [(got["genus"] - wanted["genus"], "handle"),
+              (got["components"] - wanted["components"], "component")]
+    how = ", ".join(f"{abs(n)} {noun}{'s' * (abs(n) != 1)} too {'many' if n > 0 else 'few'}"
+                    for n, noun in counts if n)
+    text = (f"the generated cage has {_topology_text(got)} where the template has "
+            f"{_topology_text(wanted)} ({how})")
+    pairs, gaps = joins
+    diag = float(np.linalg.norm(np.ptp(vertices, axis=0)))
+    digits = max(0, int(np.ceil(-np.log10(1e-3 * diag))))     # a thousandth of the size
+    spots = []
+    for k in np.argsort(gaps, kind="stable"):
+        middle = vertices[pairs[k]].mean(axis=0)
+        if len(spots) < _SPOTS and all(np.linalg.norm(middle - m) > _SPOT_SPACING * diag
+                                       for m, _, _ in spots):
+            spots.append((middle, pairs[k], gaps[k]))
+    if not spots:
+        joined = got["genus"] > wanted["genus"] or got["components"] < wanted["components"]
+        return f"{text}: it {'joins parts' if joined else 'fills a hole'} of the template"
+    where = "; ".join(f"vertices {a} and {b}, {gap:.3g} apart at "
+                      f"({', '.join(f'{x + 0.0:.{digits}f}' for x in middle.round(digits))})"
+                      for middle, (a, b), gap in spots)
+    return (f"{text}: it joins parts that come close but are far apart along the surface, "
+            f"too close for two cage sheets between them, near {where}; give the capture "
+            f"a cage, or a template with those parts further apart")
 
 
 def _subspace_rms(cage_v, cage_f, points, motion):
@@ -297,10 +530,9 @@ def _best_weighted_decimation(wrap_v, wrap_f, target, residual, vertices, frames
 
     ``residual`` (w,) is the non-rigidity at each wrap vertex (positive); one candidate
     per exponent in ``_EXPONENTS``, scored by :func:`_subspace_rms` on evenly spread
-    template vertices and frames. Candidates that cross themselves (on crane, one of the
-    four) cannot be fitted and are passed over, unless all do; then the caller's fit
-    fails and tries a larger wrap ball. Returns (n, 3) float64 positions, (k, 3) int64
-    faces.
+    template vertices and frames. Candidates that cross themselves cannot be fitted and
+    are passed over, unless all do; then the caller's fit fails and tries a larger wrap
+    ball. Returns (n, 3) float64 positions, (k, 3) int64 faces.
     """
     points = np.arange(0, vertices.shape[0], max(1, vertices.shape[0] // _SCORE_POINTS))
     motion = frames[motion_frames(frames.shape[0])][:, points]
@@ -331,9 +563,8 @@ def _refined(cage_v, cage_f, vertices, frames, local, clearance):
     reach = _REFINE_REACH * _shortest_edges(cage_v, cage_f)
     moved = refine_positions(cage_v, cage_f, vertices[points], motion, reach,
                              iterations=_REFINE_ITERATIONS)
-    # Slivers and sharp creases made the tet boundary invert when snapped onto the cage
-    # (in one of 13 benchmark runs at 141 on crane, all three attempts): no triangle or
-    # crease may end up worse than the decimated cage's worst.
+    # Slivers and sharp creases can make the tet boundary invert when snapped onto the
+    # cage: no triangle or crease may end up worse than the decimated cage's worst.
     step, _ = _guarded(cage_v, cage_f, shape_guarded(cage_v, cage_f, moved - cage_v))
     try:
         refined = _fit_clearance(cage_v + step, cage_f, vertices, local, clearance)

@@ -2,8 +2,8 @@
 
 Per-vertex non-rigidity (how far each neighbourhood is from moving rigidly over the
 sequence), limb contacts (places that touch in one frame and are far apart in another)
-and parting gaps (how close each vertex is, in the cage's pose, to a part of the body it
-moves away from), measured on at most 35 evenly spaced frames.
+and parting pairs (vertices close in the cage's pose that move apart), measured on at
+most 35 evenly spaced frames.
 """
 
 from __future__ import annotations
@@ -19,14 +19,12 @@ _NEIGHBOURS = 48
 _SAMPLES = 1500
 _FRAMES = 35
 # Limb contacts: sample pairs closer than _CONTACT_NEAR of the diagonal in one frame and
-# _CONTACT_APART times farther in another (crane: 0 in its first frame, up to 434 later).
+# _CONTACT_APART times farther in another.
 _CONTACT_SAMPLES = 2500
 _CONTACT_NEAR = 0.02
 _CONTACT_APART = 4.0
 # Parting: two vertices part when some frame puts them this many times farther apart than
-# the reference pose does. Neighbours on one surface stretch less (crane: 99.9 % of the
-# pairs closer than 1.5 % of the diagonal by at most 2.6x; the legs below the crotch by
-# 3.8-7.5x).
+# the reference pose does; neighbours on one surface stretch less.
 _PARTING_RATIO = 3.0
 
 
@@ -153,27 +151,6 @@ def parting_pairs(vertices: np.ndarray, frames: np.ndarray,
                                                        axis=1))
     parted = farthest > _PARTING_RATIO * rest           # strict: coincident vertices stay
     return pairs[parted].astype(np.int64), rest[parted]
-
-
-def parting_gaps(vertices: np.ndarray, frames: np.ndarray, radius: float) -> np.ndarray:
-    """How close each vertex is to a part of the body it moves away from.
-
-    Parameters
-    ----------
-    vertices, frames, radius
-        As :func:`parting_pairs`.
-
-    Returns
-    -------
-    (m,) float64 array
-        Reference distance to the nearest vertex the vertex parts from
-        (:func:`parting_pairs`), model units; ``inf`` where none is closer than ``radius``.
-    """
-    pairs, rest = parting_pairs(vertices, frames, radius)
-    gaps = np.full(vertices.shape[0], np.inf)
-    for side in (0, 1):
-        np.minimum.at(gaps, pairs[:, side], rest)
-    return gaps
 
 
 def motion_frames(count: int) -> np.ndarray:
