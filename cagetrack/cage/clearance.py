@@ -218,9 +218,9 @@ def _fit_clearance(cage_v, cage_f, model, clearance, spacing=None):
 
     ``clearance`` is a float or an (m,) array, one per model vertex (model units);
     ``spacing`` the clearance that sets how close nearby cage parts may come (default:
-    the least clearance). :func:`~cagetrack.cage.build.build_cage` passes its default
-    clearance: with the least one, the two cage sheets between crane's legs came so close
-    (240 vertices) that snapping the tet mesh onto the cage inverted a tet.
+    the least clearance; :func:`~cagetrack.cage.build.build_cage` passes its default
+    clearance, since cage sheets much closer than that are more than fTetWild's envelope
+    can keep apart).
 
     Returns
     -------

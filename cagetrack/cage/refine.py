@@ -5,8 +5,7 @@ The cage's quality is how close the frames come to span(H) (the subspace optimum
 vertices by surface quadrics, which know nothing of the motion. Here the rest positions
 are moved, by L-BFGS within a box, to lower the subspace residual of mean value
 coordinates (closed form, cheap) of about a thousand template points, the proxy the
-builder already ranks its candidates by. On crane (141 vertices) 8 iterations lowered
-the harmonic subspace optimum from 0.273 % to 0.218 % of the diagonal.
+builder already ranks its candidates by.
 
 Gradient: with C = H^+ X the least-squares cages and R = X - H C the residual, the
 derivative of ||R||^2 with respect to H is -2 R C^T (variable projection, Golub and
