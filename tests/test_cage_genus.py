@@ -2,7 +2,11 @@
 arm that hangs beside the body without touching it, keeps a torus's hole, and stops
 with a one-line error naming the file where it cannot keep the template's genus."""
 
+import json
 import re
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,8 +19,13 @@ from cagetrack.cage.topology import surface_topology
 from cagetrack.coords.tetmesh import tetrahedralize_cage
 from cagetrack.errors import InputError
 from cagetrack.geom.distance import signed_distance, winding_number
+from cagetrack.io.meshio import write_mesh
 from cagetrack.rig.build import build_harmonic_rig
+from cagetrack.synth.capture import default_capture
 from cagetrack.synth.figures import arm_at_side, torus
+from cagetrack.synth.points import PointCloudOptions
+
+REPO = Path(__file__).resolve().parent.parent
 
 # The forearm 0.5 % of the diagonal (6 mm) from the torso, under the wrap ball's 1 % radius.
 GAP = 0.005
@@ -106,3 +115,37 @@ def test_an_arm_too_close_to_pass_stops_with_a_line_naming_the_file():
     # It names places on the forearm's inner side, beside the torso.
     places = [float(y) for y in re.findall(r"at \(0\.15\d, (0\.\d+), -?0\.000\)", message)]
     assert places and all(0.29 < y < 0.64 for y in places)
+
+
+def test_the_stage_stops_on_the_template_and_writes_nothing(tmp_path):
+    # A track capture whose template is the figure with its forearm 0.2 % from the torso.
+    cap = default_capture(tmp_path / "cap", frames=2, cameras=2, width=40, height=30,
+                          track_from="points", points=PointCloudOptions(points=500)).parent
+    write_mesh(cap / "template.obj", *arm_at_side(gap=0.002))
+    (tmp_path / "capture.json").write_text(json.dumps({"root": str(cap)}))
+    out = tmp_path / "cage"
+    proc = subprocess.run([sys.executable, str(REPO / "stages" / "prepare_cage.py"),
+                           "--capture-json", str(tmp_path / "capture.json"),
+                           "--out-cage", str(out / "cage.obj"),
+                           "--out-report", str(out / "cage.json")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"error: {cap / 'template.obj'}: the generated cage has genus 1 "
+                           "where the template has genus 0 (1 handle too many)")
+    assert not (out / "cage.obj").exists() and not (out / "cage.json").exists()
+
+
+def test_the_stage_reports_both_genera(tmp_path):
+    cap = default_capture(tmp_path / "cap", frames=2, cameras=2, width=40, height=30,
+                          track_from="points", points=PointCloudOptions(points=500)).parent
+    write_mesh(cap / "template.obj", *torus())
+    (tmp_path / "capture.json").write_text(json.dumps({"root": str(cap)}))
+    subprocess.run([sys.executable, str(REPO / "stages" / "prepare_cage.py"),
+                    "--capture-json", str(tmp_path / "capture.json"), "--cage-vertices", "80",
+                    "--out-cage", str(tmp_path / "cage.obj"),
+                    "--out-report", str(tmp_path / "cage.json")], check=True,
+                   capture_output=True)
+    report = json.loads((tmp_path / "cage.json").read_text())
+    assert (report["template_genus"], report["template_components"]) == (1, 1)
+    assert (report["genus"], report["components"]) == (1, 1)
