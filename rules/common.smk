@@ -3,7 +3,8 @@
 
 import functools
 import json
-import math
+import re
+import shlex
 import sys
 from pathlib import Path
 
@@ -13,19 +14,20 @@ from snakemake.utils import validate
 from cagetrack.cage.motion import motion_frames
 from cagetrack.capture.frames import chunked, evenly_spaced, format_frames
 from cagetrack.capture.folder import MANIFEST, frame_files, load_capture
+from cagetrack import resources as costs
 from cagetrack.errors import InputError
+from cagetrack.io.meshio import read_mesh
 from cagetrack.settings import check_config
 
 try:
     check_config(config)
 except InputError as exc:
     sys.exit(f"error: {exc}")
-# Fills in the defaults of keys the config leaves out.
+# Fills in the defaults of keys the config leaves out, inside the blocks too.
 validate(config, Path(workflow.basedir) / "schemas" / "config.schema.yaml")
-if config["constraints_file"] and not Path(config["constraints_file"]).is_file():
-    sys.exit(
-        f"error: setting constraints_file: {config['constraints_file']}: not found"
-    )
+CONSTRAINTS = config["fit"]["constraints_file"]
+if CONSTRAINTS and not Path(CONSTRAINTS).is_file():
+    sys.exit(f"error: setting fit.constraints_file: {CONSTRAINTS}: not found")
 
 SYNTHETIC = config["capture"] == "synthetic"
 if SYNTHETIC:
@@ -47,7 +49,37 @@ BENCH = f"benchmarks/{NAME}"
 CAGES = f"{OUT}/{MODE}/cages_{{chunk}}.h5"
 
 # Only harmonic coordinates need the tets.
-HARMONIC = config["coordinates"] == "harmonic"
+HARMONIC = config["rig"]["coordinates"] == "harmonic"
+
+
+def rebind_table():
+    """{name: path} of the rebind.meshes setting: each a file inside the capture folder,
+    named by its file name without the extension (unique)."""
+    table = {}
+    for entry in config["rebind"]["meshes"]:
+        where = f"error: setting rebind.meshes: {entry}"
+        if SYNTHETIC:
+            sys.exit(f"{where}: needs a capture folder (capture=PATH)")
+        path = (Path(CAPTURE_DIR) / entry).resolve()
+        if not path.is_relative_to(CAPTURE_DIR):
+            sys.exit(f"{where}: is outside the capture folder {CAPTURE_DIR}")
+        if not path.is_file():
+            sys.exit(f"{where}: not found in the capture folder {CAPTURE_DIR}")
+        if not re.fullmatch(r"[\w.-]+", path.stem):
+            sys.exit(f"{where}: its name {path.stem!r} is not letters, digits, _ . -")
+        if path.stem in table:
+            sys.exit(f"{where}: another mesh has the name {path.stem!r}")
+        table[path.stem] = str(path)
+    return table
+
+
+REBIND = rebind_table()
+
+
+@functools.cache
+def rebind_vertices(name):
+    """Vertices of the rebind mesh ``name``."""
+    return read_mesh(REBIND[name])[0].shape[0]
 
 
 def capture_info():
@@ -74,7 +106,7 @@ def chunk_frames(wildcards):
 
 def chunk_overlay_frames(chunk):
     """The chunk's share of the evenly spaced overlay frames."""
-    count = config["overlay_frames"]
+    count = config["score"]["overlay_frames"]
     picked = set(evenly_spaced(capture_info()["frames"], count)) if count else set()
     return [f for f in chunk_table()[chunk] if f in picked]
 
@@ -84,17 +116,18 @@ def overlay_frames(wildcards):
     return ",".join(str(f) for f in chunk_overlay_frames(wildcards.chunk))
 
 
-def overlay_cameras():
-    """The overlay_cameras setting as the score stage's argument: "all" or "1,5"."""
-    chosen = config["overlay_cameras"]
-    return chosen if chosen == "all" else ",".join(str(c) for c in chosen)
-
-
 def stage(name):
     """Command line of a stage script: run by the interpreter that runs Snakemake, from
     this repository, so the workflow works from any --directory without an active venv.
     """
     return f"{sys.executable} {Path(workflow.basedir) / 'stages' / name}.py"
+
+
+def stage_settings(block):
+    """The config's ``block`` as its stage's --settings argument: JSON, quoted for the
+    shell, its keys sorted (the same settings give the same params, whatever the order
+    Snakemake merged them in)."""
+    return shlex.quote(json.dumps(config[block], sort_keys=True))
 
 
 def per_chunk(pattern):
@@ -159,14 +192,10 @@ def cage_sources(wildcards):
 def calibration_sources(wildcards):
     """What plan_fit reads: the frames the automatic Laplacian weight is chosen on, and
     the adaptive constraints are placed on."""
-    if (
-        config["laplacian_weight"] != "auto"
-        and config["constraint_strategy"] != "adaptive"
-    ):
+    fit = config["fit"]
+    if fit["laplacian_weight"] != "auto" and fit["constraint_strategy"] != "adaptive":
         return capture_files()
-    frames = evenly_spaced(
-        capture_info()["frames"], config["weight_calibration_frames"]
-    )
+    frames = evenly_spaced(capture_info()["frames"], fit["calibration_frames"])
     return capture_files(frames, ("meshes",))
 
 
@@ -179,7 +208,7 @@ def score_sources(wildcards):
     observed = (
         ("silhouettes",) if capture.has("silhouettes") else ("images", "backgrounds")
     )
-    chosen = config["overlay_cameras"]
+    chosen = config["score"]["overlay_cameras"]
     chosen = None if chosen == "all" else [str(c) for c in chosen]
     paths = capture_files(
         frames, ("meshes", "ground_truth", *observed), calibration=True
@@ -198,26 +227,20 @@ def previous_track(wildcards):
 
 
 def track_sources(wildcards):
-    """What track reads for a chunk: the frames' reconstructions and, unless the
-    silhouette terms are off, their silhouettes (or the images and backgrounds they are
-    cut from) and the calibration."""
+    """What track reads for a chunk: the frames' reconstructions, their silhouettes (or
+    the images and backgrounds they are cut from) and the calibration."""
     capture, _ = opened_capture(capture_info()["root"])
-    silhouettes = config["track_silhouette_weight"] > 0
-    kinds = ("reconstructions",)
-    if silhouettes:
-        kinds += (
-            ("silhouettes",)
-            if capture.has("silhouettes")
-            else ("images", "backgrounds")
-        )
-    return capture_files(chunk_table()[wildcards.chunk], kinds, calibration=silhouettes)
+    kinds = ("reconstructions",) + (
+        ("silhouettes",) if capture.has("silhouettes") else ("images", "backgrounds")
+    )
+    return capture_files(chunk_table()[wildcards.chunk], kinds, calibration=True)
 
 
 def player_sources(wildcards):
     """What player reads: every frame's mesh (the error colours; a track capture's ground
     truth through check_truth's file), the cameras and, when it embeds them, the images.
     """
-    kinds = ("meshes",) + (("images",) if config["player_images"] else ())
+    kinds = ("meshes",) + (("images",) if config["player"]["images"] else ())
     return capture_files(capture_info()["frames"], kinds, calibration=True)
 
 
@@ -237,113 +260,41 @@ def all_capture_files(wildcards):
 
 
 # What a job asks a scheduler for: memory (mem_mb) and time (runtime, minutes), from
-# measurements, scaled by the capture's size (threads are in the rules). The figures and
-# how they were measured are in docs/cluster.md.
-
-# The capture the costs were measured on: crane (a full run's benchmarks/crane/*.tsv).
-CRANE = {
-    "vertices": 10002,
-    "frames": 175,
-    "job_frames": 25,
-    "megapixels": 8 * 1.92,
-    "cage": 141,
-}
-# Per rule: (MB of the stage started on nothing, KB per template vertex, MB per megapixel
-# of all cameras, whether these two grow with the job's frames). The first is the
-# stage's peak RSS with --help (its imports); the others are crane's peak RSS over that,
-# or the scale rows of tests/benchmarks/bench_fit.py where crane's data are too small
-# to show (plan_fit); per crane job: 25 frames for a chunk, 175 for the whole sequence.
-MEMORY = {
-    "prepare_cage": (148, 16.1, 0, False),
-    # The tets grow with the cage and tet_edge_length, not the capture.
-    "tetrahedralize": (160, 0, 0, False),
-    # For 141 cage vertices; grows with them.
-    "rig": (137, 8.5, 0, False),
-    "plan_fit": (138, 1.1, 0, False),
-    "fit": (85, 1.1, 0, True),
-    "regenerate": (133, 2.1, 0, True),
-    # crane's score peaked at 305 MB for 25 frames and 972 MB for 175: the 3-D errors
-    # are vectorized over the chunk's frames and faces.
-    "score": (161, 11.1, 2.1, True),
-    "export": (213, 9.8, 0, False),
-    "report": (213, 0, 6.6, False),
-    # 1067 MB on crane: every frame's mesh and (downscaled) pictures.
-    "player": (218, 10, 49, True),
-    # An estimate from tests/benchmarks/bench_track.py on crane (the rig's H, 20k-point
-    # clouds): not measured through a SLURM job yet.
-    "track": (150, 20, 0, False),
-}
-# Per rule: (seconds of one crane job, what its time grows with: the product of the ratios
-# of these sizes to crane's; "a|b": the larger of two).
-TIME = {
-    "prepare_cage": (7.8, ["vertices"]),
-    "tetrahedralize": (4.5, []),
-    "rig": (1.1, ["vertices", "cage"]),
-    "plan_fit": (0.9, ["vertices"]),
-    "fit": (1.3, ["vertices", "job_frames"]),
-    "regenerate": (1.2, ["vertices", "job_frames"]),
-    "score": (5.4, ["job_frames", "megapixels|vertices"]),
-    "export": (1.2, ["frames|vertices"]),
-    "report": (2.1, ["frames|megapixels"]),
-    # Measured at load 6 (the others on the quiet machine).
-    "player": (86, ["frames", "megapixels|vertices"]),
-    # 62-92 ms of CPU a frame on crane (bench_track.py), 25 frames.
-    "track": (2.3, ["job_frames"]),
-}
-# Snakemake itself runs in every cluster job (the executor's job step): its peak RSS.
-SNAKEMAKE_MB = 150
-# Memory 1.5x the estimate (and 1.5x more at each retry), time 3x: a job over its
-# memory or time is killed, one under it only holds a slot longer.
-MEMORY_MARGIN, TIME_MARGIN, MIN_RUNTIME = 1.5, 3, 5
+# measurements scaled by the job's sizes (cagetrack/resources.yaml; threads are in the
+# rules). The figures and how they were measured are in docs/cluster.md.
+MIN_RUNTIME = costs.model()["min_runtime"]
 
 
 def job_size(wildcards):
-    """The sizes of a job's work: crane's before the capture is checked (a dry run)."""
+    """The sizes of a job's work: the reference's before the capture is checked (a dry
+    run)."""
     try:
         info = capture_info()
     except IncompleteCheckpointException:
-        return dict(CRANE)
+        return costs.reference_sizes()
     _, cameras = opened_capture(info["root"])
     frames = len(info["frames"])
     chunk = getattr(wildcards, "chunk", None)
+    mesh = getattr(wildcards, "mesh", None)
     return {
-        "vertices": info["model_vertices"],
+        # A rebind job's work grows with its mesh, not the template.
+        "vertices": rebind_vertices(mesh) if mesh else info["model_vertices"],
         "frames": frames,
         "job_frames": len(chunk_table()[chunk]) if chunk else frames,
         "megapixels": sum(c.width * c.height for c in cameras) / 1e6,
-        "cage": config["cage_vertices"],
+        "cage": config["cage"]["vertices"],
     }
 
 
 def mem_mb(name):
     """The memory request of rule ``name``, MB, as a function of a job and its attempt."""
-    base, kb_per_vertex, mb_per_megapixel, per_frame = MEMORY[name]
-
-    def request(wildcards, attempt):
-        size = job_size(wildcards)
-        growth = kb_per_vertex * size["vertices"] / 1e3
-        growth += mb_per_megapixel * size["megapixels"]
-        if name == "rig":
-            growth *= size["cage"] / CRANE["cage"]
-        if per_frame:
-            chunk = getattr(wildcards, "chunk", None)
-            growth *= size["job_frames"] / CRANE["job_frames" if chunk else "frames"]
-        estimate = base + growth
-        margin = MEMORY_MARGIN**attempt
-        return SNAKEMAKE_MB + 100 * math.ceil(margin * estimate / 100)
-
-    return request
+    return lambda wildcards, attempt: costs.mem_mb(
+        name, job_size(wildcards), attempt, chunk=hasattr(wildcards, "chunk")
+    )
 
 
 def runtime(name):
     """The time limit of rule ``name``, minutes, as a function of a job."""
-    seconds, grows_with = TIME[name]
-
-    def request(wildcards):
-        size = job_size(wildcards)
-        ratio = math.prod(
-            max(size[k] / CRANE[k] for k in term.split("|")) for term in grows_with
-        )
-        return max(MIN_RUNTIME, math.ceil(TIME_MARGIN * seconds * ratio / 60))
-
-    return request
+    return lambda wildcards: costs.runtime(
+        name, job_size(wildcards), chunk=hasattr(wildcards, "chunk")
+    )

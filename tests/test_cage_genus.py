@@ -142,7 +142,8 @@ def test_the_stage_reports_both_genera(tmp_path):
     write_mesh(cap / "template.obj", *torus())
     (tmp_path / "capture.json").write_text(json.dumps({"root": str(cap)}))
     subprocess.run([sys.executable, str(REPO / "stages" / "prepare_cage.py"),
-                    "--capture-json", str(tmp_path / "capture.json"), "--cage-vertices", "80",
+                    "--capture-json", str(tmp_path / "capture.json"),
+                    "--settings", '{"vertices": 80}',
                     "--out-cage", str(tmp_path / "cage.obj"),
                     "--out-report", str(tmp_path / "cage.json")], check=True,
                    capture_output=True)

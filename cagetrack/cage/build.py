@@ -65,8 +65,8 @@ import numpy as np
 import pymeshlab
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
+from cagetrack import settings
 from cagetrack.cage.check import bridged_pairs, check_cage
 from cagetrack.cage.clearance import (_GAP_KEEP, _VERTEX_TOLERANCE, _fit_clearance, _guarded,
                                       _shortest_edges)
@@ -79,6 +79,7 @@ from cagetrack.coords.mean_value import mean_value_coordinates
 from cagetrack.coords.subspace import subspace_projection
 from cagetrack.errors import InputError
 from cagetrack.geom.distance import self_intersecting_faces
+from cagetrack.geom.kdtree import KDTree
 from cagetrack.geom.mesh import unique_edges
 
 log = logging.getLogger(__name__)
@@ -93,8 +94,9 @@ _ATTEMPTS = ((0.01, 1.0), (0.02, 1.0), (0.03, 1.0), (0.01, 2.0), (0.005, 2.0))
 # Wrap offset, fraction of the clearance; the fit adds the rest where the coarse cage cuts
 # inside.
 _OFFSET = 0.5
-# Default clearance, fraction of the bounding-box diagonal.
-_CLEARANCE = 0.005
+# The workflow's cage settings: the defaults and bounds of target_vertices (vertices),
+# clearance (a fraction of the diagonal there), motion (from_motion) and reference.
+_SETTINGS = settings.block_defaults("cage")
 # Given the frames, where two parts part (parting_pairs), the cage passes between them:
 # a model vertex keeps _PARTING_SHARE of the distance to the nearest vertex it parts from
 # as clearance, the full clearance at most and _PARTING_FLOOR of it at least.
@@ -124,11 +126,10 @@ _REFINE_REACH = 0.3
 # diagonal apart at least.
 _SPOTS = 3
 _SPOT_SPACING = 0.1
-# Poses a generated cage is built around: the template, or the least touching frame.
-REFERENCES = ("auto", "template")
 
 
-def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int = 141,
+def build_cage(vertices: np.ndarray, faces: np.ndarray, *,
+               target_vertices: int = _SETTINGS["vertices"],
                clearance: float | None = None, frames: np.ndarray | None = None,
                path: str | os.PathLike | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Generate a coarse, closed, outward-oriented cage strictly enclosing a model.
@@ -140,11 +141,12 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
     faces : (f, 3) int array
         Zero-based model triangles.
     target_vertices : int, keyword-only
-        Wanted cage vertex count; the result is within 10 %.
+        Wanted cage vertex count (the setting ``cage.vertices``); the result is within
+        10 %.
     clearance : float, keyword-only
         Smallest allowed distance from a model vertex to the cage surface, model units,
         less where the cage passes between two parts (:func:`local_clearance`).
-        Default: 0.5 % of the model's bounding-box diagonal.
+        Default: the setting ``cage.clearance`` times the model's bounding-box diagonal.
     frames : (t, m, 3) float array, keyword-only
         The sequence the cage will animate, in correspondence with ``vertices`` (model
         units; at most 35 evenly spaced frames are used). When given, the cage spends its
@@ -174,11 +176,10 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
         If no valid cage with the requested size and clearance could be made.
     """
     vertices, faces, frames = checked_sequence(vertices, faces, frames)
-    if int(target_vertices) != target_vertices or target_vertices < 8:
-        raise ValueError(f"target_vertices must be an integer >= 8, got {target_vertices!r}")
+    settings.check("cage", {"vertices": target_vertices})
     target_vertices = int(target_vertices)
     diag = float(np.linalg.norm(np.ptp(vertices, axis=0)))
-    clearance = _CLEARANCE * diag if clearance is None else float(clearance)
+    clearance = _SETTINGS["clearance"] * diag if clearance is None else float(clearance)
     if not clearance > 0:
         raise ValueError(f"clearance must be positive, got {clearance!r}")
     # A rigid sequence has zero non-rigidity everywhere: the tiny floor makes its weights
@@ -206,7 +207,7 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
             cage_v, cage_f = _decimate(wrap_v, wrap_f, target_vertices, None)
         else:
             cage_v, cage_f = _best_weighted_decimation(
-                wrap_v, wrap_f, target_vertices, residual[cKDTree(vertices).query(wrap_v)[1]],
+                wrap_v, wrap_f, target_vertices, residual[KDTree(vertices).query(wrap_v)[1]],
                 vertices, frames)
         attempt = f"alpha {alpha:g}" + (f", opening {opening:g}" if opening != 1 else "")
         joins = None
@@ -243,8 +244,10 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *, target_vertices: int 
 
 
 def build_sequence_cage(template: np.ndarray, faces: np.ndarray, frames: np.ndarray, *,
-                        target_vertices: int = 141, clearance: float | None = None,
-                        motion: bool = True, reference: str = "auto",
+                        target_vertices: int = _SETTINGS["vertices"],
+                        clearance: float | None = None,
+                        motion: bool = _SETTINGS["from_motion"],
+                        reference: str = _SETTINGS["reference"],
                         path: str | os.PathLike | None = None
                         ) -> tuple[np.ndarray, np.ndarray, int | None, dict]:
     """A cage for a sequence: around the pose whose limbs touch least, weighed by the motion.
@@ -262,11 +265,12 @@ def build_sequence_cage(template: np.ndarray, faces: np.ndarray, frames: np.ndar
         As :func:`build_cage`.
     motion : bool, keyword-only
         Weigh the simplification by the frames' non-rigidity and pass between the parts
-        that move apart (:func:`build_cage`'s ``frames``); False: between the parts far
-        apart along the surface.
+        that move apart (:func:`build_cage`'s ``frames``; the setting
+        ``cage.from_motion``); False: between the parts far apart along the surface.
     reference : {"auto", "template"}, keyword-only
         Pose the cage is built around: the template, or the template or frame with the
-        fewest :func:`limb_contacts` (the template wins ties).
+        fewest :func:`limb_contacts` (the template wins ties; the setting
+        ``cage.reference``).
 
     Returns
     -------
@@ -277,8 +281,7 @@ def build_sequence_cage(template: np.ndarray, faces: np.ndarray, frames: np.ndar
     contacts : dict
         ``limb_contacts_template`` and ``limb_contacts_reference`` (empty without auto).
     """
-    if reference not in REFERENCES:
-        raise ValueError(f"reference must be 'auto' or 'template', got {reference!r}")
+    settings.check("cage", {"from_motion": motion, "reference": reference})
     template = np.asarray(template, dtype=np.float64)
     frames = np.asarray(frames, dtype=np.float64)
     index, model, contacts = None, template, {}
@@ -446,14 +449,15 @@ class _Contacts:
         if got["genus"] < wanted["genus"] or got["components"] > wanted["components"]:
             return True
         pairs, _ = joins
+        if len(pairs) == 0:
+            return False
         across, _ = nearest_across(self.vertices, self.faces, pairs)
         shared = np.minimum(across[pairs[:, 0]], across[pairs[:, 1]])
         narrow = self._room(shared) < _CONTACT_FLOOR * self.clearance
         edges = unique_edges(self.faces)
         link = 2 * float(np.median(np.linalg.norm(
             self.vertices[edges[:, 0]] - self.vertices[edges[:, 1]], axis=1)))
-        near = cKDTree(self.vertices[pairs].mean(axis=1)).query_pairs(link,
-                                                                       output_type="ndarray")
+        near = KDTree(self.vertices[pairs].mean(axis=1)).query_pairs(link)
         count, group = connected_components(
             coo_matrix((np.ones(len(near)), (near[:, 0], near[:, 1])),
                        shape=(len(pairs),) * 2), directed=False)

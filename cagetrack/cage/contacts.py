@@ -13,9 +13,9 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import dijkstra
-from scipy.spatial import cKDTree
 
 from cagetrack.geom.distance import closest_weights
+from cagetrack.geom.kdtree import KDTree
 from cagetrack.geom.mesh import unique_edges, vertex_normals
 
 # A pair is a contact when its path along the surface is longer than _DETOUR times its
@@ -52,7 +52,7 @@ def surface_contacts(vertices: np.ndarray, faces: np.ndarray,
     gaps : (p,) float64 array
         Their distance, model units.
     """
-    pairs = cKDTree(vertices).query_pairs(radius, output_type="ndarray").astype(np.int64)
+    pairs = KDTree(vertices).query_pairs(radius).astype(np.int64)
     offset = vertices[pairs[:, 1]] - vertices[pairs[:, 0]]
     gaps = np.linalg.norm(offset, axis=1)
     normals = vertex_normals(vertices, faces)

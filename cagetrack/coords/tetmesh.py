@@ -21,10 +21,11 @@ import tempfile
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
+from cagetrack import settings
 from cagetrack.errors import InputError
 from cagetrack.geom.distance import surface_distance
+from cagetrack.geom.kdtree import KDTree
 from cagetrack.geom.mesh import tet_signed_volumes
 
 log = logging.getLogger(__name__)
@@ -32,9 +33,12 @@ log = logging.getLogger(__name__)
 # without inverting a tet: tried again as it is, then 30 % finer.
 _ATTEMPTS = (1.0, 1.0, 0.7)
 
-# fTetWild's optimization passes (its default 80): on crane the energy target was met or
-# the weights were non-negative after 10, while the time of a pass varies widely.
+# fTetWild's optimization passes (its default 80): 10 meet the energy target or leave
+# non-negative weights, while the time of a pass varies widely.
 _OPTIMIZATION_PASSES = 10
+# The workflow's tets settings: the defaults and bounds of edge_length, refinements and
+# stop_energy.
+_SETTINGS = settings.block_defaults("tets")
 
 
 @dataclass(frozen=True)
@@ -150,8 +154,9 @@ def refine_tets(vertices: np.ndarray, tets: np.ndarray) -> tuple[np.ndarray, np.
 
 
 def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
-                        edge_length: float = 0.05, refinements: int = 1,
-                        epsilon: float = 1e-3, stop_energy: float = 10.0,
+                        edge_length: float = _SETTINGS["edge_length"],
+                        refinements: int = _SETTINGS["refinements"],
+                        epsilon: float = 1e-3, stop_energy: float = _SETTINGS["stop_energy"],
                         threads: int = 1) -> TetMesh:
     """Tetrahedralize the interior of a closed cage and snap its boundary onto the cage.
 
@@ -166,18 +171,15 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
         is finer.
     refinements : int, keyword-only
         fTetWild meshes at ``edge_length * 2**refinements`` and every tet is then split in
-        eight that many times (:func:`refine_tets`). On crane (edge length 0.02, one
-        refinement) this took 7-10 s instead of 22-35 s for fTetWild at 0.02, with the same
-        subspace error (0.27 %); the weights at the template vertices dipped to -0.0009,
-        -0.0016 and -0.0077 in 3 of 6 runs (fTetWild at 0.02: 0). Most of fTetWild's time
-        goes into optimizing tets over the cage's whole bounding box.
+        eight that many times (:func:`refine_tets`): a fraction of fTetWild's time at the
+        final size for the same subspace error, with weights at the template vertices
+        that may dip slightly below zero.
     epsilon : float, keyword-only
         fTetWild's envelope, as a fraction of the diagonal.
     stop_energy : float, keyword-only
         fTetWild optimizes tet quality until the AMIPS energy falls below this, for at most
-        ``_OPTIMIZATION_PASSES`` passes. On crane, 50 took half the time of 10 but left
-        slivers: harmonic weights down to -0.013..-0.05 against none below -1e-4 with 10
-        (and a 3 % lower subspace error).
+        ``_OPTIMIZATION_PASSES`` passes; a high value leaves slivers and negative
+        harmonic weights.
     threads : int, keyword-only
         Threads fTetWild may use.
 
@@ -188,11 +190,12 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
     Raises
     ------
     InputError
-        Naming the setting ``tet_edge_length`` when no attempt could be snapped onto the
-        cage without inverting tets.
+        Naming the setting ``tets.edge_length`` when no attempt could be snapped onto the
+        cage without inverting tets; naming the setting of ``edge_length``,
+        ``refinements`` or ``stop_energy`` when it is out of its bounds.
     """
-    if int(refinements) != refinements or refinements < 0:
-        raise ValueError(f"refinements must be an integer >= 0, got {refinements!r}")
+    settings.check("tets", {"edge_length": edge_length, "refinements": refinements,
+                            "stop_energy": stop_energy})
     cv = np.asarray(cage_vertices, dtype=np.float64)
     cf = np.asarray(cage_faces, dtype=np.int64)
     for scale in _ATTEMPTS:
@@ -201,10 +204,10 @@ def tetrahedralize_cage(cage_vertices: np.ndarray, cage_faces: np.ndarray, *,
                                         stop_energy, threads)
         except _SnapError as exc:
             log.warning("%s (edge length %.4g); trying again", exc, edge_length * scale)
-    raise InputError("setting tet_edge_length", f"no tet mesh of the cage could be snapped "
-                                                f"onto it without inverting tets in "
-                                                f"{len(_ATTEMPTS)} attempts; try a smaller "
-                                                f"value than {edge_length:g}")
+    raise InputError("setting tets.edge_length", f"no tet mesh of the cage could be snapped "
+                                                 f"onto it without inverting tets in "
+                                                 f"{len(_ATTEMPTS)} attempts; try a smaller "
+                                                 f"value than {edge_length:g}")
 
 
 class _SnapError(RuntimeError):
@@ -247,7 +250,7 @@ def _snapped(verts, tets, cv, cf):
     # moves a vertex up to half a tet edge; corners whose pin would invert a tet (or that
     # share their nearest vertex with another corner) stay unpinned.
     n = cv.shape[0]
-    _, nearest = cKDTree(projected).query(cv)
+    _, nearest = KDTree(projected).query(cv)
     corner_face = np.empty(n, dtype=np.int64)
     corner_face[cf.ravel()] = np.repeat(np.arange(cf.shape[0]), 3)   # any face at the corner
     corner_bary = (cf[corner_face] == np.arange(n)[:, None]).astype(float)
@@ -270,9 +273,8 @@ def _snapped(verts, tets, cv, cf):
         pinned &= ~np.isin(bnd[nearest], tets[inverted])
     else:
         # The projection itself inverts tets, not the pins: flat tets whose four
-        # vertices are all on a fold of the cage, after a refinement (2 of 16 fTetWild
-        # runs on crane's cage). Those vertices stop short of the cage instead of a new
-        # fTetWild run (8 s on crane).
+        # vertices are all on a fold of the cage, after a refinement (rare). Those
+        # vertices stop short of the cage instead of a new fTetWild run.
         closest, faces_at, bary_at = placed()
         snapped = stop_short(verts, tets, bnd, closest)
     max_snap = float(np.linalg.norm(snapped[bnd] - verts[bnd], axis=1).max())

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from pykdtree.kdtree import KDTree
+
+from cagetrack.geom.kdtree import KDTree
 
 
 def tet_signed_volumes(vertices: np.ndarray, tets: np.ndarray) -> np.ndarray:
@@ -52,6 +53,32 @@ def unique_edges(faces: np.ndarray) -> np.ndarray:
     # rows, and sorts the same (lexicographically).
     n = int(f.max()) + 1
     return np.stack(np.divmod(np.unique(np.minimum(a, b) * n + np.maximum(a, b)), n), axis=1)
+
+
+# An edge shorter than this fraction of its mesh's bounding-box diagonal is degenerate:
+# below the rounding of float32 coordinates (the mesh files' usual precision), its length
+# and a relative change of it mean nothing.
+DEGENERATE_EDGE = 1e-7
+
+
+def degenerate_edges(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Which edges have (about) zero length, frame by frame.
+
+    Parameters
+    ----------
+    vertices : (..., m, 3) float array
+        One mesh, or a stack of frames of it; scene units.
+    edges : (e, 2) int array
+        E.g. :func:`unique_edges`.
+
+    Returns
+    -------
+    (..., e) bool: shorter than :data:`DEGENERATE_EDGE` of that frame's diagonal.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    length = np.linalg.norm(v[..., edges[:, 0], :] - v[..., edges[:, 1], :], axis=-1)
+    diagonal = np.linalg.norm(v.max(axis=-2) - v.min(axis=-2), axis=-1)
+    return length <= DEGENERATE_EDGE * diagonal[..., None]
 
 
 def is_closed_oriented(faces: np.ndarray) -> bool:
@@ -109,7 +136,7 @@ def locate_in_tets(points: np.ndarray, vertices: np.ndarray, tets: np.ndarray,
     t = np.asarray(tets, dtype=np.int64)
     corners = v[t]                                              # (t, 4, 3)
     k = min(candidates, t.shape[0])
-    tree = KDTree(corners.mean(axis=1))
+    tree = KDTree(corners.mean(axis=1), fast=True)
     tet = np.empty(q.shape[0], dtype=np.int64)
     b = np.empty((q.shape[0], 4))
     for s in range(0, q.shape[0], chunk):

@@ -11,9 +11,10 @@ import jsonschema
 import numpy as np
 import yaml
 
+from cagetrack import settings
 from cagetrack.io.h5store import SCHEMA_DIR
 
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 STAGES = ("check_capture", "prepare_cage", "rig", "fit", "regenerate", "score", "export",
           "report")
 
@@ -79,7 +80,8 @@ def worst_views(camera_rows: list[dict], *, count: int) -> list[dict]:
 
 def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: dict,
               cage_vertices: int, fit: dict, frame_rows: list[dict], camera_rows: list[dict],
-              timings: dict, storage: dict, worst_count: int = 4) -> dict:
+              timings: dict, storage: dict, rig_files: dict | None = None,
+              worst_count: int = settings.block_defaults("report")["worst_views"]) -> dict:
     """The summary of a run.
 
     Parameters
@@ -102,6 +104,10 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
     storage : dict of int
         Bytes: ``animation`` (the cage animation file), ``cages`` (its per-frame part,
         :func:`cagetrack.export.animation.storage_bytes`) and ``usd`` (the USD export).
+    rig_files : dict, optional
+        Per rig file (``cage_rig.usda``, ``cage_rig.glb``): ``bytes``, ``weights``,
+        ``rms_error`` and ``max_error`` against the cage animation
+        (:func:`cagetrack.export.bundle.rig_file_errors`).
     worst_count : int
         Number of :func:`worst_views` to list.
 
@@ -120,6 +126,7 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         else None
     frames = len(frame_rows)
     tracked = fit.get("mode") == "track"
+    diagonal = capture["template_diagonal"]
     return {
         "format_version": FORMAT_VERSION,
         "capture": capture["name"],
@@ -136,7 +143,7 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         "cage_vertices": int(cage_vertices),
         "cage": {k: cage[k] for k in ("source", "genus", "reference_frame") if k in cage},
         "coordinates": rig_parameters.get("coordinates", "harmonic"),
-        **({"track_options": {k: v for k, v in fit.items() if k != "mode"}} if tracked else {
+        **(_tracking(fit, column) if tracked else {
             "constraint_fraction": fit["constraint_fraction"],
             "laplacian_weight": fit["laplacian_weight"],
             "laplacian_weight_effective": fit.get("weight_effective"),
@@ -148,8 +155,9 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         "max_error": float(column["max_error"].max()) if measured else None,
         "rms_error_pct_diag": (100.0 * rms_all / capture["template_diagonal"] if measured
                                else None),
-        "drift_pct_diag": (_drift(column["rms_error"].astype(float),
-                                  capture["template_diagonal"]) if measured else None),
+        "error_by_tenth_pct_diag": (_by_tenth(column["rms_error"].astype(float),
+                                              capture["template_diagonal"])
+                                    if measured else None),
         "edge_length_variation": float(column["edge_length_variation"].mean()),
         "edge_length_variation_max": float(column["edge_length_variation"].max()),
         "volume_variation": float(np.sqrt(np.mean(column["volume_variation"] ** 2))),
@@ -166,6 +174,9 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         "bytes_rig": int(storage["animation"] - storage["cages"]),
         "bytes_mesh_positions_float32": 12 * frames * capture["model_vertices"],
         "bytes_usd": int(storage["usd"]),
+        **({"rig_files": {name: {**f, **{f"{key}_pct_diag": 100.0 * f[key] / diagonal
+                                         for key in ("rms_error", "max_error")}}
+                          for name, f in rig_files.items()}} if rig_files else {}),
         "rig_checks": rig_checks,
         "seconds": {stage: t["seconds"] for stage, t in timings.items()},
         "jobs": {stage: {k: t[k] for k in ("jobs", "longest_seconds", "max_rss_mb")}
@@ -173,15 +184,27 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
     }
 
 
-def _drift(rms: np.ndarray, diagonal: float) -> dict:
-    """How the error grows over the sequence: the RMS % of the diagonal of its first and
-    last tenth, and the least-squares slope per 100 frames (a tracker's drift)."""
+def _by_tenth(rms: np.ndarray, diagonal: float) -> dict:
+    """The RMS vertex error, % of the diagonal, of the sequence's first and last tenth."""
     pct = 100.0 * rms / diagonal
     tenth = max(1, len(pct) // 10)
-    slope = float(np.polyfit(np.arange(len(pct)), pct, 1)[0] * 100) if len(pct) > 1 else 0.0
     return {"first_tenth": float(np.sqrt(np.mean(pct[:tenth] ** 2))),
-            "last_tenth": float(np.sqrt(np.mean(pct[-tenth:] ** 2))),
-            "slope_per_100_frames": slope}
+            "last_tenth": float(np.sqrt(np.mean(pct[-tenth:] ** 2)))}
+
+
+_TRACKING = ("reconstruction", "lost_frames", "recovered_frames", "unrecovered_frames")
+
+
+def _tracking(fit: dict, column: dict) -> dict:
+    """A track run's ``track_options`` (the tracker's parameters) and ``tracking`` (its
+    decisions and its own measure of fit, from the per-frame ``tracking_misfit``)."""
+    misfit = [m for m in column.get("tracking_misfit", []) if m is not None]
+    return {"track_options": {k: v for k, v in fit.items()
+                              if k != "mode" and k not in _TRACKING},
+            "tracking": {**{k: fit.get(k, []) for k in _TRACKING[1:]},
+                         "reconstruction": fit.get("reconstruction"),
+                         "misfit_mean": float(np.mean(misfit)) if misfit else None,
+                         "misfit_max": float(np.max(misfit)) if misfit else None}}
 
 
 def validate_summary(summary: dict) -> None:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cagetrack import settings
 from cagetrack.coords.harmonic import harmonic_weights_on_tets, interpolate_on_tets
 from cagetrack.coords.mean_value import mean_value_coordinates
 from cagetrack.coords.tetmesh import TetMesh
@@ -38,19 +39,21 @@ COORDINATES = ("harmonic", "mean_value")
 
 
 def _assemble(weights, cage_vertices, cage_faces, template_vertices, template_faces,
-              parameters: dict, checks: dict) -> Rig:
+              parameters: dict, checks: dict, tet_weights=None) -> Rig:
     """A Rig from weights: adds the cage Laplacian, its differential coordinates, checks."""
     lap = cotangent_laplacian(cage_vertices, cage_faces)
     return Rig(weights=weights, cage_vertices=cage_vertices, cage_faces=cage_faces,
                template_vertices=template_vertices,
                template_faces=np.asarray(template_faces, dtype=np.int64), laplacian=lap,
                delta=lap @ cage_vertices, parameters=parameters,
-               checks={**rig_checks(weights, cage_vertices, template_vertices), **checks})
+               checks={**rig_checks(weights, cage_vertices, template_vertices), **checks},
+               tet_weights=tet_weights)
 
 
 def build_harmonic_rig(mesh: TetMesh, cage_vertices: np.ndarray, cage_faces: np.ndarray,
                        template_vertices: np.ndarray, template_faces: np.ndarray, *,
-                       solver: str = "cholespy", parameters: dict | None = None) -> Rig:
+                       solver: str = settings.block_defaults("rig")["solver"],
+                       parameters: dict | None = None) -> Rig:
     """Harmonic coordinates of the template vertices in the cage.
 
     Parameters
@@ -83,7 +86,8 @@ def build_harmonic_rig(mesh: TetMesh, cage_vertices: np.ndarray, cage_faces: np.
         "max_boundary_snap": mesh.max_snap,
     }
     return _assemble(weights, cv, cf, tv, template_faces,
-                     {"coordinates": "harmonic", "solver": solver, **(parameters or {})}, checks)
+                     {"coordinates": "harmonic", "solver": solver, **(parameters or {})}, checks,
+                     tet_weights=on_tets)
 
 
 def build_mean_value_rig(cage_vertices: np.ndarray, cage_faces: np.ndarray,
