@@ -249,8 +249,8 @@ ROWS = [
     # Reconstructions (track mode)
     Row("recon-truncated", "frame 3's point cloud is cut short",
         lambda cap: _truncate(cap / "recon" / "points_0003.ply"),
-        "error: <capture>/recon/points_0003.ply: malformed PLY point cloud (buffer is "
-        "smaller than requested size)", track_from="points"),
+        "error: <capture>/recon/points_0003.ply: malformed PLY point cloud (element "
+        "'vertex': row 9996: early end-of-file)", track_from="points"),
     Row("recon-no-points", "frame 3's point cloud has no points",
         lambda cap: _no_points(cap / "recon" / "points_0003.ply"),
         "error: <capture>/recon/points_0003.ply: point cloud has no points",
