@@ -17,7 +17,8 @@ first frame its template), with silhouettes and a point cloud per frame of one k
   stereo       multi-view-stereo-like: the true surface only where two cameras see it
                (holes elsewhere), no normals, 0.15 % noise (3 mm on a 2 m diagonal), 1 %
                outliers in a few clusters floating off the surface.
-Frame f's cloud depends only on (--seed, f).
+Frame f's cloud depends only on (--seed, f). --ragged-silhouettes writes silhouettes as a
+background subtraction cuts them (a visual hull is then carved from those).
 """
 
 import argparse
@@ -43,7 +44,8 @@ def main(args):
                                      **given)
     except ValueError as exc:
         parser.error(str(exc))
-    tracking = {"track_from": args.track_from, "points": points, "seed": args.seed}
+    tracking = {"track_from": args.track_from, "points": points,
+                "ragged": args.ragged_silhouettes, "seed": args.seed}
     if args.meshes is None:
         path = synth.default_capture(args.out, name=args.name or "synthetic",
                                      cameras=args.cameras or 4, width=args.width or 160,
@@ -102,7 +104,11 @@ parser.add_argument("--outliers", type=float,
 parser.add_argument("--hull-voxels", type=int,
                     help=f"visual-hull grid cells along the frame's bounding-box diagonal "
                          f"(default {synth.DEFAULTS['visual-hull'].voxels})")
-parser.add_argument("--seed", type=int, default=0, help="seed of the point clouds")
+parser.add_argument("--ragged-silhouettes", action="store_true",
+                    help="silhouettes as a background subtraction cuts them: ragged "
+                         "outlines, blobs and bites (a few per cent of a silhouette wrong)")
+parser.add_argument("--seed", type=int, default=0,
+                    help="seed of the point clouds and the ragged silhouettes")
 
 if __name__ == "__main__":
     run(main, parser)

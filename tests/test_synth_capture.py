@@ -103,3 +103,26 @@ def test_options_reach_the_clouds(tmp_path):
                            "--out", str(tmp_path / "d"), "--track-from", "stereo",
                            "--outliers", "1.5"], capture_output=True, text=True)
     assert proc.returncode == 2 and "outliers must be in [0, 1)" in proc.stderr
+
+
+def test_ragged_silhouettes_are_written_and_carved_from(tmp_path):
+    plain = synth(tmp_path / "plain", "--track-from", "visual-hull", "--frames", "2",
+                  "--hull-voxels", "60")
+    ragged = synth(tmp_path / "ragged", "--track-from", "visual-hull", "--frames", "2",
+                   "--hull-voxels", "60", "--ragged-silhouettes")
+    name = "cam0/silhouette_0001.png"
+    truth, cut = read_mask(plain / name), read_mask(ragged / name)
+    assert 0 < (truth != cut).sum() < 0.2 * truth.sum()
+    # The hull is carved from the ragged silhouettes: its points lie inside them (grown
+    # by a pixel, as above), not inside the true ones.
+    cap = load_capture(ragged)
+    cams = cap.load_cameras()
+    points, _ = read_points(cap.reconstruction_path(1))
+    for folder, share in ((ragged, 1.0), (plain, None)):
+        grown = [cv2.dilate(read_mask(folder / f"{c.name}/silhouette_0001.png")
+                            .astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+                 for c in cams]
+        inside = in_silhouettes(points, grown, cams).mean()
+        assert inside == 1.0 if share else inside < 1.0
+    assert contents(synth(tmp_path / "again", "--track-from", "visual-hull", "--frames", "2",
+                          "--hull-voxels", "60", "--ragged-silhouettes")) == contents(ragged)

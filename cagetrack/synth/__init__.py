@@ -12,6 +12,7 @@ __all__, __getattr__, __dir__ = _public_names(__name__, {
     "figures": ["bend", "capsule", "capsule_union"],
     "hull": ["hull_points", "in_silhouettes"],
     "points": ["PointCloudOptions", "point_cloud", "sample_surface"],
+    "ragged": ["ragged_silhouette"],
     "reconstruction": ["DEFAULTS", "KINDS", "reconstruct"],
     "stereo": ["stereo_points"],
 })

@@ -26,6 +26,7 @@ from cagetrack.io.pointcloud import write_points
 from cagetrack.synth.cameras import ring_cameras
 from cagetrack.synth.figures import bend, capsule
 from cagetrack.synth.points import PointCloudOptions
+from cagetrack.synth.ragged import ragged_silhouette
 from cagetrack.synth.reconstruction import DEFAULTS, KINDS, reconstruct
 
 # What a tracking capture is tracked from (``write_capture``'s ``track_from``): a
@@ -78,7 +79,7 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
                   mesh_sources: list[Path] | None = None, mit_layout: bool = False,
                   images: bool = True, fps: float = 30.0, units: str = "m",
                   track_from: str | None = None, points: PointCloudOptions | None = None,
-                  seed: int = 0, progress=None) -> Path:
+                  ragged: bool = False, seed: int = 0, progress=None) -> Path:
     """Write a complete capture folder: meshes, cameras, silhouettes, images, manifest.
 
     By default the meshes are the capture's frames (fit mode). With ``track_from`` the
@@ -118,8 +119,13 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
     points : PointCloudOptions or None, keyword-only
         How the reconstructions are made; None: the kind's
         :data:`cagetrack.synth.reconstruction.DEFAULTS`.
+    ragged : bool, keyword-only
+        Write silhouettes as a background subtraction cuts them
+        (:func:`cagetrack.synth.ragged.ragged_silhouette`); a visual hull is carved from
+        those.
     seed : int, keyword-only
-        Seed of the reconstructions; frame f's cloud depends only on (seed, f).
+        Seed of the reconstructions and the ragged silhouettes; frame f's depend only on
+        (seed, f).
     progress : callable(str) or None, keyword-only
         Called with a line of progress after each frame.
 
@@ -183,6 +189,9 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
         for cam, n, bg in zip(cameras, names, backgrounds):
             uv = cam.project(seq[k])
             masks.append(rasterize_silhouette(uv, faces, width=cam.width, height=cam.height))
+            if ragged:
+                masks[-1] = ragged_silhouette(masks[-1], np.random.default_rng(
+                    [seed, frame, len(masks)]))
             write_image(out / manifest["silhouettes"].format(camera=n, frame=frame), masks[-1])
             if images:
                 shaded = render_shaded(uv, cam.depth(seq[k]), normals, faces, width=cam.width,
@@ -204,17 +213,18 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
 def default_capture(out: str | os.PathLike, *, name: str = "synthetic", frames: int = 6,
                     cameras: int = 4, width: int = 160, height: int = 120,
                     max_angle_deg: float = 70.0, track_from: str | None = None,
-                    points: PointCloudOptions | None = None, seed: int = 0) -> Path:
+                    points: PointCloudOptions | None = None, ragged: bool = False,
+                    seed: int = 0) -> Path:
     """The tiny procedural capture the workflow runs on by default (and CI tests).
 
     A capsule limb (818 vertices) bending at its middle from 0 to ``max_angle_deg``
     over ``frames`` frames, seen by ``cameras`` cameras of ``width`` × ``height`` pixels.
-    ``track_from``, ``points`` and ``seed`` as for :func:`write_capture`.
+    ``track_from``, ``points``, ``ragged`` and ``seed`` as for :func:`write_capture`.
     """
     vertices, faces = capsule()
     seq = bend(vertices, np.radians(np.linspace(0.0, max_angle_deg, frames)))
     cams = ring_rig(seq, cameras=cameras, width=width, height=height)
     return write_capture(out, name=name, frames=list(range(frames)), sequence=seq,
                          faces=faces, cameras=cams, fps=10.0, track_from=track_from,
-                         points=points, seed=seed)
+                         points=points, ragged=ragged, seed=seed)
 
