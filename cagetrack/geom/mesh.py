@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from cagetrack.geom.kdtree import KDTree
-
 
 def tet_signed_volumes(vertices: np.ndarray, tets: np.ndarray) -> np.ndarray:
     """Signed volumes of tetrahedra, positive when (p1-p0, p2-p0, p3-p0) is right-handed.
@@ -110,6 +108,10 @@ def locate_in_tets(points: np.ndarray, vertices: np.ndarray, tets: np.ndarray,
     t = np.asarray(tets, dtype=np.int64)
     corners = v[t]                                              # (t, 4, 3)
     k = min(candidates, t.shape[0])
+    # Imported here: scipy's k-d tree takes longer to import than most stages that use
+    # this module take to run.
+    from cagetrack.geom.kdtree import KDTree
+
     tree = KDTree(corners.mean(axis=1), fast=True)
     tet = np.empty(q.shape[0], dtype=np.int64)
     b = np.empty((q.shape[0], 4))
