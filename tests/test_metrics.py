@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from cagetrack.coords.subspace import subspace_projection
-from cagetrack.score.metrics import shape_errors
+from cagetrack.score.metrics import _edge_lengths, shape_errors
 from cagetrack.synth.figures import capsule
 
 
@@ -25,6 +25,15 @@ def test_rigid_motion_changes_positions_not_shape():
     e = shape_errors((v @ rot.T)[None], v[None], f)
     assert e["rms_error"][0] > 0.01
     assert e["edge_length_variation"][0] < 1e-12 and abs(e["volume_variation"][0]) < 1e-12
+
+
+def test_edge_lengths_are_numpys_norms_to_the_last_bit():
+    rng = np.random.default_rng(6)
+    v = rng.normal(size=(5, 300, 3)) * rng.lognormal(0.0, 3.0, size=(5, 300, 3))
+    edges = rng.integers(0, 300, size=(700, 2))
+    np.testing.assert_array_equal(_edge_lengths(v, edges),
+                                  np.linalg.norm(v[:, edges[:, 0]] - v[:, edges[:, 1]],
+                                                 axis=2))
 
 
 def test_shape_mismatch():

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 import cagetrack.geom.raster as raster
-from cagetrack.geom.raster import rasterize_silhouette, render_shaded
+from cagetrack.geom.raster import Outline, rasterize_silhouette, render_shaded
 
 W, H = 64, 48
 TWO = np.array([[[5.3, 4.1], [50.7, 10.2], [20.2, 40.9]],    # overlapping triangles
@@ -84,6 +84,47 @@ def test_batches_give_the_same_result(monkeypatch):
     np.testing.assert_array_equal(rasterize_silhouette(uv, faces, width=W, height=H), whole)
 
 
+def test_a_window_is_the_whole_images_pixels_there():
+    # Random triangles partly off-screen, among them tiny ones and a closed sphere seen
+    # from outside; every window, at the image's borders or inside, on or off the
+    # triangles, holds exactly the whole image's pixels.
+    rng = np.random.default_rng(3)
+    tris = rng.uniform([-30, -30], [W + 30, H + 30], size=(80, 3, 2))
+    tris = tris[:, :1] + (tris - tris[:, :1]) * rng.uniform(0.01, 0.5, size=(80, 1, 1))
+    uv, faces = as_mesh(tris)
+    v, f = icosphere(2)
+    sphere = perspective(v, 0.4, 0.2)
+    for uv, faces, closed in [(uv, faces, False), (sphere, f, True)]:
+        whole = rasterize_silhouette(uv, faces, width=W, height=H, closed=closed)
+        assert whole.any()
+        x0, y0, x1, y1 = raster.covered_box(uv, faces, width=W, height=H)
+        outside = whole.copy()
+        outside[y0:y1, x0:x1] = False
+        assert not outside.any()
+        windows = [(0, 0, W, H), (x0, y0, x1, y1), (0, 0, 1, 1), (W - 1, H - 1, W, H),
+                   (5, 7, 40, 11), (20, 0, 21, H)]
+        for _ in range(20):
+            (wx0, wx1), (wy0, wy1) = (np.sort(rng.choice(n + 1, 2, replace=False))
+                                      for n in (W, H))
+            windows.append((int(wx0), int(wy0), int(wx1), int(wy1)))
+        for wx0, wy0, wx1, wy1 in windows:
+            got = rasterize_silhouette(uv, faces, width=W, height=H, closed=closed,
+                                       window=(wx0, wy0, wx1, wy1))
+            np.testing.assert_array_equal(got, whole[wy0:wy1, wx0:wx1])
+
+
+def test_covered_box_known_values_and_bad_windows():
+    # u spans [5.3, 50.7] -> pixel centres 6..50; v spans [4.1, 40.9] -> 5..40.
+    uv, faces = as_mesh(TWO[:1])
+    assert raster.covered_box(uv, faces, width=W, height=H) == (6, 5, 51, 41)
+    assert raster.covered_box(uv, faces, width=30, height=20) == (6, 5, 30, 20)
+    assert raster.covered_box(uv - 100, faces, width=W, height=H) is None
+    assert raster.covered_box(uv, faces[:0], width=W, height=H) is None
+    for window in [(0, 0, W + 1, H), (3, 0, 3, H), (-1, 0, 5, 5), (0.5, 0, 5, 5)]:
+        with pytest.raises(ValueError, match="window must be integers"):
+            rasterize_silhouette(uv, faces, width=W, height=H, window=window)
+
+
 def test_tiling_has_no_cracks_where_centres_lie_on_shared_edges():
     # Quads 14 x 6 px split along alternating diagonals: each diagonal (slope 7/3, not
     # exact in binary) passes through a pixel centre at its midpoint.
@@ -157,6 +198,35 @@ def test_a_closed_surface_needs_one_orientation_of_its_triangles(yaw, pitch):
     assert any(not np.array_equal(
         rasterize_silhouette(uv, side, width=W, height=H, closed=True), whole)
         for side in (cap, cap[:, ::-1]))
+
+
+def test_an_outline_draws_what_one_orientation_of_the_triangles_draws():
+    # A bumpy sphere through another one, seen from 60 random places, near and far, at
+    # the image's borders and off them, whole and in windows: the same pixels, also
+    # where a vertex sits on a pixel row or a triangle is seen edge-on (drawn triangle by
+    # triangle).
+    v, f = icosphere(3)
+    bumpy = v * (1.0 + 0.35 * np.sin(3 * v[:, :1]) * np.cos(2 * v[:, 1:2]))
+    vertices = np.vstack([bumpy, 0.6 * v + [0.9, 0.2, 0.0]])
+    faces = np.vstack([f, f + len(v)])
+    outline = Outline(faces)
+    rng = np.random.default_rng(8)
+    for i in range(60):
+        uv = perspective(vertices, rng.uniform(0, 7), rng.uniform(-1.5, 1.5),
+                         distance=rng.uniform(2.5, 8), focal=rng.uniform(20, 300))
+        uv += rng.uniform(-30, 30, 2)
+        if i % 10 == 1:
+            uv[5, 1] = np.round(uv[5, 1])              # a vertex on a pixel row
+        if i % 10 == 2:
+            uv[faces[7, 2]] = (uv[faces[7, 0]] + uv[faces[7, 1]]) / 2   # edge-on
+        whole = rasterize_silhouette(uv, faces, width=W, height=H, closed=True)
+        np.testing.assert_array_equal(outline.rasterize(uv, width=W, height=H), whole)
+        (x0, x1), (y0, y1) = (np.sort(rng.choice(n + 1, 2, replace=False)) for n in (W, H))
+        np.testing.assert_array_equal(
+            outline.rasterize(uv, width=W, height=H, window=(x0, y0, x1, y1)),
+            whole[y0:y1, x0:x1])
+    with pytest.raises(ValueError, match="closed, consistently oriented"):
+        Outline(faces[1:])
 
 
 def test_off_screen_and_huge_triangles():

@@ -21,9 +21,12 @@ from cagetrack.score.overlays import (
     view_overlays,
 )
 from cagetrack.score.scoring import (
+    camera_image as capture_image,
     compare_silhouettes,
     draw_view,
+    mask_box,
     render_silhouette,
+    render_window,
     score_frames,
 )
 from cagetrack.synth.capture import default_capture
@@ -156,6 +159,52 @@ def test_score_frames_is_zero_on_the_input_and_grows_with_an_offset(capture):
     for r in camera_rows:
         assert r["missing_pixels"] + r["extra_pixels"] == pytest.approx(
             r["silhouette_overlap_error"] * r["observed_pixels"])
+
+
+def test_scores_and_overlays_in_the_window_are_the_whole_images(capture):
+    # Scoring in the silhouettes' window gives the whole image's counts and pictures: a
+    # mesh moved off its silhouette, partly out of the picture, and one out of it.
+    cameras = capture.load_cameras()
+    frames = [1, 4]
+    truth, faces = zip(*(read_mesh(capture.mesh_path(f)) for f in frames))
+    faces = faces[0]
+    moved = np.stack(truth) + np.array([[0.05, -0.02, 0.01], [1.0, 0.5, 0.0]])[:, None]
+    views = {(f, c.name) for f in frames for c in cameras}
+    drawn = {}
+    frame_rows, camera_rows = score_frames(
+        capture, cameras, frames, moved, np.stack(truth), faces, overlay_views=views,
+        on_overlays=lambda f, c, pictures: drawn.setdefault((f, c), pictures))
+    expected, cut = [], 0        # cut: views where the mesh leaves the picture
+    for k, frame in enumerate(frames):
+        for cam in cameras:
+            observed = read_observed(capture, cam, frame)
+            rendered = render_silhouette(moved[k], faces, cam)
+            cut += bool(rendered[0].any() or rendered[-1].any() or rendered[:, 0].any()
+                        or rendered[:, -1].any())
+            expected.append({"frame": frame, "camera": cam.name,
+                             **compare_silhouettes(observed, rendered)})
+            whole = view_overlays(cam, moved[k], faces, observed, rendered,
+                                  image=capture_image(capture, cam, frame))
+            assert drawn[frame, cam.name].keys() == whole.keys()
+            for kind, picture in whole.items():
+                np.testing.assert_array_equal(drawn[frame, cam.name][kind], picture)
+    assert camera_rows == expected
+    assert cut and any(r["silhouette_overlap_error"] > 0.5 for r in camera_rows)
+
+
+def test_mask_box_and_render_window():
+    mask = np.zeros((6, 9), bool)
+    assert mask_box(mask) is None
+    mask[2, 3] = mask[4, 7] = True
+    assert mask_box(mask) == (3, 2, 8, 5)
+    # The square covers pixel centres 30..69 x 20..59; the window also holds the box.
+    window, rendered = render_window(SQUARE, SQUARE_FACES, CAMERA, (80, 5, 90, 10))
+    assert window == (30, 5, 90, 60) and rendered.shape == (55, 60)
+    np.testing.assert_array_equal(rendered, render_silhouette(SQUARE, SQUARE_FACES,
+                                                              CAMERA)[5:60, 30:90])
+    behind = SQUARE + [0.0, 0.0, -10.0]
+    assert render_window(behind, SQUARE_FACES, CAMERA, None)[0] is None
+    assert render_window(behind, SQUARE_FACES, CAMERA, (1, 2, 3, 4))[0] == (1, 2, 3, 4)
 
 
 def test_score_frames_checks_its_arguments(capture):

@@ -18,6 +18,6 @@ __all__, __getattr__, __dir__ = _public_names(__name__, {
         "bbox_diagonal", "is_closed_oriented", "locate_in_tets", "mesh_volume",
         "tet_signed_volumes", "unique_edges", "vertex_normals",
     ],
-    "raster": ["rasterize_silhouette", "render_shaded"],
+    "raster": ["Outline", "covered_box", "rasterize_silhouette", "render_shaded"],
     "rotations": ["OneRings", "nearest_rotations"],
 })

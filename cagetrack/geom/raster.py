@@ -10,7 +10,9 @@ triangles fills by the even-odd rule and punches holes where triangles overlap, 
 ``cv2.fillConvexPoly`` also paints every pixel its outline touches, growing each
 triangle by up to ~0.7 px (a ~0.5 px dilation of the silhouette, 0.4% of the area of a
 350k-pixel silhouette). The span method is exact and, at 20k triangles on a 1600x1200
-image, about as fast as one ``fillConvexPoly`` call per triangle.
+image, about as fast as one ``fillConvexPoly`` call per triangle. A silhouette can be
+drawn in a window of the image only, and that of a closed surface from its
+:class:`Outline`, at the cost of the outline's rows instead of every triangle's.
 """
 
 from __future__ import annotations
@@ -19,6 +21,8 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from cagetrack.geom.mesh import is_closed_oriented
+
 # Triangles are processed in batches of at most this many bounding-box pixels, which
 # bounds temporary memory (~8 arrays of this length) for meshes close to the camera.
 _BATCH_PIXELS = 1 << 21
@@ -26,7 +30,8 @@ _AMBIENT = 0.25  # shade of faces lit edge-on, so no face renders black
 
 
 def rasterize_silhouette(uv: np.ndarray, faces: np.ndarray, *, width: int,
-                         height: int, closed: bool = False) -> np.ndarray:
+                         height: int, closed: bool = False,
+                         window: tuple[int, int, int, int] | None = None) -> np.ndarray:
     """Union of the projected triangles.
 
     Of a closed surface seen from outside, the triangles of either projected orientation
@@ -47,10 +52,14 @@ def rasterize_silhouette(uv: np.ndarray, faces: np.ndarray, *, width: int,
         The faces make a closed, consistently oriented surface
         (:func:`cagetrack.geom.mesh.is_closed_oriented`) that lies entirely in front of
         the camera (so the camera is outside it).
+    window : (x0, y0, x1, y1) int, keyword-only, optional
+        Only the pixels ``[x0, x1) x [y0, y1)`` of the image, inside it: the same pixels
+        as the whole image's silhouette there, at the cost of the window's area (the
+        triangles are clipped to it, not moved).
 
     Returns
     -------
-    (height, width) bool
+    (height, width) bool, or (y1 - y0, x1 - x0) with ``window``
         True where a pixel centre lies inside at least one triangle.
 
     Raises
@@ -60,14 +69,137 @@ def rasterize_silhouette(uv: np.ndarray, faces: np.ndarray, *, width: int,
     """
     uv, faces = _checked(uv, faces, width, height)
     _check_finite(uv, faces)
+    window = _window(window, width, height)
     if closed:
-        a, b, c = (uv[faces[:, k]] for k in range(3))
-        (ux, uy), (vx, vy) = (b - a).T, (c - a).T
-        faces = faces[ux * vy - uy * vx >= 0.0]        # edge-on ones too: no gap
-    mask = np.zeros(height * width, dtype=bool)
-    for _, start, length in _spans(uv, faces, width, height):
-        mask[_expand(start, length)] = True
-    return mask.reshape(height, width)
+        faces = faces[_turn(uv, faces) >= 0.0]        # edge-on ones too: no gap
+    return _fill(window, (run for _, *run in _spans(uv, faces, window)))
+
+
+class Outline:
+    """A closed, consistently oriented triangle mesh's edges, for its silhouettes.
+
+    Of such a surface in front of the camera, ``rasterize_silhouette(..., closed=True)``
+    draws the triangles of one orientation; along a pixel row, those that share an edge
+    abut there (both evaluate it alike), so the row's pixels are those between the
+    crossings of the outline, the edges between triangles of both orientations: a few
+    edges' crossings instead of every triangle's rows, the same pixels. A view where a
+    vertex lies on a pixel row or a triangle is seen edge-on (where that abutting does not
+    hold) is drawn triangle by triangle.
+
+    Parameters
+    ----------
+    faces : (f, 3) int
+        Triangles making a closed, consistently oriented surface
+        (:func:`cagetrack.geom.mesh.is_closed_oriented`).
+
+    Raises
+    ------
+    ValueError
+        If they do not.
+    """
+
+    def __init__(self, faces: np.ndarray):
+        faces = np.asarray(faces)
+        if faces.ndim != 2 or faces.shape[1] != 3 or faces.dtype.kind not in "iu" or \
+                not is_closed_oriented(faces):
+            raise ValueError("faces must be (f, 3) integers making a closed, consistently "
+                             "oriented surface")
+        self.faces = faces.astype(np.int64)
+        tail, head = self.faces.ravel(), self.faces[:, [1, 2, 0]].ravel()
+        n = int(self.faces.max()) + 1
+        # Each edge twice, once each way: pairs of neighbours in the order of its key.
+        order = np.argsort(np.minimum(tail, head) * n + np.maximum(tail, head),
+                           kind="stable").reshape(-1, 2)
+        self.edges = np.stack([tail[order[:, 0]], head[order[:, 0]]], axis=1)
+        self.sides = order // 3     # (e, 2): the face traversing it as given, and the other
+
+    def rasterize(self, uv: np.ndarray, *, width: int, height: int,
+                  window: tuple[int, int, int, int] | None = None) -> np.ndarray:
+        """``rasterize_silhouette(uv, self.faces, closed=True, ...)``, from the outline.
+
+        Parameters and result as for :func:`rasterize_silhouette`; every vertex must be
+        in front of the camera (as ``closed`` asks).
+        """
+        uv, faces = _checked(uv, self.faces, width, height)
+        _check_finite(uv, faces)
+        window = _window(window, width, height)
+        turn = _turn(uv, faces)
+        y = uv[:, 1]
+        if (turn == 0.0).any() or (np.floor(y) == y).any():
+            return _fill(window, (run for _, *run in _spans(uv, faces[turn >= 0.0], window)))
+        return _fill(window, [self._runs(uv, turn >= 0.0, window)])
+
+    def _runs(self, uv, front, window):
+        """Pixel runs (start, length) of the rows between the outline's crossings."""
+        wx0, wy0, wx1, wy1 = window
+        first = front[self.sides[:, 0]]
+        rim = first != front[self.sides[:, 1]]
+        # Each outline edge as its front triangle traverses it: that triangle lies on its
+        # left going down the image (y grows), on its right going up.
+        tail, head = self.edges[rim].T
+        tail, head = np.where(first[rim], tail, head), np.where(first[rim], head, tail)
+        down = uv[head, 1] > uv[tail, 1]
+        low, high = np.where(down, tail, head), np.where(down, head, tail)
+        (xa, ya), (xb, yb) = uv[low].T, uv[high].T
+        step = np.where(down, -1, 1)
+        # Evaluated like every triangle's edges: from the lower end, the same operands.
+        slope = np.divide(xb - xa, yb - ya, out=np.zeros_like(xa), where=yb > ya)
+        # Clipped before the integer cast, as far off-screen rows would overflow int64.
+        row0 = np.clip(np.ceil(ya), wy0, wy1).astype(np.int64)
+        count = np.maximum(np.clip(np.floor(yb), wy0 - 1, wy1 - 1).astype(np.int64) - row0 + 1,
+                           0)
+        edge = np.repeat(np.arange(count.size), count)
+        rows = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count - row0, count)
+        ry = rows.astype(np.float64)
+        x = xa[edge] + (ry - ya[edge]) * slope[edge]
+        step = step[edge]
+        # Along each row the crossings in order, entries before exits where they meet:
+        # the front triangles over a point, counted up from 0 at the row's start.
+        order = np.lexsort((-step, x, rows))
+        rows, x, step = rows[order], x[order], step[order]
+        after = np.cumsum(step)
+        before = after - step
+        starts, ends = (before == 0) & (after > 0), (before > 0) & (after == 0)
+        left = np.clip(np.ceil(x[starts]), wx0, wx1)
+        right = np.clip(np.floor(x[ends]), wx0 - 1, wx1 - 1)
+        length = np.maximum(right - left + 1, 0).astype(np.int64)
+        return (rows[starts] - wy0) * (wx1 - wx0) + left.astype(np.int64) - wx0, length
+
+
+def covered_box(uv: np.ndarray, faces: np.ndarray, *, width: int, height: int
+                ) -> tuple[int, int, int, int] | None:
+    """The box of the image's pixels whose centres the triangles can cover.
+
+    Parameters
+    ----------
+    uv : (n, 2) float64, pixels
+    faces : (f, 3) int
+    width, height : int
+        Image size in pixels.
+
+    Returns
+    -------
+    (x0, y0, x1, y1) int or None
+        Half-open pixel ranges ``[x0, x1) x [y0, y1)`` inside the image holding every
+        pixel :func:`rasterize_silhouette` can set; None when it can set none.
+
+    Raises
+    ------
+    ValueError
+        As :func:`rasterize_silhouette`.
+    """
+    uv, faces = _checked(uv, faces, width, height)
+    _check_finite(uv, faces)
+    if not faces.size:
+        return None
+    box = []
+    for z, size in ((uv[:, 0], width), (uv[:, 1], height)):
+        corners = np.ascontiguousarray(z)[faces]
+        box.append((max(np.ceil(corners.min()), 0.0), min(np.floor(corners.max()) + 1.0, size)))
+    (x0, x1), (y0, y1) = box
+    if x0 >= x1 or y0 >= y1:
+        return None
+    return int(x0), int(y0), int(x1), int(y1)
 
 
 def render_shaded(uv: np.ndarray, depth: np.ndarray, normals: np.ndarray | None,
@@ -139,7 +271,7 @@ def render_shaded(uv: np.ndarray, depth: np.ndarray, normals: np.ndarray | None,
     _check_finite(uv, faces[order])
     # owner[pixel] = rank in far-to-near order of the nearest covering triangle.
     owner = np.full(height * width, -1, dtype=np.int64)
-    for tri, start, length in _spans(uv, faces[order], width, height):
+    for tri, start, length in _spans(uv, faces[order], (0, 0, width, height)):
         np.maximum.at(owner, _expand(start, length), np.repeat(tri, length))
     covered = owner >= 0
     image.reshape(-1, 3)[covered] = face_color[order[owner[covered]]]
@@ -186,13 +318,30 @@ def rasterize_depth(uv: np.ndarray, depth: np.ndarray, faces: np.ndarray, *, wid
     gy = ((xb - xa) * (wc - wa) - (xc - xa) * (wb - wa)) / det
     g0 = wa - gx * xa - gy * ya
     inverse = np.zeros(height * width)             # 1/z; 0 is infinitely far
-    for tri, start, length in _spans(uv, faces, width, height):
+    for tri, start, length in _spans(uv, faces, (0, 0, width, height)):
         pixel = _expand(start, length)
         t = np.repeat(tri, length)
         w = gx[t] * (pixel % width) + gy[t] * (pixel // width) + g0[t]
         np.maximum.at(inverse, pixel, np.maximum(w, np.finfo(float).tiny))
     with np.errstate(divide="ignore"):
         return (1.0 / inverse).reshape(height, width)
+
+
+def _turn(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(f,) twice each projected triangle's signed area: the orientation it is seen in."""
+    x, y = np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1])
+    (xa, xb, xc), (ya, yb, yc) = ([z[faces[:, k]] for k in range(3)] for z in (x, y))
+    return (xb - xa) * (yc - ya) - (yb - ya) * (xc - xa)
+
+
+def _fill(window, runs) -> np.ndarray:
+    """The (y1 - y0, x1 - x0) bool mask of ``window`` with the pixel runs (start, length)
+    of ``runs`` set."""
+    x0, y0, x1, y1 = window
+    mask = np.zeros((y1 - y0) * (x1 - x0), dtype=bool)
+    for start, length in runs:
+        mask[_expand(start, length)] = True
+    return mask.reshape(y1 - y0, x1 - x0)
 
 
 def _checked(uv, faces, width, height) -> tuple[np.ndarray, np.ndarray]:
@@ -216,37 +365,54 @@ def _check_finite(uv, faces) -> None:
         raise ValueError("uv has non-finite coordinates at vertices used by faces")
 
 
-def _spans(uv: np.ndarray, faces: np.ndarray, width: int, height: int
+def _window(window, width: int, height: int) -> tuple[int, int, int, int]:
+    """``window`` (x0, y0, x1, y1) checked to be a non-empty box inside the image, or the
+    whole image when None."""
+    if window is None:
+        return 0, 0, int(width), int(height)
+    x0, y0, x1, y1 = (int(v) for v in window)
+    if tuple(window) != (x0, y0, x1, y1) or not (0 <= x0 < x1 <= width
+                                                 and 0 <= y0 < y1 <= height):
+        raise ValueError(f"window must be integers 0 <= x0 < x1 <= {width}, "
+                         f"0 <= y0 < y1 <= {height}, got {window!r}")
+    return x0, y0, x1, y1
+
+
+def _spans(uv: np.ndarray, faces: np.ndarray, window: tuple[int, int, int, int]
            ) -> Iterator[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Yield, batch by batch, the horizontal pixel runs covered by each triangle.
+    """Yield, batch by batch, the horizontal pixel runs covered by each triangle inside
+    ``window`` (x0, y0, x1, y1), a box of the image.
 
     Yields
     ------
     tri : (s,) int64
         Index into ``faces`` of each run's triangle; non-decreasing over all batches.
     start : (s,) int64
-        Flat pixel index ``y * width + x`` of the run's first pixel.
+        Flat pixel index ``(y - y0) * (x1 - x0) + x - x0`` of the run's first pixel.
     length : (s,) int64
         Number of pixels in the run, >= 0.
     """
+    x0, y0, x1, y1 = window
     corners = uv[faces]                                              # (f, 3, 2)
     a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
     lo, hi = np.minimum(np.minimum(a, b), c), np.maximum(np.maximum(a, b), c)
-    # Pixel-centre ranges each triangle's bounding box covers; skip those with none on screen.
-    c0 = np.maximum(np.ceil(lo), 0.0)
-    c1 = np.minimum(np.floor(hi), [width - 1, height - 1])
+    # Pixel-centre ranges each triangle's bounding box covers; skip those with none in
+    # the window.
+    c0 = np.maximum(np.ceil(lo), [x0, y0])
+    c1 = np.minimum(np.floor(hi), [x1 - 1, y1 - 1])
     keep = np.flatnonzero((c0 <= c1).all(axis=1))
     area = np.prod(c1[keep] - c0[keep] + 1, axis=1)
     cum = np.cumsum(area)
     bounds = np.searchsorted(cum, np.arange(_BATCH_PIXELS, cum[-1] if cum.size else 0,
                                             _BATCH_PIXELS))
     for tri in np.split(keep, bounds):
-        local, start, length = _batch_spans(corners[tri], c0[tri, 1], c1[tri, 1], width)
+        local, start, length = _batch_spans(corners[tri], c0[tri, 1], c1[tri, 1], window)
         yield tri[local], start, length
 
 
-def _batch_spans(corners, row0, row1, width):
-    """Runs of pixel centres inside triangles ``corners`` (t, 3, 2) on rows row0..row1."""
+def _batch_spans(corners, row0, row1, window):
+    """Runs of pixel centres inside triangles ``corners`` (t, 3, 2) on rows row0..row1,
+    clipped to columns ``window[0]..window[2] - 1``, indexed in the window."""
     # Sort corners by y (a 3-element sorting network; np.argsort on short rows is ~10x
     # slower): the long edge v0-v2 bounds one side of every row, v0-v1 (rows above v1)
     # or v1-v2 the other side.
@@ -271,10 +437,11 @@ def _batch_spans(corners, row0, row1, width):
     y1t = y1[t]
     x_short = np.where(ry < y1t, x0t + dy0 * s01[t], x1[t] + (ry - y1t) * s12[t])
     # Clipping before the integer cast keeps far off-screen x from overflowing int64.
-    left = np.clip(np.ceil(np.minimum(x_long, x_short)), 0, width)
-    right = np.clip(np.floor(np.maximum(x_long, x_short)), -1, width - 1)
+    wx0, wy0, wx1, _ = window
+    left = np.clip(np.ceil(np.minimum(x_long, x_short)), wx0, wx1)
+    right = np.clip(np.floor(np.maximum(x_long, x_short)), wx0 - 1, wx1 - 1)
     length = np.maximum(right - left + 1, 0).astype(np.int64)
-    return t, rows * width + left.astype(np.int64), length
+    return t, (rows - wy0) * (wx1 - wx0) + left.astype(np.int64) - wx0, length
 
 
 def _expand(start: np.ndarray, length: np.ndarray) -> np.ndarray:

@@ -12,5 +12,8 @@ __all__, __getattr__, __dir__ = _public_names(__name__, {
     "overlays": [
         "crop_box", "find_overlays", "overlay_name", "parse_overlay_name", "view_overlays",
     ],
-    "scoring": ["compare_silhouettes", "draw_view", "render_silhouette", "score_frames"],
+    "scoring": [
+        "compare_silhouettes", "draw_view", "mask_box", "render_silhouette", "render_window",
+        "score_frames",
+    ],
 })

@@ -34,8 +34,7 @@ def shape_errors(regenerated: np.ndarray, truth: np.ndarray, faces: np.ndarray) 
         raise ValueError(f"regenerated {r.shape} and truth {t.shape} must both be (F, m, 3)")
     dist = np.linalg.norm(r - t, axis=2)
     e = unique_edges(faces)
-    length_r = np.linalg.norm(r[:, e[:, 0]] - r[:, e[:, 1]], axis=2)
-    length_t = np.linalg.norm(t[:, e[:, 0]] - t[:, e[:, 1]], axis=2)
+    length_r, length_t = _edge_lengths(r, e), _edge_lengths(t, e)
     vol_t = mesh_volume(t, faces)
     return {
         "rms_error": np.sqrt(np.mean(dist ** 2, axis=1)),
@@ -44,3 +43,12 @@ def shape_errors(regenerated: np.ndarray, truth: np.ndarray, faces: np.ndarray) 
         "volume_variation": (mesh_volume(r, faces) - vol_t) / vol_t,
     }
 
+
+
+def _edge_lengths(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(v[:, i] - v[:, j], axis=2)`` of edges (e, 2) of frames (F, m, 3),
+    the same operations coordinate by coordinate (gathers of contiguous rows, several
+    times faster): (F, e) float64."""
+    dx, dy, dz = (c[:, edges[:, 0]] - c[:, edges[:, 1]]
+                  for c in (np.ascontiguousarray(vertices[..., k]) for k in range(3)))
+    return np.sqrt(dx * dx + dy * dy + dz * dz)

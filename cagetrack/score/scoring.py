@@ -16,7 +16,7 @@ from cagetrack.capture.folder import Capture
 from cagetrack.capture.masks import read_observed
 from cagetrack.errors import InputError
 from cagetrack.geom.mesh import is_closed_oriented
-from cagetrack.geom.raster import rasterize_silhouette
+from cagetrack.geom.raster import Outline, covered_box, rasterize_silhouette
 from cagetrack.io.images import read_image
 from cagetrack.score.metrics import shape_errors
 from cagetrack.score.overlap import overlap_error
@@ -46,16 +46,77 @@ def render_silhouette(vertices: np.ndarray, faces: np.ndarray, camera, *,
     -------
     (height, width) bool
     """
+    uv, faces, whole = _in_front(vertices, faces, camera)
+    return rasterize_silhouette(uv, faces, width=camera.width, height=camera.height,
+                                closed=closed and whole)
+
+
+def render_window(vertices: np.ndarray, faces: np.ndarray, camera,
+                  box: tuple[int, int, int, int] | None, *, outline: Outline | None = None
+                  ) -> tuple[tuple[int, int, int, int] | None, np.ndarray]:
+    """The mesh's silhouette in the smallest window of the image that holds it and ``box``.
+
+    The same pixels as :func:`render_silhouette`'s in that window, at the cost of the
+    window's area; outside it, that silhouette is empty.
+
+    Parameters
+    ----------
+    vertices, faces, camera
+        As :func:`render_silhouette`.
+    box : (x0, y0, x1, y1) int or None
+        Pixels to include besides the mesh's (e.g. the observed silhouette's box), inside
+        the image.
+    outline : cagetrack.geom.raster.Outline, keyword-only, optional
+        The outline of ``faces`` when they make a closed, consistently oriented surface:
+        with every corner in front of the camera, the silhouette is drawn from it.
+
+    Returns
+    -------
+    window : (x0, y0, x1, y1) int or None
+        Half-open pixel ranges; None when the mesh covers no pixel and ``box`` is None.
+    mask : (y1 - y0, x1 - x0) bool
+        The silhouette in the window ((0, 0) when ``window`` is None).
+    """
+    uv, faces, whole = _in_front(vertices, faces, camera)
+    size = dict(width=camera.width, height=camera.height)
+    window = _union(box, covered_box(uv, faces, **size))
+    if window is None:
+        return None, np.zeros((0, 0), dtype=bool)
+    if outline is not None and whole:
+        return window, outline.rasterize(uv, **size, window=window)
+    return window, rasterize_silhouette(uv, faces, **size, window=window)
+
+
+def mask_box(mask: np.ndarray) -> tuple[int, int, int, int] | None:
+    """The smallest box ``(x0, y0, x1, y1)`` (half-open) holding a (h, w) bool mask's
+    pixels; None for an empty mask."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    if rows.size == 0:
+        return None
+    y0, y1 = int(rows[0]), int(rows[-1]) + 1
+    cols = np.flatnonzero(mask[y0:y1].any(axis=0))
+    return int(cols[0]), y0, int(cols[-1]) + 1, y1
+
+
+def _in_front(vertices, faces, camera) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Projected vertices (n, 2), the faces with every corner in front of the camera, and
+    whether those are all the faces."""
     vertices = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces)
     if faces.ndim != 2 or faces.shape[1] != 3:
         raise ValueError(f"faces must be (f, 3), got {faces.shape}")
     in_front = (camera.depth(vertices) > 0.0)[faces].all(axis=1)
-    whole = in_front.all()
+    whole = bool(in_front.all())
     if not whole:  # the usual case needs no copy of the faces
         faces = faces[in_front]
-    return rasterize_silhouette(camera.project(vertices), faces, width=camera.width,
-                                height=camera.height, closed=closed and whole)
+    return camera.project(vertices), faces, whole
+
+
+def _union(a, b):
+    """The smallest box holding boxes ``a`` and ``b`` (either may be None)."""
+    if a is None or b is None:
+        return a if b is None else b
+    return min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3])
 
 
 def compare_silhouettes(observed: np.ndarray, rendered: np.ndarray) -> dict:
@@ -156,23 +217,31 @@ def score_frames(capture: Capture, cameras: list, frames: list[int], regenerated
     else:
         vertex_errors = True
     errors = shape_errors(regenerated, truth, faces)  # checks the shapes of both
-    closed = is_closed_oriented(faces)
+    outline = Outline(faces) if is_closed_oriented(faces) else None
     frame_rows, camera_rows = [], []
     for k, frame in enumerate(frames):
         view_errors = []
         for cam in cameras:
             observed = read_observed(capture, cam, frame)
-            rendered = render_silhouette(regenerated[k], faces, cam, closed=closed)
-            if observed.any():
-                scores = compare_silhouettes(observed, rendered)
+            # Both silhouettes are empty outside the window: the counts are the whole
+            # image's.
+            box = mask_box(observed)
+            window, rendered = render_window(regenerated[k], faces, cam, box, outline=outline)
+            if box is not None:
+                x0, y0, x1, y1 = window
+                scores = compare_silhouettes(observed[y0:y1, x0:x1], rendered)
                 view_errors.append(scores["silhouette_overlap_error"])
                 camera_rows.append({"frame": frame, "camera": cam.name, **scores})
             else:
                 log.warning("frame %d, camera %s: the silhouette is empty; the view is not "
                             "scored", frame, cam.name)
             if (frame, cam.name) in overlay_views:
+                whole = np.zeros_like(observed)
+                if window is not None:
+                    x0, y0, x1, y1 = window
+                    whole[y0:y1, x0:x1] = rendered
                 on_overlays(frame, cam.name, view_overlays(
-                    cam, regenerated[k], faces, observed, rendered,
+                    cam, regenerated[k], faces, observed, whole,
                     image=camera_image(capture, cam, frame)))
         if not view_errors:
             raise InputError(capture.root / "capture.yaml",
