@@ -23,12 +23,16 @@ def main(args):
     frames = np.concatenate([f for f, _ in chunks])
     order = np.argsort(frames)
     frames, cages = frames[order], np.concatenate([c for _, c in chunks])[order]
+    args.sequence.mkdir(parents=True, exist_ok=True)
+
+    def write_meshes(block_frames, meshes):
+        write_sequence(args.sequence, block_frames, meshes, rig.template_faces, stem="mesh",
+                       fmt=args.sequence_format)
+
     made = write_bundle(rig, frames, cages, animation=args.out, usd=args.usd,
                         usd_rig=args.usd_rig, glb=args.glb, weights=args.rig_weights,
-                        fps=info["fps"], name=info["name"], units=units, up=up)
-    args.sequence.mkdir(parents=True, exist_ok=True)
-    write_sequence(args.sequence, frames, made["meshes"], rig.template_faces, stem="mesh",
-                   fmt=args.sequence_format)
+                        fps=info["fps"], name=info["name"], units=units, up=up,
+                        on_meshes=write_meshes)
     write_sequence(args.sequence, frames, cages, rig.cage_faces, stem="cage",
                    fmt=args.sequence_format)
     diagonal = info["template_diagonal"]

@@ -3,6 +3,7 @@
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from cagetrack.coords.deform import deform
 from cagetrack.export.bundle import write_bundle
 from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.rig.skin import skin_weights
@@ -48,5 +49,5 @@ def write_scene(folder, rig, *, weights=6, up="y", units="m", frames=FRAMES, fps
                         units=units, up=up)
     indices, skin = skin_weights(rig.weights, weights,
                                  np.concatenate([rig.cage_vertices[None], cages]))
-    return {**paths, "frames": frames, "cages": cages, "full": made["meshes"],
+    return {**paths, "frames": frames, "cages": cages, "full": deform(rig.weights, cages),
             "indices": indices, "skin": skin, "rms": made["rms"], "max": made["max"]}

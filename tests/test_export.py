@@ -1,11 +1,13 @@
 """Exports: the cage animation file, the USD stage and the per-frame mesh sequence."""
 
+import importlib
+
 import h5py
 import numpy as np
 import pytest
 import scipy.sparse as sp
 from conftest import box_cage
-from pxr import Usd, UsdGeom
+from pxr import Sdf, Usd, UsdGeom
 
 from cagetrack.coords.deform import deform
 from cagetrack.errors import InputError
@@ -16,11 +18,14 @@ from cagetrack.export.animation import (
     write_animation,
     write_sequence,
 )
-from cagetrack.export.usd import meters_per_unit, write_usd
+from cagetrack.export.bundle import write_bundle
+from cagetrack.export.usd import meters_per_unit, point_cache, write_usd
 from cagetrack.io.meshio import read_mesh
 from cagetrack.rig.store import Rig
 
 FRAMES = np.array([10, 11, 12, 14])
+# The module, which the package's name deform (the function) hides.
+DEFORM = importlib.import_module("cagetrack.coords.deform")
 
 
 @pytest.fixture(scope="module")
@@ -153,3 +158,65 @@ def test_sequence_files_read_back(animation, tmp_path, fmt):
             np.testing.assert_array_equal(vertices, expected.astype(np.float32))
     with pytest.raises(ValueError, match="fmt must be one of"):
         write_sequence(tmp_path, FRAMES, meshes, rig.template_faces, stem="m", fmt="stl")
+
+
+def test_the_export_in_blocks_of_frames_is_the_export_at_once(animation, tmp_path,
+                                                               monkeypatch):
+    # 21 frames in blocks of 8, 8 and 5 (the fewest a block holds) against one block:
+    # the same files (the USD crate's bytes are laid out by save, not its content).
+    rig, _ = animation
+    rng = np.random.default_rng(11)
+    frames = np.arange(3, 24)
+    cages = rig.cage_vertices + rng.normal(scale=0.1, size=(frames.size, 8, 3))
+    made, meshes = {}, {}
+    for label, budget in (("once", 1 << 40), ("blocks", 1)):
+        monkeypatch.setattr(DEFORM, "BLOCK_BYTES", budget)
+        folder = tmp_path / label
+        paths = {"animation": folder / "a.h5", "usd": folder / "a.usd",
+                 "usd_rig": folder / "r.usda", "glb": folder / "r.glb"}
+        got = []
+        made[label] = write_bundle(rig, frames, cages, **paths, weights=4, fps=30.0,
+                                   name="box", units="m", up="y",
+                                   on_meshes=lambda f, v, got=got: got.append((f, v)))
+        meshes[label] = got
+    assert [f.tolist() for f, _ in meshes["blocks"]] == [
+        frames[:8].tolist(), frames[8:16].tolist(), frames[16:].tolist()]
+    assert len(meshes["once"]) == 1
+    whole = deform(rig.weights, cages)
+    for label in made:
+        np.testing.assert_array_equal(np.concatenate([v for _, v in meshes[label]]), whole)
+    assert made["blocks"] == made["once"]
+    once, blocks = tmp_path / "once", tmp_path / "blocks"
+    for name in ("r.usda", "r.glb"):
+        assert (blocks / name).read_bytes() == (once / name).read_bytes()
+    a, b = read_animation(once / "a.h5"), read_animation(blocks / "a.h5")
+    assert a.keys() == b.keys()
+    for key in a:
+        np.testing.assert_array_equal(b[key], a[key])
+    text = Sdf.Layer.FindOrOpen(str(once / "a.usd")).ExportToString()
+    assert Sdf.Layer.FindOrOpen(str(blocks / "a.usd")).ExportToString() == text
+    assert "timeSamples" in text
+
+
+def test_a_point_cache_takes_blocks_of_any_size_and_checks_them(animation, tmp_path):
+    rig, cages = animation
+    meshes = deform(rig.weights, cages)
+    args = dict(name="box", frames=FRAMES, fps=30.0, mesh_faces=rig.template_faces,
+                cage_points=cages, cage_faces=rig.cage_faces)
+    write_usd(tmp_path / "once.usda", mesh_points=meshes, **args)
+    with point_cache(tmp_path / "blocks.usda", **args) as add:
+        for block in (meshes[:1], meshes[1:1], meshes[1:4]):
+            add(block)
+    assert (tmp_path / "blocks.usda").read_text() == (tmp_path / "once.usda").read_text()
+    with pytest.raises(ValueError, match="mesh points of 3 frames, expected 4"):
+        with point_cache(tmp_path / "a.usd", **args) as add:
+            add(meshes[:3])
+    with pytest.raises(ValueError, match=r"at most the 1 frames left, got \(2, 50, 3\)"):
+        with point_cache(tmp_path / "a.usd", **args) as add:
+            add(meshes[:3])
+            add(meshes[:2])
+    with pytest.raises(ValueError, match=r"must be \(b, 50, 3\) .* got \(1, 49, 3\)"):
+        with point_cache(tmp_path / "a.usd", **args) as add:
+            add(meshes[:1])
+            add(meshes[1:2, :49])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["blocks.usda", "once.usda"]

@@ -5,8 +5,8 @@ import itertools
 import numpy as np
 import pytest
 
-from cagetrack.rig.skin import (_backward, _nonnegative_fit, regeneration_error,
-                                skin_weights, skinned_positions)
+from cagetrack.rig.skin import (ExactSum, RegenerationError, _backward, _nonnegative_fit,
+                                regeneration_error, skin_weights, skinned_positions)
 
 
 def peaked_weights(m, n, seed, signed=False):
@@ -170,6 +170,42 @@ def test_skinned_positions_and_their_error():
     d = np.linalg.norm(got - H @ cages, axis=2)
     err = regeneration_error(H @ cages, got)
     assert err == pytest.approx({"rms": np.sqrt(np.mean(d ** 2)), "max": d.max()})
+
+
+@pytest.mark.parametrize("n", [1, 7, 8, 128, 129, 1000, 4099, 50_017])
+def test_a_sum_in_blocks_is_numpys_sum_of_the_whole_to_the_last_bit(n):
+    # Values over many orders of magnitude (so that another order of additions rounds
+    # differently), summed in blocks of every kind of size and position: runs split
+    # across blocks, blocks inside one run.
+    rng = np.random.default_rng(n)
+    values = rng.lognormal(0.0, 5.0, n)
+    for cuts in ([], [1], [n // 2], sorted(rng.choice(n, min(n - 1, 9), replace=False) + 1),
+                 list(range(3, n, 61)), list(range(5, n, 9))):
+        total = ExactSum(n)
+        for block in np.split(values, [c for c in cuts if 0 < c < n]):
+            total.add(block)
+        assert total.total() == np.sum(values)
+    short = ExactSum(n + 1)
+    short.add(values)
+    with pytest.raises(ValueError, match=f"{n} of the {n + 1} values are in"):
+        short.total()
+
+
+def test_a_regeneration_error_in_blocks_of_frames_is_the_wholes():
+    rng = np.random.default_rng(5)
+    expected = rng.normal(size=(23, 301, 3))
+    got = expected + 1e-3 * rng.normal(size=expected.shape)
+    d = np.linalg.norm(got - expected, axis=2)
+    whole = regeneration_error(expected, got)
+    assert whole == {"rms": float(np.sqrt(np.mean(d ** 2))), "max": float(d.max())}
+    for size in (1, 4, 23):
+        error = RegenerationError(23, 301)
+        for k in range(0, 23, size):
+            np.testing.assert_array_equal(error.add(expected[k:k + size], got[k:k + size]),
+                                          d[k:k + size])
+        assert error.result() == whole
+    with pytest.raises(ValueError, match="the 6923 values"):
+        error.add(expected[:1], got[:1])
 
 
 def test_bad_input_is_refused():

@@ -7,7 +7,7 @@ May import: cagetrack.errors, io, geom, settings, resources.
 from cagetrack import _public_names
 
 __all__, __getattr__, __dir__ = _public_names(__name__, {
-    "deform": ["deform", "frames_product"],
+    "deform": ["deform", "frame_blocks", "frames_product"],
     "harmonic": ["SOLVERS", "harmonic_weights_on_tets", "interpolate_on_tets", "stiffness_matrix"],
     "mean_value": ["mean_value_coordinates"],
     "subspace": ["subspace_projection"],

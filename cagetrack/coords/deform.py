@@ -4,6 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
+# A block of frames' meshes takes about this many bytes as float64 positions.
+BLOCK_BYTES = 1 << 26
+# Fewer columns than 8 frames' take another path through OpenBLAS, whose last bits can
+# differ: with blocks of at least this many frames, deform's frames are the same in
+# blocks as all at once.
+_MIN_BLOCK = 8
+
 
 def frames_product(matrix: np.ndarray, x: np.ndarray) -> np.ndarray:
     """``matrix @ x[f]`` for every frame f as one matrix product.
@@ -54,3 +61,18 @@ def deform(weights: np.ndarray, cages: np.ndarray) -> np.ndarray:
         raise ValueError(f"cages must be ({h.shape[1]}, 3) or (F, {h.shape[1]}, 3), "
                          f"got {c.shape}")
     return h @ c if c.ndim == 2 else frames_product(h, c)
+
+
+def frame_blocks(frames: int, vertices: int) -> list[slice]:
+    """Consecutive blocks of ``frames`` frames of ``vertices`` vertices each, so that a
+    block's (b, m, 3) float64 meshes take about :data:`BLOCK_BYTES` (at least 8 frames a
+    block, fewer in the last): what a sequence's deformed meshes are held as, one block
+    at a time.
+
+    Returns
+    -------
+    list of slice
+        Covering ``range(frames)`` in order; empty when ``frames`` is 0.
+    """
+    size = max(_MIN_BLOCK, BLOCK_BYTES // (24 * max(1, int(vertices))))
+    return [slice(s, min(s + size, frames)) for s in range(0, int(frames), size)]

@@ -4,18 +4,20 @@ point cache, and the rig as UsdSkel and glTF skins."""
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from cagetrack.capture.folder import MANIFEST, load_capture
-from cagetrack.coords.deform import deform
+from cagetrack.coords.deform import deform, frame_blocks
 from cagetrack.errors import InputError
 from cagetrack.export.animation import write_animation
 from cagetrack.export.gltf import read_glb_rig, write_glb
-from cagetrack.export.usd import meters_per_unit, write_usd
+from cagetrack.export.usd import meters_per_unit, point_cache
 from cagetrack.export.usd_rig import read_usd_rig, write_usd_rig
-from cagetrack.rig.skin import regeneration_error, skin_weights, skinned_positions
+from cagetrack.rig.skin import (RegenerationError, regeneration_error, skin_weights,
+                                skinned_positions)
 from cagetrack.rig.store import Rig
 
 
@@ -39,8 +41,12 @@ def capture_scene(root: str | os.PathLike) -> tuple[str, str]:
 def write_bundle(rig: Rig, frames: np.ndarray, cages: np.ndarray, *,
                  animation: str | os.PathLike, usd: str | os.PathLike,
                  usd_rig: str | os.PathLike, glb: str | os.PathLike, weights: int,
-                 fps: float, name: str, units: str, up: str) -> dict:
+                 fps: float, name: str, units: str, up: str,
+                 on_meshes: Callable[[np.ndarray, np.ndarray], None] | None = None) -> dict:
     """Write a rig's animation as cage_animation.h5, USD point cache, USD and glTF rigs.
+
+    The frames' meshes are made a block of frames at a time
+    (:func:`cagetrack.coords.deform.frame_blocks`), never all at once.
 
     Parameters
     ----------
@@ -59,30 +65,37 @@ def write_bundle(rig: Rig, frames: np.ndarray, cages: np.ndarray, *,
         fitted to the rest cage and every frame).
     fps, name, units, up : keyword-only
         Frame rate, capture name, length unit and up axis.
+    on_meshes : callable(frames (b,), meshes (b, m, 3) float64), keyword-only, optional
+        Receives every block of frames' ``H @ cages[f]`` in order (e.g. to write them).
 
     Returns
     -------
     dict
-        ``meshes`` (F, m, 3) float64, every frame's ``H @ cages[f]``; ``weights`` (the
-        skin's weights per vertex) and the skin's regeneration error against the meshes,
-        ``rms`` and ``max`` in scene units.
+        ``weights`` (the skin's weights per vertex) and the skin's regeneration error
+        against ``H @ cages[f]``, ``rms`` and ``max`` in scene units.
     """
     frames = np.asarray(frames)
     cages = np.asarray(cages, dtype=np.float64)
     write_animation(animation, rig, frames, cages, fps=fps, name=name, units=units, up=up)
-    meshes = deform(rig.weights, cages)
-    write_usd(usd, name=name, frames=frames, fps=fps, mesh_points=meshes,
-              mesh_faces=rig.template_faces, cage_points=cages, cage_faces=rig.cage_faces,
-              up=up, units=units)
     indices, skin = skin_weights(rig.weights, weights,
                                  np.concatenate([rig.cage_vertices[None], cages]))
+    m = rig.weights.shape[0]
+    error = RegenerationError(frames.size, m)
+    with point_cache(usd, name=name, frames=frames, fps=fps, mesh_faces=rig.template_faces,
+                     cage_points=cages, cage_faces=rig.cage_faces, up=up,
+                     units=units) as add_meshes:
+        for block in frame_blocks(frames.size, m):
+            meshes = deform(rig.weights, cages[block])
+            add_meshes(meshes)
+            error.add(meshes, skinned_positions(indices, skin, cages[block]))
+            if on_meshes is not None:
+                on_meshes(frames[block], meshes)
     scene = dict(name=name, frames=frames, fps=fps, rest_cage=rig.cage_vertices, cages=cages,
                  cage_faces=rig.cage_faces, indices=indices, skin=skin,
                  mesh_faces=rig.template_faces, up=up, units=units)
     write_usd_rig(usd_rig, **scene)
     write_glb(glb, **scene)
-    return {"meshes": meshes, "weights": indices.shape[1],
-            **regeneration_error(meshes, skinned_positions(indices, skin, cages))}
+    return {"weights": indices.shape[1], **error.result()}
 
 
 def rig_file_errors(animation: dict, files: dict[str, str | os.PathLike]) -> dict:

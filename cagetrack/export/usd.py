@@ -10,8 +10,10 @@ in usdview, Blender, Houdini, Maya or any USD pipeline. Both meshes are plain po
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
+from collections.abc import Callable, Iterator
 
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, Vt
@@ -74,19 +76,73 @@ def write_usd(path: str | os.PathLike, *, name: str, frames: np.ndarray, fps: fl
     ValueError
         For inconsistent shapes, non-increasing frames, a bad ``fps``, ``up`` or ``units``.
     """
+    with point_cache(path, name=name, frames=frames, fps=fps, mesh_faces=mesh_faces,
+                     cage_points=cage_points, cage_faces=cage_faces, up=up,
+                     units=units) as add:
+        add(mesh_points)
+
+
+@contextlib.contextmanager
+def point_cache(path: str | os.PathLike, *, name: str, frames: np.ndarray, fps: float,
+                mesh_faces: np.ndarray, cage_points: np.ndarray, cage_faces: np.ndarray,
+                up: str = "y", units: str = "m") -> Iterator[Callable[[np.ndarray], None]]:
+    """:func:`write_usd` with the meshes given a block of frames at a time.
+
+    Yields ``add(mesh_points)``, which takes the next frames' meshes, (b, m, 3) float
+    (scene units), in order; the file is saved after each block, so that no more than one
+    block of points is held in memory (USD keeps a layer's unsaved values, and reads
+    saved ones from the file when asked). The file holds what :func:`write_usd` writes of
+    all the blocks at once; it is renamed into place when every frame is in.
+
+    Raises
+    ------
+    ValueError
+        As :func:`write_usd`, also for more or fewer meshes than frames.
+    """
     frames = checked_scene(frames, fps, up, units)
-    meshes = [checked_mesh(label, points, faces, frames.size) for label, points, faces in
-              (("mesh", mesh_points, mesh_faces), ("cage", cage_points, cage_faces))]
+    cage_points, cage_faces = checked_mesh("cage", cage_points, cage_faces, frames.size)
+    mesh_faces = checked_faces("mesh", mesh_faces)
     with atomic_path(path) as tmp:
         stage, root = new_stage(tmp, name=name, frames=frames, fps=fps, up=up, units=units,
                                 fmt=FORMAT, version=FORMAT_VERSION)
-        define_mesh(stage, root.GetPath().AppendChild("Mesh"), meshes[0][1], MESH_COLOR,
-                    frames=frames, points=meshes[0][0])
-        cage = define_mesh(stage, root.GetPath().AppendChild("Cage"), meshes[1][1],
-                           CAGE_COLOR, frames=frames, points=meshes[1][0])
+        mesh = define_mesh(stage, root.GetPath().AppendChild("Mesh"), mesh_faces, MESH_COLOR,
+                           sampled=True)
+        cage = define_mesh(stage, root.GetPath().AppendChild("Cage"), cage_faces, CAGE_COLOR,
+                           sampled=True)
+        set_points(cage, frames, cage_points)
         see_through(cage)
-        stage.GetRootLayer().Save()
-        del stage  # release the layer before the file is renamed
+        cache = _Blocks(stage, mesh, frames, mesh_faces)
+        del stage
+        yield cache.add
+        cache.close()  # saves, and releases the layer before the file is renamed
+
+
+class _Blocks:
+    """The mesh of a :func:`point_cache`, sampled a block of frames at a time."""
+
+    def __init__(self, stage, mesh, frames, faces):
+        self.stage, self.mesh, self.frames, self.faces = stage, mesh, frames, faces
+        self.done, self.vertices = 0, None
+
+    def add(self, points: np.ndarray) -> None:
+        points = np.asarray(points, dtype=np.float64)
+        count = points.shape[0] if points.ndim == 3 else -1
+        left = self.frames.size - self.done
+        if not 0 <= count <= left or self.vertices not in (None, points.shape[1]):
+            raise ValueError(f"mesh points must be (b, {self.vertices or 'm'}, 3) for at "
+                             f"most the {left} frames left, got {points.shape}")
+        checked_mesh("mesh", points, self.faces, count)
+        self.vertices = points.shape[1]
+        set_points(self.mesh, self.frames[self.done:self.done + count], points)
+        self.stage.GetRootLayer().Save()
+        self.done += count
+
+    def close(self) -> None:
+        if self.done != self.frames.size:
+            raise ValueError(f"mesh points of {self.done} frames, expected "
+                             f"{self.frames.size}")
+        self.stage.GetRootLayer().Save()
+        self.stage = self.mesh = None
 
 
 def checked_scene(frames, fps: float, up: str, units: str) -> np.ndarray:
@@ -135,15 +191,21 @@ def new_stage(tmp, *, name: str, frames: np.ndarray, fps: float, up: str, units:
     return stage, root
 
 
-def checked_mesh(label, points, faces, count) -> tuple[np.ndarray, np.ndarray]:
-    """(points, faces) of a mesh, checked: points (count, m, 3) finite, faces (f, 3)."""
-    points = np.asarray(points, dtype=np.float64)
+def checked_faces(label, faces) -> np.ndarray:
+    """``faces`` as an array, checked to be (f, 3) integers (ValueError if not)."""
     faces = np.asarray(faces)
-    if points.ndim != 3 or points.shape[0] != count or points.shape[2] != 3:
-        raise ValueError(f"{label} points must be ({count}, m, 3), got {points.shape}")
     if faces.ndim != 2 or faces.shape[1] != 3 or faces.dtype.kind not in "iu":
         raise ValueError(f"{label} faces must be (f, 3) integers, got {faces.shape} "
                          f"{faces.dtype}")
+    return faces
+
+
+def checked_mesh(label, points, faces, count) -> tuple[np.ndarray, np.ndarray]:
+    """(points, faces) of a mesh, checked: points (count, m, 3) finite, faces (f, 3)."""
+    points = np.asarray(points, dtype=np.float64)
+    faces = checked_faces(label, faces)
+    if points.ndim != 3 or points.shape[0] != count or points.shape[2] != 3:
+        raise ValueError(f"{label} points must be ({count}, m, 3), got {points.shape}")
     if faces.size and (faces.min() < 0 or faces.max() >= points.shape[1]):
         raise ValueError(f"{label} faces index vertices outside 0..{points.shape[1] - 1}")
     if not np.isfinite(points).all():
@@ -151,10 +213,10 @@ def checked_mesh(label, points, faces, count) -> tuple[np.ndarray, np.ndarray]:
     return points, faces
 
 
-def define_mesh(stage, path, faces: np.ndarray, color, *, frames: np.ndarray | None = None,
-                points: np.ndarray | None = None) -> UsdGeom.Mesh:
+def define_mesh(stage, path, faces: np.ndarray, color, *, sampled: bool = False
+                ) -> UsdGeom.Mesh:
     """A Mesh prim at ``path``: triangles ``faces``, a constant ``color``, and with
-    ``frames`` the ``points`` (F, m, 3) of every frame (their extent too), else none."""
+    ``sampled`` its ``points`` and ``extent`` attributes, for :func:`set_points`."""
     mesh = UsdGeom.Mesh.Define(stage, path)
     mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)  # USD's default is Catmull-Clark
     mesh.CreateOrientationAttr(UsdGeom.Tokens.rightHanded)
@@ -163,16 +225,23 @@ def define_mesh(stage, path, faces: np.ndarray, color, *, frames: np.ndarray | N
     mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(
         np.ascontiguousarray(faces.reshape(-1), dtype=np.int32)))
     mesh.CreateDisplayColorAttr(Vt.Vec3fArray([Gf.Vec3f(*color)]))
-    if frames is None:
-        return mesh
-    points_attr, extent_attr = mesh.CreatePointsAttr(), mesh.CreateExtentAttr()
-    points32 = points.astype(np.float32)
+    if sampled:
+        mesh.CreatePointsAttr()
+        mesh.CreateExtentAttr()
+    return mesh
+
+
+def set_points(mesh: UsdGeom.Mesh, frames: np.ndarray, points: np.ndarray) -> None:
+    """Sample a mesh's ``points`` (F, m, 3), as float32, and their extent at ``frames``."""
+    if not len(frames):
+        return
+    points_attr, extent_attr = mesh.GetPointsAttr(), mesh.GetExtentAttr()
+    points32 = np.asarray(points).astype(np.float32)
     lo, hi = points32.min(axis=1), points32.max(axis=1)
     for k, frame in enumerate(frames):
         time = Usd.TimeCode(float(frame))
         points_attr.Set(Vt.Vec3fArray.FromNumpy(points32[k]), time)
         extent_attr.Set(Vt.Vec3fArray.FromNumpy(np.stack([lo[k], hi[k]])), time)
-    return mesh
 
 
 def see_through(cage: UsdGeom.Mesh) -> None:

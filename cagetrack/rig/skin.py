@@ -125,8 +125,109 @@ def regeneration_error(expected: np.ndarray, got: np.ndarray) -> dict:
     dict of float, scene units
         ``rms`` and ``max`` of the per-vertex distance over all frames and vertices.
     """
-    d = np.linalg.norm(np.asarray(got, dtype=np.float64) - expected, axis=2)
-    return {"rms": float(np.sqrt(np.mean(d ** 2))), "max": float(d.max())}
+    error = RegenerationError(*np.shape(got)[:2])
+    error.add(expected, got)
+    return error.result()
+
+
+class RegenerationError:
+    """:func:`regeneration_error` of F frames of m vertices, given a block of frames at a
+    time (in order): the same figures, to the last bit, without holding every frame.
+
+    Parameters
+    ----------
+    frames, vertices : int
+        F and m, the size of the whole.
+    """
+
+    def __init__(self, frames: int, vertices: int):
+        self._squares = ExactSum(int(frames) * int(vertices))
+        self._max = -np.inf
+
+    def add(self, expected: np.ndarray, got: np.ndarray) -> np.ndarray:
+        """Add the next frames, (b, m, 3) each; returns their per-vertex distances (b, m)."""
+        distances = np.linalg.norm(np.asarray(got, dtype=np.float64) - expected, axis=2)
+        self.add_distances(distances)
+        return distances
+
+    def add_distances(self, distances: np.ndarray) -> None:
+        """Add the next frames' per-vertex distances, (b, m), scene units."""
+        if distances.size:
+            self._squares.add(distances ** 2)
+            self._max = max(self._max, float(distances.max()))
+
+    def result(self) -> dict:
+        """``rms`` and ``max``, scene units, once every frame is in (ValueError before)."""
+        return {"rms": float(np.sqrt(self._squares.total() / self._squares.n)),
+                "max": self._max}
+
+
+class ExactSum:
+    """The sum of ``n`` float64 values given block by block, bit for bit numpy's sum of
+    them all at once (``np.sum`` of a contiguous array).
+
+    numpy sums pairwise: a run of more than 128 values is split after half its length
+    rounded down to a multiple of 8 and the two sums are added; a shorter run is summed
+    in one pass. Runs inside one block are summed by numpy itself (the operations depend
+    on the run's length only), a short run across blocks once it is whole, and the sums
+    are added up the same tree.
+
+    Parameters
+    ----------
+    n : int
+        How many values, >= 1.
+    """
+
+    _RUN = 128
+
+    def __init__(self, n: int):
+        if int(n) < 1:
+            raise ValueError(f"n must be >= 1, got {n!r}")
+        self.n = int(n)
+        self._at = 0
+        self._sums: dict[tuple[int, int], float] = {}
+        self._waiting: dict[tuple[int, int], list[np.ndarray]] = {}
+
+    def add(self, values: np.ndarray) -> None:
+        """Add the next values (any shape, C order)."""
+        values = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
+        lo, hi = self._at, self._at + values.size
+        if hi > self.n:
+            raise ValueError(f"more than the {self.n} values announced")
+        todo = [(0, self.n)]
+        while todo:
+            a, b = todo.pop()
+            if b <= lo or a >= hi:
+                continue
+            if lo <= a and b <= hi:
+                self._sums[a, b] = float(np.add.reduce(values[a - lo:b - lo]))
+            elif b - a <= self._RUN:
+                parts = self._waiting.setdefault((a, b), [])
+                parts.append(values[max(a, lo) - lo:min(b, hi) - lo].copy())
+                if b <= hi:
+                    self._sums[a, b] = float(np.add.reduce(np.concatenate(parts)))
+                    del self._waiting[a, b]
+            else:
+                half = self._half(a, b)
+                todo += [(a, half), (half, b)]
+        self._at = hi
+
+    def total(self) -> float:
+        """The sum, once all ``n`` values are in."""
+        if self._at != self.n:
+            raise ValueError(f"{self._at} of the {self.n} values are in")
+        return self._node(0, self.n)
+
+    def _node(self, a: int, b: int) -> float:
+        if (a, b) in self._sums:
+            return self._sums[a, b]
+        half = self._half(a, b)
+        return self._node(a, half) + self._node(half, b)
+
+    @staticmethod
+    def _half(a: int, b: int) -> int:
+        half = (b - a) // 2
+        return a + half - half % 8
 
 
 def _largest(h: np.ndarray, k: int) -> np.ndarray:
