@@ -11,8 +11,8 @@ import numpy as np
 from cagetrack.capture import load_capture, read_truth
 from cagetrack.cli import log, run
 from cagetrack.export import read_animation
-from cagetrack.io import read_image, read_json, write_json, write_text
-from cagetrack.report import build_player
+from cagetrack.io import read_image, read_json, write_json
+from cagetrack.report import write_player
 from cagetrack.settings import default
 
 
@@ -31,14 +31,16 @@ def main(args):
     m = animation["H"].shape[0]
     # The error colours need meshes in correspondence: the frames, or the ground truth
     # (from check_truth's file when given: one read instead of parsing every mesh).
-    truth = (read_truth(args.truth, animation["frames"]) if args.truth is not None else
-             np.stack([capture.read_truth(int(f), expect_vertices=m)
-                       for f in animation["frames"]]) if capture.truth_key else None)
-    html, stats = build_player(animation, k=args.weights, cameras=cameras, image=image,
-                               truth=truth, image_width=args.image_width,
-                               quality=args.jpeg_quality, threads=args.threads,
-                               progress=log.info)
-    write_text(args.out, html)
+    truth = None
+    if args.truth is not None:
+        def truth(frames):
+            return read_truth(args.truth, frames)
+    elif capture.truth_key:
+        def truth(frames):
+            return np.stack([capture.read_truth(int(f), expect_vertices=m) for f in frames])
+    stats = write_player(args.out, animation, k=args.weights, cameras=cameras, image=image,
+                         truth=truth, image_width=args.image_width, quality=args.jpeg_quality,
+                         threads=args.threads, progress=log.info)
     write_json(args.stats, {key: stats[key] for key in ("bytes", "image_bytes", "k", "rms",
                                                         "max", "diagonal")})
     log.info("player %s: %d bytes (%d of pictures), %d weights per vertex, regeneration "

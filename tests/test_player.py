@@ -4,6 +4,7 @@ read back from the page, frame rate)."""
 
 import base64
 import gzip
+import importlib
 import json
 import re
 import subprocess
@@ -20,14 +21,16 @@ from cagetrack.capture.folder import load_capture
 from cagetrack.export.animation import read_animation, write_animation
 from cagetrack.io.images import read_image
 from cagetrack.io.meshio import read_mesh
-from cagetrack.report.player import (FORMAT, FORMAT_VERSION, build_player,
-    camera_clip_matrix, compress_weights, compressed_positions, regeneration_error,
-    subject_rect, vertex_positions)
+from cagetrack.report.player import (FORMAT, FORMAT_VERSION, _Largest, camera_clip_matrix,
+    compress_weights, compressed_positions, regeneration_error, subject_rect,
+    vertex_positions, write_player)
 from cagetrack.rig.build import build_mean_value_rig
 from cagetrack.synth.capture import default_capture
 from cdp import CHROMIUM, Chromium, player_frame_rate
 
 REPO = Path(__file__).resolve().parent.parent
+# The module, which the package's name deform (the function) hides.
+DEFORM = importlib.import_module("cagetrack.coords.deform")
 
 
 def random_weights(m, n, seed, signed=False):
@@ -213,17 +216,25 @@ def test_page_carries_the_animation_and_its_stated_error(synthetic):
     assert "https://" not in synthetic["html"] and "http://" not in synthetic["html"]
 
 
-def test_page_without_pictures_is_smaller_and_has_views(synthetic):
+def test_page_without_pictures_is_smaller_and_has_views(synthetic, tmp_path):
     anim = synthetic["animation"]
     cams = synthetic["capture"].load_cameras()
-    bare, stats = build_player(anim, k=4, cameras=cams)
+    stats = write_player(tmp_path / "bare.html", anim, k=4, cameras=cams)
+    bare = (tmp_path / "bare.html").read_text(encoding="utf-8")
+    assert stats["bytes"] == len(bare.encode("utf-8"))
     meta, _ = page_parts(bare)
     assert stats["image_bytes"] == 0 and stats["bytes"] < len(synthetic["html"])
     assert len(meta["cameras"]) == len(cams) and "full" not in meta["cameras"][0]
     assert meta["vertex_error"] is None
 
 
-def test_pictures_on_two_threads_make_the_same_page_and_show_progress(synthetic):
+def truth_of(frames, truth):
+    """``truth(frames)`` for a player from the (F, m, 3) meshes of ``frames``."""
+    row = {int(f): k for k, f in enumerate(frames)}
+    return lambda wanted: truth[[row[int(f)] for f in wanted]]
+
+
+def test_pictures_on_two_threads_make_the_same_page_and_show_progress(synthetic, tmp_path):
     # The stage's page (one thread, 8-bit reads) against the library's on two threads,
     # from float reads: the same bytes.
     capture = synthetic["capture"]
@@ -233,12 +244,82 @@ def test_pictures_on_two_threads_make_the_same_page_and_show_progress(synthetic)
         return read_image(capture.image_path("images", camera, frame))
 
     lines = []
-    page, _ = build_player(synthetic["animation"], k=4, cameras=cams, image=image,
-                           truth=synthetic["truth"], image_width=160, threads=2,
-                           progress=lines.append)
-    assert page == synthetic["html"]
+    write_player(tmp_path / "player.html", synthetic["animation"], k=4, cameras=cams,
+                 image=image, truth=truth_of(capture.frames, synthetic["truth"]),
+                 image_width=160, threads=2, progress=lines.append)
+    assert (tmp_path / "player.html").read_text(encoding="utf-8") == synthetic["html"]
     assert lines == [f"camera {c.name}: {len(capture.frames)} pictures ({i + 1} of "
                      f"{len(cams)} cameras)" for i, c in enumerate(cams)]
+
+
+def test_the_page_made_a_few_frames_at_a_time_is_the_page_made_at_once(synthetic, tmp_path,
+                                                                        monkeypatch):
+    # 20 frames (the synthetic motion and back again, jittered), pictures and errors, in
+    # blocks of 1, 3 and all 20 frames: the same page, whose figures are numpy's of the
+    # whole motion at once, and whose data block is gzip's of all its arrays.
+    capture = synthetic["capture"]
+    cams = capture.load_cameras()
+    anim = dict(synthetic["animation"])
+    rng = np.random.default_rng(4)
+    order = np.r_[np.arange(6), np.arange(6)[::-1], np.arange(6), 2, 3]
+    anim["frames"] = np.arange(20) + 7
+    anim["cages"] = (anim["cages"][order] + rng.normal(scale=1e-3, size=(20,) + anim[
+        "cages"].shape[1:])).astype(np.float32)
+    truth = synthetic["truth"][order]
+
+    def image(camera, frame):
+        return read_image(capture.image_path("images", camera, int(order[frame - 7])),
+                          dtype=np.uint8)
+
+    m = anim["H"].shape[0]
+    pages = {}
+    monkeypatch.setattr(DEFORM, "_MIN_BLOCK", 1)
+    for frames_a_block in (20, 3, 1):
+        monkeypatch.setattr(DEFORM, "BLOCK_BYTES", frames_a_block * 24 * m)
+        path = tmp_path / f"player{frames_a_block}.html"
+        stats = write_player(path, anim, k=4, cameras=cams, image=image,
+                             truth=truth_of(anim["frames"], truth), image_width=160)
+        pages[frames_a_block] = path.read_text(encoding="utf-8")
+        assert stats["bytes"] == path.stat().st_size
+    assert pages[3] == pages[20] and pages[1] == pages[20]
+    meta, arrays = page_parts(pages[20])
+    full = vertex_positions(anim["H"], anim["cages"])
+    d = np.linalg.norm(full - truth, axis=2)
+    assert meta["vertex_error"]["top"] == float(np.quantile(d, 0.999))
+    assert meta["vertex_error"]["rms"] == float(np.sqrt(np.mean(d ** 2)))
+    assert meta["vertex_error"]["frame_rms"] == np.sqrt(np.mean(d ** 2, axis=1)).tolist()
+    got = compressed_positions(arrays["indices"], arrays["weights"], meta["scale"],
+                               anim["cages"])
+    assert meta["compression_error"] == regeneration_error(full, arrays["indices"],
+                                                           arrays["weights"], meta["scale"],
+                                                           anim["cages"])
+    assert meta["compression_error"]["rms"] == float(np.sqrt(np.mean(
+        np.linalg.norm(got - full, axis=2) ** 2)))
+    assert meta["low"] == full.min(axis=(0, 1)).tolist()
+    assert meta["high"] == full.max(axis=(0, 1)).tolist()
+    assert meta["figure"] == float(np.linalg.norm(full.max(axis=1) - full.min(axis=1),
+                                                  axis=1).max())
+    level = np.rint(np.clip(d / meta["vertex_error"]["top"], 0, 1) * 31).astype(np.int16)
+    np.testing.assert_array_equal(arrays["vertex_error"],
+                                  np.diff(level, axis=0, prepend=0).astype(np.uint8))
+    raw = b""
+    for name, a in meta["arrays"].items():
+        raw += b"\0" * (a["offset"] - len(raw)) + arrays[name].tobytes()
+    data = re.search(r'<script id="player-data" type="application/octet-stream">(.*?)'
+                     r"</script>", pages[20], re.S).group(1)
+    assert data == base64.b64encode(gzip.compress(raw, compresslevel=6, mtime=0)).decode()
+    assert all(len(c["crops"]) == 20 for c in meta["cameras"])
+
+
+@pytest.mark.parametrize("n", [1, 2, 999, 1000, 1001, 4096, 20_000])
+def test_the_quantile_of_the_largest_values_is_numpys(n):
+    rng = np.random.default_rng(n)
+    values = np.round(rng.lognormal(size=n), 1)            # ties too
+    for q in (0.0, 0.5, 0.999, 1.0):
+        largest = _Largest(n, q)
+        for block in np.array_split(values, min(n, 7)):
+            largest.add(block)
+        assert largest.quantile() == float(np.quantile(values, q))
 
 
 def screenshot(page) -> np.ndarray:

@@ -10,8 +10,9 @@ __all__, __getattr__, __dir__ = _public_names(__name__, {
     "datauri": ["data_uri", "jpeg_data_uri"],
     "page": ["SECTIONS", "render_figures", "render_report"],
     "player": [
-        "FORMAT", "FORMAT_VERSION", "build_player", "camera_clip_matrix", "compress_weights",
+        "FORMAT", "FORMAT_VERSION", "camera_clip_matrix", "compress_weights",
         "compressed_positions", "regeneration_error", "subject_rect", "vertex_positions",
+        "write_player",
     ],
     "plots": ["metric_plots", "view_grid", "view_heatmap"],
     "summary": ["benchmark_stats", "summarize", "validate_summary", "worst_views"],

@@ -96,7 +96,7 @@ def render_report(summary: dict, capture: dict, frame_rows: list[dict],
         :func:`render_figures` of the run.
     player : dict, keyword-only, optional
         The player page's statistics (``bytes``, ``k``, ``rms``, ``max``, ``diagonal``,
-        :func:`cagetrack.report.player.build_player`): the summary links to
+        :func:`cagetrack.report.player.write_player`): the summary links to
         ``player.html`` beside the report and states what its compression costs.
 
     Returns

@@ -29,7 +29,7 @@ from cagetrack.capture.folder import load_capture
 from cagetrack.export.animation import read_animation
 from cagetrack.io.images import read_image
 from cagetrack.io.jsonio import read_json
-from cagetrack.report.player import build_player
+from cagetrack.report.player import write_player
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from cdp import Chromium, player_frame_rate  # noqa: E402
@@ -79,19 +79,19 @@ def main():
     cameras = capture.load_cameras()
     animation = read_animation(args.results / "export" / "cage_animation.h5")
     m = animation["H"].shape[0]
-    truth = np.stack([capture.read_frame(int(f), expect_vertices=m)
-                      for f in animation["frames"]])
+    def truth(frames):
+        return np.stack([capture.read_frame(int(f), expect_vertices=m) for f in frames])
+
     cm = 100.0 if animation["units"] == "m" else float("nan")
     views = {"fps_follow": "{mesh: true, cage: true, follow: true, camera: -1}",
              "fps_whole": "{mesh: true, cage: true, follow: false, camera: -1}"}
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for k in args.k:
-            start = time.perf_counter()
-            html, stats = build_player(animation, k=k, cameras=cameras, truth=truth)
-            build_s = time.perf_counter() - start
             path = Path(tmp) / f"player_k{k}.html"
-            path.write_text(html, encoding="utf-8")
+            start = time.perf_counter()
+            stats = write_player(path, animation, k=k, cameras=cameras, truth=truth)
+            build_s = time.perf_counter() - start
             d = stats["diagonal"]
             row = {"k": k, "MB": stats["bytes"] / 1e6, "build_s": build_s,
                    "rms_%diag": 100 * stats["rms"] / d, "max_%diag": 100 * stats["max"] / d,
@@ -108,12 +108,11 @@ def main():
         def image(camera, frame):
             return read_image(capture.image_path("images", camera, frame))
 
-        start = time.perf_counter()
-        html, stats = build_player(animation, k=args.images_k, cameras=cameras, image=image,
-                                   truth=truth)
-        build_s = time.perf_counter() - start
         path = Path(tmp) / "player_images.html"
-        path.write_text(html, encoding="utf-8")
+        start = time.perf_counter()
+        stats = write_player(path, animation, k=args.images_k, cameras=cameras, image=image,
+                             truth=truth)
+        build_s = time.perf_counter() - start
         got = measure(path, args.windows,
                       {"fps_camera": "{mesh: true, cage: true, camera: 0}"})
         print(f"\nwith the camera pictures (k = {args.images_k}): {stats['bytes'] / 1e6:.2f} MB "
