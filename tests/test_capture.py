@@ -10,7 +10,9 @@ import pytest
 import yaml
 
 from cagetrack.capture.folder import load_capture, missing_files
+from cagetrack.capture.validate import check_corresponding
 from cagetrack.errors import InputError
+from cagetrack.io.meshio import read_mesh
 from cagetrack.io.manifest import load_manifest, verify
 from cagetrack.synth.capture import default_capture
 
@@ -76,6 +78,28 @@ def test_vertex_count_mismatch(copy):
     path.write_text("\n".join(line for line in lines if not line.startswith("f")) + "\nv 0 0 0\n")
     with pytest.raises(InputError, match=r"mesh_0002\.obj: has 819 vertices, the template has 818"):
         load_capture(copy).read_frame(2, expect_vertices=818)
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_mesh_checks_in_parallel_report_the_first_bad_frame(copy, threads):
+    # Frames 2 (a vertex too many) and 4 (other triangles) are broken: however many
+    # processes check them, frame 2's error is the one reported, in its own words.
+    cap = load_capture(copy)
+    template, faces = read_mesh(cap.template_path)
+    paths = [cap.mesh_path(f) for f in cap.frames]
+    lines = []
+    check_corresponding(paths, template.shape[0], faces, threads=threads,
+                        progress=lines.append)
+    assert lines[-1] == f"meshes: {len(paths)}/{len(paths)} checked"
+    with open(paths[2], "a") as fh:
+        fh.write("v 0 0 0\n")
+    text = paths[4].read_text().replace("\nf 1 ", "\nf 2 ", 1)
+    paths[4].write_text(text)
+    with pytest.raises(InputError, match=r"mesh_0002\.obj: has 819 vertices, the template "
+                                         "has 818: frames must be in full correspondence"):
+        check_corresponding(paths, template.shape[0], faces, threads=threads)
+    with pytest.raises(InputError, match=r"mesh_0004\.obj: its triangles differ"):
+        check_corresponding(paths[3:], template.shape[0], faces, threads=threads)
 
 
 def run_check(folder, tmp_path):

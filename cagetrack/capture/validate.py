@@ -10,7 +10,8 @@ from __future__ import annotations
 import os
 import re
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path, PurePosixPath
 
 import numpy as np
@@ -94,9 +95,44 @@ def corresponding_mesh(path: Path, m: int, faces: np.ndarray) -> np.ndarray:
 
 def check_corresponding(paths: list[Path], m: int, faces: np.ndarray, *, threads: int = 2,
                         progress: Callable[[str], None] | None = None) -> None:
-    """Each file is a :func:`corresponding_mesh`; ``progress`` receives ``meshes: <k>/<n>
-    checked`` every tenth of the way."""
-    _each(lambda path: corresponding_mesh(path, m, faces), paths, threads, progress, "meshes")
+    """Each file is a :func:`corresponding_mesh`, ``threads`` of them at once; ``progress``
+    receives ``meshes: <k>/<n> checked`` every tenth of the way.
+
+    Text meshes are parsed under Python's global lock: with more than one thread, in as
+    many processes (forked, each given the template once), the first error in frame order
+    reported as the check of one file at a time would report it.
+    """
+    if threads <= 1 or len(paths) <= 1:
+        _each(lambda path: corresponding_mesh(path, m, faces), paths, 1, progress, "meshes")
+        return
+    pool = ProcessPoolExecutor(max_workers=threads, mp_context=get_context("fork"),
+                               initializer=_template_is, initargs=(m, faces))
+    try:
+        for error in _counted(pool.map(_check_mesh, paths, chunksize=4), len(paths),
+                              progress, "meshes"):
+            if error is not None:
+                raise InputError(*error)
+    finally:
+        pool.shutdown(cancel_futures=True)
+
+
+_TEMPLATE: tuple[int, np.ndarray] = (0, np.zeros((0, 3), dtype=np.int64))
+
+
+def _template_is(m: int, faces: np.ndarray) -> None:
+    """A checking process's template: vertex count and triangles."""
+    global _TEMPLATE
+    _TEMPLATE = (m, faces)
+
+
+def _check_mesh(path: Path) -> tuple[str, str] | None:
+    """:func:`corresponding_mesh` of ``path`` in a checking process: None, or the error's
+    (path, problem) (an InputError does not survive pickling whole)."""
+    try:
+        corresponding_mesh(path, *_TEMPLATE)
+    except InputError as exc:
+        return exc.path, exc.problem
+    return None
 
 
 def corresponding_meshes(paths: list[Path], m: int, faces: np.ndarray, *,
