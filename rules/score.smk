@@ -24,6 +24,6 @@ rule score:
         cameras=overlay_cameras(),
     shell:
         "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture}"
-        " --regenerated {input.regenerated} --frames {params.frames}"
+        " --regenerated {input.regenerated} --truth {input.truth} --frames {params.frames}"
         " --overlay-frames '{params.overlays}' --overlay-cameras '{params.cameras}'"
         " --out {output} 2> {log}"

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cagetrack.capture import load_capture, parse_frames
+from cagetrack.capture import load_capture, parse_frames, read_truth
 from cagetrack.cli import log, run
 from cagetrack.errors import InputError
 from cagetrack.io import read_json, read_mesh, write_image, write_table
@@ -28,8 +28,10 @@ def main(args):
     overlay_frames = parse_frames(args.overlay_frames) if args.overlay_frames else []
     regenerated, faces = zip(*(read_mesh(args.regenerated / f"mesh_{f:04d}.ply") for f in frames))
     # Vertex errors against meshes in correspondence: the frames (fit mode), the ground
-    # truth (track mode, used for nothing else), or none.
-    truth = (np.stack([capture.read_truth(f, expect_vertices=info["model_vertices"])
+    # truth (track mode, used for nothing else; from check_truth's file when given: one
+    # read instead of parsing every mesh), or none.
+    truth = (read_truth(args.truth, frames) if args.truth is not None else
+             np.stack([capture.read_truth(f, expect_vertices=info["model_vertices"])
                        for f in frames]) if capture.truth_key else None)
     template = None if truth is not None else read_mesh(capture.template_path)[0]
 
@@ -52,6 +54,8 @@ def main(args):
 parser = argparse.ArgumentParser(prog="score", description=__doc__)
 parser.add_argument("--capture-json", required=True, type=Path)
 parser.add_argument("--regenerated", required=True, type=Path, help="folder of mesh_NNNN.ply")
+parser.add_argument("--truth", type=Path, nargs="?",
+                    help="ground_truth.h5 of check_truth (none: the capture's meshes)")
 parser.add_argument("--frames", required=True, help="frames of this chunk, e.g. 0-24")
 parser.add_argument("--overlay-frames", default="",
                     help="frames of this chunk to draw overlays for, e.g. 0,12 (default none)")
