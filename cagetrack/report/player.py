@@ -28,6 +28,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from markupsafe import Markup
 
+from cagetrack import settings
 from cagetrack.coords.deform import frame_blocks
 from cagetrack.geom.mesh import unique_edges
 from cagetrack.io.atomic import atomic_path
@@ -363,7 +364,8 @@ def _script_json(value) -> str:
     return json.dumps(value, separators=(",", ":")).replace("</", "<\\/")
 
 
-def write_player(path: str | os.PathLike, animation: dict, *, k: int = 16,
+def write_player(path: str | os.PathLike, animation: dict, *,
+                 k: int = settings.block_defaults("player")["weights"],
                  cameras: Sequence = (), image: Callable[[str, int], np.ndarray] | None = None,
                  truth: Callable[[np.ndarray], np.ndarray] | None = None,
                  image_width: int = 400, quality: int = 60, threads: int = 1,
@@ -383,7 +385,8 @@ def write_player(path: str | os.PathLike, animation: dict, *, k: int = 16,
     animation : dict
         As :func:`cagetrack.export.animation.read_animation` returns it.
     k : int, keyword-only
-        Weights kept per vertex (:func:`compress_weights`).
+        Weights kept per vertex (:func:`compress_weights`; the setting
+        ``player.weights``).
     cameras : list of cagetrack cameras, keyword-only
         Views to look through (may be empty).
     image : callable or None, keyword-only
