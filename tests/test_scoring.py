@@ -218,7 +218,8 @@ def test_zero_length_edges_of_the_truth_are_scored_and_logged(capture, caplog):
     with caplog.at_level("WARNING", logger="cagetrack"):
         frame_rows, _ = score_frames(capture, cameras, [2], 1.01 * truth, truth, faces)
     assert frame_rows[0]["edge_length_variation"] == pytest.approx(0.01)
-    assert np.isfinite(list(v for v in frame_rows[0].values())).all()
+    # tracking_misfit is None: a fit has no tracker's misfit.
+    assert np.isfinite([v for v in frame_rows[0].values() if v is not None]).all()
     assert [r.getMessage() for r in caplog.records] == [
         "1 of 1 frames have zero-length edges in the reference mesh (up to 1 a frame): left "
         "out of their edge-length variation"]
