@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from cagetrack.coords.subspace import subspace_projection
-from cagetrack.score.metrics import _edge_lengths, shape_errors
+from cagetrack.geom.mesh import edge_lengths
+from cagetrack.score.metrics import shape_errors
 from cagetrack.synth.figures import capsule
 
 
@@ -31,9 +32,12 @@ def test_edge_lengths_are_numpys_norms_to_the_last_bit():
     rng = np.random.default_rng(6)
     v = rng.normal(size=(5, 300, 3)) * rng.lognormal(0.0, 3.0, size=(5, 300, 3))
     edges = rng.integers(0, 300, size=(700, 2))
-    np.testing.assert_array_equal(_edge_lengths(v, edges),
+    np.testing.assert_array_equal(edge_lengths(v, edges),
                                   np.linalg.norm(v[:, edges[:, 0]] - v[:, edges[:, 1]],
                                                  axis=2))
+    np.testing.assert_array_equal(edge_lengths(v[2], edges),
+                                  np.linalg.norm(v[2, edges[:, 0]] - v[2, edges[:, 1]],
+                                                 axis=1))
 
 
 def test_shape_mismatch():

@@ -15,7 +15,8 @@ __all__, __getattr__, __dir__ = _public_names(__name__, {
     "kdtree": ["KDTree"],
     "laplacian": ["cotangent_laplacian"],
     "mesh": [
-        "bbox_diagonal", "degenerate_edges", "is_closed_oriented", "locate_in_tets", "mesh_volume",
+        "bbox_diagonal", "degenerate_edges", "edge_lengths", "is_closed_oriented", "locate_in_tets",
+        "mesh_volume",
         "tet_signed_volumes", "unique_edges", "vertex_normals",
     ],
     "raster": ["Outline", "covered_box", "rasterize_silhouette", "render_shaded"],

@@ -59,6 +59,19 @@ def unique_edges(faces: np.ndarray) -> np.ndarray:
 DEGENERATE_EDGE = 1e-7
 
 
+def edge_lengths(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Lengths of ``edges`` (e, 2) int of one mesh or a stack of frames ``vertices``
+    (..., m, 3) float: (..., e) float64, scene units.
+
+    ``np.linalg.norm(v[..., i, :] - v[..., j, :], axis=-1)``, computed coordinate by
+    coordinate (gathers from contiguous rows: several times faster on a long sequence).
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    dx, dy, dz = (c[..., edges[:, 0]] - c[..., edges[:, 1]]
+                  for c in (np.ascontiguousarray(v[..., k]) for k in range(3)))
+    return np.sqrt(dx * dx + dy * dy + dz * dz)
+
+
 def degenerate_edges(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
     """Which edges have (about) zero length, frame by frame.
 
@@ -74,7 +87,7 @@ def degenerate_edges(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
     (..., e) bool: shorter than :data:`DEGENERATE_EDGE` of that frame's diagonal.
     """
     v = np.asarray(vertices, dtype=np.float64)
-    length = np.linalg.norm(v[..., edges[:, 0], :] - v[..., edges[:, 1], :], axis=-1)
+    length = edge_lengths(v, edges)
     diagonal = np.linalg.norm(v.max(axis=-2) - v.min(axis=-2), axis=-1)
     return length <= DEGENERATE_EDGE * diagonal[..., None]
 

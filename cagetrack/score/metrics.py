@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cagetrack.geom.mesh import degenerate_edges, mesh_volume, unique_edges
+from cagetrack.geom.mesh import degenerate_edges, edge_lengths, mesh_volume, unique_edges
 
 
 def shape_errors(regenerated: np.ndarray, truth: np.ndarray, faces: np.ndarray) -> dict:
@@ -36,7 +36,7 @@ def shape_errors(regenerated: np.ndarray, truth: np.ndarray, faces: np.ndarray) 
         raise ValueError(f"regenerated {r.shape} and truth {t.shape} must both be (F, m, 3)")
     dist = np.linalg.norm(r - t, axis=2)
     e = unique_edges(faces)
-    length_r, length_t = _edge_lengths(r, e), _edge_lengths(t, e)
+    length_r, length_t = edge_lengths(r, e), edge_lengths(t, e)
     skip = degenerate_edges(t, e)
     kept = np.maximum((~skip).sum(axis=1), 1)
     relative = np.abs(length_r - length_t) / np.where(skip, 1.0, length_t)
@@ -49,11 +49,3 @@ def shape_errors(regenerated: np.ndarray, truth: np.ndarray, faces: np.ndarray) 
         "volume_variation": (mesh_volume(r, faces) - vol_t) / vol_t,
     }
 
-
-def _edge_lengths(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """``np.linalg.norm(v[:, i] - v[:, j], axis=2)`` of edges (e, 2) of frames (F, m, 3),
-    the same operations coordinate by coordinate (gathers of contiguous rows, several
-    times faster): (F, e) float64."""
-    dx, dy, dz = (c[:, edges[:, 0]] - c[:, edges[:, 1]]
-                  for c in (np.ascontiguousarray(vertices[..., k]) for k in range(3)))
-    return np.sqrt(dx * dx + dy * dy + dz * dz)
