@@ -2,7 +2,7 @@
 
     python tests/benchmarks/bench_workflow.py --against REV --capture PATH [--runs 3]
     python tests/benchmarks/bench_workflow.py --against main --capture CAPTURES/crane \
-        --runs 3 --root /tmp/bench --config player_images=false
+        --runs 3 --root /tmp/bench --config 'player={images: false}'
 
 Exports REV and HEAD (``--rev``; committed code only: the working tree's changes are not
 in HEAD) with ``git archive`` into their own folders under ``--root``, so nothing in the
