@@ -21,7 +21,7 @@ def snakemake(workdir, capture, *args):
     return subprocess.run([sys.executable, "-m", "snakemake", "--cores", "2", "-s",
                            str(REPO / "Snakefile"), "--directory", str(workdir), "--config",
                            f"capture={capture}", "frames_per_job=2",
-                           "coordinates=mean_value", *args],
+                           "rig={coordinates: mean_value}", *args],
                           capture_output=True, text=True)
 
 
