@@ -16,7 +16,8 @@ of each commit, median over the runs, and the median of the paired ratios HEAD /
 (run i of one against run i of the other); the same for the wall time of the whole run
 and the largest max RSS of the rule's jobs. The machine's load average (1 minute) at the
 start of every run is printed beside it: ratios are the figures to compare, seconds move
-with the load.
+with the load. Each run's line also gives its scores (``summary.json``), to see that both
+commits reach the same accuracy.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+import json
 import os
 import shutil
 import statistics
@@ -92,6 +94,18 @@ def rule_stats(bench_dir: Path) -> dict[str, dict]:
     return stats
 
 
+ACCURACY = ("rms_error_pct_diag", "max_error", "silhouette_overlap_error",
+            "edge_length_variation", "volume_variation")
+
+
+def accuracy(results: Path) -> str:
+    """The run's scores in one line, from ``summary.json`` in its ``results`` folder: the
+    ACCURACY keys, six significant digits (None where the capture has no truth)."""
+    summary = json.loads((results / "summary.json").read_text())
+    return ", ".join(f"{key} {summary[key]:.6g}" if summary[key] is not None else
+                     f"{key} None" for key in ACCURACY)
+
+
 def paired(base: list[float], head: list[float]) -> dict:
     """Medians of both series and of their run-by-run ratios head / base."""
     ratios = [h / b for b, h in zip(base, head) if b > 0]
@@ -133,9 +147,10 @@ def main():
             workdir = root / f"run-{label}"
             wall = run_workflow(code, workdir, capture, args.cores, args.config)
             walls[label].append(wall)
-            stats[label].append(rule_stats(workdir / "benchmarks" / capture_name(capture)))
+            name = capture_name(capture)
+            stats[label].append(rule_stats(workdir / "benchmarks" / name))
             print(f"run {i + 1} {label} ({commit}): {wall:.1f} s wall, load {load:.1f} at "
-                  "the start", flush=True)
+                  f"the start; {accuracy(workdir / 'results' / name)}", flush=True)
     rules = list(dict.fromkeys(r for label in ("before", "after") for run in stats[label]
                                for r in run))
     rows = []
