@@ -10,7 +10,8 @@ from __future__ import annotations
 import os
 import re
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path, PurePosixPath
 
 import numpy as np
@@ -103,17 +104,59 @@ def corresponding_mesh(path: Path, m: int, faces: np.ndarray) -> np.ndarray:
 
 def check_corresponding(paths: list[Path], m: int, faces: np.ndarray, *, threads: int = 2,
                         progress: Callable[[str], None] | None = None) -> list[int]:
-    """Each file is a :func:`corresponding_mesh`; ``progress`` receives ``meshes: <k>/<n>
-    checked`` every tenth of the way.
+    """Each file is a :func:`corresponding_mesh`, ``threads`` of them at once; ``progress``
+    receives ``meshes: <k>/<n> checked`` every tenth of the way.
+
+    Text meshes are parsed under Python's global lock: with more than one thread, in as
+    many processes (forked, each given the template once), the first error in frame order
+    reported as the check of one file at a time would report it.
 
     Returns
     -------
     list of int: each mesh's zero-length edges (:func:`degenerate_edge_count`).
     """
-    edges = unique_edges(faces)
-    return _each(lambda path: int(degenerate_edges(corresponding_mesh(path, m, faces),
-                                                   edges).sum()),
-                 paths, threads, progress, "meshes")
+    if threads <= 1 or len(paths) <= 1:
+        edges = unique_edges(faces)
+        return _each(lambda path: _mesh_edges(path, m, faces, edges), paths, 1, progress,
+                     "meshes")
+    pool = ProcessPoolExecutor(max_workers=threads, mp_context=get_context("fork"),
+                               initializer=_template_is, initargs=(m, faces))
+    counts = []
+    try:
+        for result in _counted(pool.map(_check_mesh, paths, chunksize=4), len(paths),
+                               progress, "meshes"):
+            if isinstance(result, tuple):
+                raise InputError(*result)
+            counts.append(result)
+    finally:
+        pool.shutdown(cancel_futures=True)
+    return counts
+
+
+_TEMPLATE: tuple[int, np.ndarray, np.ndarray] = (0, np.zeros((0, 3), dtype=np.int64),
+                                                 np.zeros((0, 2), dtype=np.int64))
+
+
+def _template_is(m: int, faces: np.ndarray) -> None:
+    """The template meshes are checked against, in this process: vertex count, triangles
+    and their unique edges."""
+    global _TEMPLATE
+    _TEMPLATE = (m, faces, unique_edges(faces))
+
+
+def _mesh_edges(path: Path, m: int, faces: np.ndarray, edges: np.ndarray) -> int:
+    """:func:`corresponding_mesh` of ``path``; its zero-length edges among the template's
+    unique ``edges`` (E, 2)."""
+    return int(degenerate_edges(corresponding_mesh(path, m, faces), edges).sum())
+
+
+def _check_mesh(path: Path) -> int | tuple[str, str]:
+    """:func:`_mesh_edges` of ``path`` against a checking process's template, or the
+    error's (path, problem) (an InputError does not survive pickling whole)."""
+    try:
+        return _mesh_edges(path, *_TEMPLATE)
+    except InputError as exc:
+        return exc.path, exc.problem
 
 
 def degenerate_edge_count(vertices: np.ndarray, faces: np.ndarray) -> int:

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from cagetrack.geom.kdtree import KDTree
-
 
 def tet_signed_volumes(vertices: np.ndarray, tets: np.ndarray) -> np.ndarray:
     """Signed volumes of tetrahedra, positive when (p1-p0, p2-p0, p3-p0) is right-handed.
@@ -61,6 +59,19 @@ def unique_edges(faces: np.ndarray) -> np.ndarray:
 DEGENERATE_EDGE = 1e-7
 
 
+def edge_lengths(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Lengths of ``edges`` (e, 2) int of one mesh or a stack of frames ``vertices``
+    (..., m, 3) float: (..., e) float64, scene units.
+
+    ``np.linalg.norm(v[..., i, :] - v[..., j, :], axis=-1)``, computed coordinate by
+    coordinate (gathers from contiguous rows: several times faster on a long sequence).
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    dx, dy, dz = (c[..., edges[:, 0]] - c[..., edges[:, 1]]
+                  for c in (np.ascontiguousarray(v[..., k]) for k in range(3)))
+    return np.sqrt(dx * dx + dy * dy + dz * dz)
+
+
 def degenerate_edges(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
     """Which edges have (about) zero length, frame by frame.
 
@@ -76,7 +87,7 @@ def degenerate_edges(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
     (..., e) bool: shorter than :data:`DEGENERATE_EDGE` of that frame's diagonal.
     """
     v = np.asarray(vertices, dtype=np.float64)
-    length = np.linalg.norm(v[..., edges[:, 0], :] - v[..., edges[:, 1], :], axis=-1)
+    length = edge_lengths(v, edges)
     diagonal = np.linalg.norm(v.max(axis=-2) - v.min(axis=-2), axis=-1)
     return length <= DEGENERATE_EDGE * diagonal[..., None]
 
@@ -136,6 +147,10 @@ def locate_in_tets(points: np.ndarray, vertices: np.ndarray, tets: np.ndarray,
     t = np.asarray(tets, dtype=np.int64)
     corners = v[t]                                              # (t, 4, 3)
     k = min(candidates, t.shape[0])
+    # Imported here: scipy's k-d tree takes longer to import than most stages that use
+    # this module take to run.
+    from cagetrack.geom.kdtree import KDTree
+
     tree = KDTree(corners.mean(axis=1), fast=True)
     tet = np.empty(q.shape[0], dtype=np.int64)
     b = np.empty((q.shape[0], 4))

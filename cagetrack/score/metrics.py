@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cagetrack.geom.mesh import degenerate_edges, mesh_volume, unique_edges
+from cagetrack.geom.mesh import degenerate_edges, edge_lengths, mesh_volume, unique_edges
 
 
 def shape_errors(regenerated: np.ndarray, truth: np.ndarray, faces: np.ndarray) -> dict:
@@ -36,8 +36,7 @@ def shape_errors(regenerated: np.ndarray, truth: np.ndarray, faces: np.ndarray) 
         raise ValueError(f"regenerated {r.shape} and truth {t.shape} must both be (F, m, 3)")
     dist = np.linalg.norm(r - t, axis=2)
     e = unique_edges(faces)
-    length_r = np.linalg.norm(r[:, e[:, 0]] - r[:, e[:, 1]], axis=2)
-    length_t = np.linalg.norm(t[:, e[:, 0]] - t[:, e[:, 1]], axis=2)
+    length_r, length_t = edge_lengths(r, e), edge_lengths(t, e)
     skip = degenerate_edges(t, e)
     kept = np.maximum((~skip).sum(axis=1), 1)
     relative = np.abs(length_r - length_t) / np.where(skip, 1.0, length_t)
