@@ -6,8 +6,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from cagetrack.capture import load_capture
+from cagetrack.geom import bbox_diagonal
+from cagetrack.io import read_mesh
 from cagetrack.synth.capture import default_capture
 
 REPO = Path(__file__).resolve().parent.parent
@@ -34,16 +38,27 @@ def tracked(tmp_path_factory):
     return root / "work", capture
 
 
+def untracked_error_pct(capture):
+    """RMS distance of the template's vertices to every frame's truth, % of the
+    template's bounding-box diagonal."""
+    cap = load_capture(capture)
+    template = read_mesh(cap.template_path)[0]
+    squares = [np.sum((read_mesh(cap.truth_path(f))[0] - template) ** 2, axis=1)
+               for f in cap.frames]
+    return 100 * np.sqrt(np.mean(squares)) / bbox_diagonal(template)
+
+
 def test_tracked_run_is_scored_against_the_ground_truth(tracked):
-    workdir, _ = tracked
+    workdir, capture = tracked
     out = workdir / "results" / "synthetic"
     summary = json.loads((out / "summary.json").read_text())
     assert summary["mode"] == "track"
     assert "constraint_fraction" not in summary and summary["track_options"]
     # The capsule is a tube bending 14 degrees a frame: a turn about its own axis changes
-    # no cloud, so the vertex error is far above the surface's. The same on every run:
-    # 3.12 % vertex error, silhouettes 1.3 %. Crane's figures are in tests/test_track.py.
-    assert 0 < summary["rms_error_pct_diag"] < 3.5
+    # no cloud, so the vertex error is far above the surface's. The track follows the
+    # bend, most of the error left untracked (the template against every frame): the
+    # twist it cannot see is the rest. Crane's figures are in tests/test_track.py.
+    assert 0 < summary["rms_error_pct_diag"] < 0.3 * untracked_error_pct(capture)
     assert summary["silhouette_overlap_error"] < 0.02
     assert summary["track_options"]["samples"] == 1500
     assert summary["error_by_tenth_pct_diag"]["last_tenth"] >= 0
