@@ -168,6 +168,7 @@ def test_motion_frames_are_evenly_spaced_and_bounded():
     assert np.ptp(np.diff(picks)) <= 1
 
 
+@pytest.mark.slow
 def test_sequence_cage_is_built_around_the_open_pose():
     v, f = capsule()
     folded, straight, bent = bend(v, np.radians([150.0, 0.0, 60.0]))

@@ -25,6 +25,8 @@ from cagetrack.synth.capture import default_capture
 from cagetrack.synth.figures import arm_at_side, torus
 from cagetrack.synth.points import PointCloudOptions
 
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parent.parent
 
 # The forearm 0.5 % of the diagonal (6 mm) from the torso, under the wrap ball's 1 % radius.

@@ -12,6 +12,8 @@ from cagetrack.cage.check import bridged_pairs, check_cage
 from cagetrack.cage.motion import parting_pairs
 from cagetrack.synth.figures import capsule_union
 
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def legs():

@@ -17,8 +17,9 @@ from cagetrack.io.meshio import read_mesh
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 
-pytestmark = pytest.mark.skipif(not (DATA / "crane").is_dir() or not (DATA / "pdance").is_dir(),
-                                reason="crane and pdance data not available")
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(not (DATA / "crane").is_dir() or not (DATA / "pdance").is_dir(),
+                                 reason="crane and pdance data not available")]
 
 
 def mesh(name, frame):

@@ -183,6 +183,7 @@ def capture_with_meshes(tmp_path_factory):
     return capture, v.shape[0], edges
 
 
+@pytest.mark.slow
 def test_the_workflow_drives_a_rebound_mesh(capture_with_meshes, tmp_path):
     capture, m, edges = capture_with_meshes
     proc = snakemake(tmp_path, "--config", f"capture={capture}",

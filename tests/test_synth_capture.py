@@ -19,6 +19,7 @@ from cagetrack.synth.hull import in_silhouettes
 
 REPO = Path(__file__).resolve().parent.parent
 KINDS = ("visual-hull", "stereo")
+pytestmark = pytest.mark.slow
 
 
 def synth(out, *args):
