@@ -45,7 +45,7 @@ def ragged_silhouette(mask: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     radii = rng.integers(1, max(1, int(_EDGE_RADIUS * size)) + 1, size=len(picked))
     adds = rng.random(len(picked)) < 0.5
     blobs = rng.integers(len(ys), size=_BLOBS)
-    discs = [(k, r, a) for k, r, a in zip(picked, radii, adds)]
+    discs = list(zip(picked, radii, adds))
     discs += [(k, max(1, int(_BLOB_RADIUS * size)), i % 2 == 0) for i, k in enumerate(blobs)]
     for k, radius, add in discs:
         cv2.circle(out, (int(xs[k]), int(ys[k])), int(radius), int(add), -1)
