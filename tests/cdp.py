@@ -14,6 +14,7 @@ import base64
 import json
 import os
 import shutil
+import signal
 import subprocess
 import tempfile
 import time
@@ -75,7 +76,7 @@ class Chromium:
         self._proc = subprocess.Popen(
             [CHROMIUM, *FLAGS, f"--user-data-dir={self._profile.name}",
              f"--window-size={width},{height}", "about:blank"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
         self._timeout = timeout
         self._id = 0
         try:
@@ -190,12 +191,9 @@ class Chromium:
         ws = getattr(self, "_ws", None)
         if ws is not None:
             ws.close()
-        self._proc.terminate()
-        try:
-            self._proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            self._proc.kill()
-            self._proc.wait()
+        # Chromium's helper processes (in its session) may still write to the profile
+        # after the browser process exits: end them all before removing it.
+        _end_group(self._proc)
         self._profile.cleanup()
 
     def __enter__(self):
@@ -203,6 +201,34 @@ class Chromium:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def _end_group(proc: subprocess.Popen, timeout: float = 10.0) -> None:
+    """Terminate a process and every other process of its group (SIGTERM, then SIGKILL
+    after ``timeout`` seconds), waiting until none is left running."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            break
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if proc.poll() is not None and not _group_running(proc.pid):
+                return
+            time.sleep(0.05)
+    proc.wait()
+
+
+def _group_running(pgid: int) -> bool:
+    """Whether a process of group ``pgid`` is still running (not a zombie)."""
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            return True
+    return False
 
 
 def player_frame_rate(page: Chromium, seconds: float = 5.0) -> tuple[float, float, list]:
