@@ -21,11 +21,9 @@ import struct
 import numpy as np
 
 from cagetrack import __version__
-from cagetrack.export.usd import (CAGE_COLOR, CAGE_OPACITY, MESH_COLOR, checked_mesh,
-                                  checked_scene, meters_per_unit)
-from cagetrack.export.usd_rig import joint_names
+from cagetrack.export.usd import CAGE_COLOR, CAGE_OPACITY, MESH_COLOR, meters_per_unit
+from cagetrack.export.usd_rig import checked_rig, joint_names
 from cagetrack.io.atomic import atomic_path
-from cagetrack.rig.skin import skinned_positions
 
 FORMAT = "cagetrack_gltf_rig"
 FORMAT_VERSION = 1
@@ -61,22 +59,11 @@ def write_glb(path: str | os.PathLike, *, name: str, frames: np.ndarray, fps: fl
     Raises
     ------
     ValueError
-        For inconsistent shapes, non-increasing frames, a bad ``fps``, ``up`` or ``units``.
+        As :func:`cagetrack.export.usd_rig.checked_rig`.
     """
-    frames = checked_scene(frames, fps, up, units)
-    rest_cage = np.asarray(rest_cage, dtype=np.float64)
-    cages, cage_faces = checked_mesh("cage", cages, cage_faces, frames.size)
+    frames, rest_cage, cages, cage_faces, indices, skin, bind, mesh_faces = checked_rig(
+        frames, fps, up, units, rest_cage, cages, cage_faces, indices, skin, mesh_faces)
     n = rest_cage.shape[0]
-    if rest_cage.shape != (n, 3) or cages.shape[1] != n:
-        raise ValueError(f"rest_cage {rest_cage.shape} and cages {cages.shape} must both "
-                         f"have n vertices")
-    indices = np.asarray(indices)
-    skin = np.asarray(skin, dtype=np.float64)
-    if indices.shape != skin.shape or indices.ndim != 2 or (skin < 0).any():
-        raise ValueError(f"indices and skin must be (m, k) with weights >= 0, got "
-                         f"{indices.shape} and {skin.shape}")
-    bind, mesh_faces = checked_mesh(
-        "mesh", skinned_positions(indices, skin, rest_cage[None]), mesh_faces, 1)
     rest = to_gltf(rest_cage, up=up, units=units)
     moving = to_gltf(cages, up=up, units=units)
     doc = _Document()

@@ -64,16 +64,9 @@ def write_usd_rig(path: str | os.PathLike, *, name: str, frames: np.ndarray, fps
     ValueError
         For inconsistent shapes, non-increasing frames, a bad ``fps``, ``up`` or ``units``.
     """
-    frames = checked_scene(frames, fps, up, units)
-    rest_cage = np.asarray(rest_cage, dtype=np.float64)
+    frames, rest_cage, cages, cage_faces, indices, skin, bind, mesh_faces = checked_rig(
+        frames, fps, up, units, rest_cage, cages, cage_faces, indices, skin, mesh_faces)
     n = rest_cage.shape[0]
-    cages, cage_faces = checked_mesh("cage", cages, cage_faces, frames.size)
-    if rest_cage.shape != (n, 3) or cages.shape[1] != n:
-        raise ValueError(f"rest_cage {rest_cage.shape} and cages {cages.shape} must both "
-                         f"have n vertices")
-    indices, skin = _checked_skin(indices, skin, n)
-    bind = skinned_positions(indices, skin, rest_cage[None])
-    bind, mesh_faces = checked_mesh("mesh", bind, mesh_faces, 1)
     with atomic_path(path) as tmp:
         stage, root = new_stage(tmp, name=name, frames=frames, fps=fps, up=up, units=units,
                                 fmt=FORMAT, version=FORMAT_VERSION, root_type=UsdSkel.Root)
@@ -143,7 +136,28 @@ def read_usd_rig(path: str | os.PathLike) -> dict:
     return out
 
 
-def _checked_skin(indices, skin, n) -> tuple[np.ndarray, np.ndarray]:
+def checked_rig(frames, fps, up, units, rest_cage, cages, cage_faces, indices, skin,
+                mesh_faces) -> tuple:
+    """A rig writer's arguments (as :func:`write_usd_rig`'s) checked and converted.
+
+    Returns
+    -------
+    frames, rest_cage (n, 3) float64, cages (F, n, 3), cage_faces, indices (m, k), skin
+    (m, k) float64, bind (1, m, 3) the mesh skinned at the rest cage, mesh_faces.
+
+    Raises
+    ------
+    ValueError
+        For inconsistent shapes, non-increasing frames, a bad ``fps``, ``up`` or ``units``,
+        skin indices outside the cage, negative weights or rows not summing to one.
+    """
+    frames = checked_scene(frames, fps, up, units)
+    rest_cage = np.asarray(rest_cage, dtype=np.float64)
+    n = rest_cage.shape[0]
+    cages, cage_faces = checked_mesh("cage", cages, cage_faces, frames.size)
+    if rest_cage.shape != (n, 3) or cages.shape[1] != n:
+        raise ValueError(f"rest_cage {rest_cage.shape} and cages {cages.shape} must both "
+                         f"have n vertices")
     indices = np.asarray(indices)
     skin = np.asarray(skin, dtype=np.float64)
     if indices.ndim != 2 or indices.shape != skin.shape or indices.dtype.kind not in "iu":
@@ -153,7 +167,9 @@ def _checked_skin(indices, skin, n) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f"skin indices outside 0..{n - 1}")
     if (skin < 0).any() or np.abs(skin.sum(axis=1) - 1.0).max(initial=0.0) > 1e-6:
         raise ValueError("skin weights must be >= 0 with rows summing to one")
-    return indices, skin
+    bind, mesh_faces = checked_mesh(
+        "mesh", skinned_positions(indices, skin, rest_cage[None]), mesh_faces, 1)
+    return frames, rest_cage, cages, cage_faces, indices, skin, bind, mesh_faces
 
 
 def _translations(points: np.ndarray) -> Vt.Matrix4dArray:
