@@ -223,8 +223,8 @@ ROWS = [
         "frames must share the template's connectivity"),
     Row("truncated-obj", "frame 3's OBJ is cut in the middle of a line",
         lambda cap: _truncate(cap / "meshes" / "mesh_0003.obj", 0.5003),
-        "error: <capture>/meshes/mesh_0003.obj: has 587 vertices, the template has 818: "
-        "frames must be in full correspondence"),
+        "error: <capture>/meshes/mesh_0003.obj: malformed OBJ file (line 588: a vertex "
+        "with fewer than 3 coordinates)"),
     Row("empty-obj", "frame 3's file is empty",
         lambda cap: (cap / "meshes" / "mesh_0003.obj").write_text(""),
         "error: <capture>/meshes/mesh_0003.obj: mesh has no vertices"),

@@ -53,6 +53,10 @@ def test_missing_and_malformed(tmp_path):
     bad.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")
     with pytest.raises(InputError, match="bad.obj: faces index vertices outside"):
         read_mesh(bad)
+    bad.write_text("v 0 0 0\nv 1 0\nv 0 1 0\nf 1 2 3\n")
+    with pytest.raises(InputError, match=r"bad\.obj: malformed OBJ file \(line 2: a vertex "
+                                         r"with fewer than 3 coordinates\)"):
+        read_mesh(bad)
     with pytest.raises(InputError, match="unknown mesh format"):
         read_mesh(tmp_path / "x.stl")
 

@@ -123,6 +123,10 @@ def _parse_obj(data: bytes) -> tuple[np.ndarray, np.ndarray]:
         return plain
     text = data.decode("utf-8", errors="strict")
     vlines = re.findall(r"^v[ \t]+(\S+)[ \t]+(\S+)[ \t]+(\S+)", text, flags=re.M)
+    if len(vlines) != len(re.findall(r"^v[ \t]", text, flags=re.M)):
+        short = next(i for i, line in enumerate(text.splitlines(), 1)
+                     if re.match(r"v[ \t]", line) and len(line.split()) < 4)
+        raise ValueError(f"line {short}: a vertex with fewer than 3 coordinates")
     vertices = np.array(vlines, dtype=np.float64).reshape(-1, 3)
     # Keep only the vertex index of each corner ("7/3/2" -> 7); group faces by corner count.
     flines = re.findall(r"^f[ \t]+(.+?)\s*$", text, flags=re.M)
