@@ -185,11 +185,12 @@ def test_sequence_cage_is_built_around_the_open_pose():
 def test_refinement_makes_the_cage_span_the_motion_better(peanut, bent_cage, monkeypatch):
     # The same build with the refinement's L-BFGS stopped before its first step.
     from cagetrack.cage import build as cage_build
+    from cagetrack.cage import wrap as cage_wrap
     v, f = peanut
     frames = bend(v, np.linspace(0.0, 0.8, 4))
     monkeypatch.setattr(cage_build, "_REFINE_ITERATIONS", 0)
     plain_v, plain_f = build_cage(v, f, target_vertices=60, frames=frames)
     cage_v, cage_f = bent_cage
     np.testing.assert_array_equal(plain_f, cage_f)
-    refined = cage_build._subspace_rms(cage_v, cage_f, v, frames)
-    assert refined < 0.8 * cage_build._subspace_rms(plain_v, plain_f, v, frames)
+    refined = cage_wrap._subspace_rms(cage_v, cage_f, v, frames)
+    assert refined < 0.8 * cage_wrap._subspace_rms(plain_v, plain_f, v, frames)

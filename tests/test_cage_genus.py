@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cagetrack.cage import build as cage_build
+from cagetrack.cage import gaps as cage_gaps
 from cagetrack.cage.build import build_cage, local_clearance
 from cagetrack.cage.check import bridged_pairs, check_cage
 from cagetrack.cage.contacts import surface_contacts
@@ -57,7 +57,7 @@ def test_a_cage_that_passes_nowhere_joins_the_arm_to_the_body(arm, monkeypatch):
     # The build as it was without surface contacts: the wrap glues the forearm to the
     # torso, a handle the template does not have, and every attempt keeps it.
     v, f, _ = arm
-    monkeypatch.setattr(cage_build, "surface_contacts",
+    monkeypatch.setattr(cage_gaps, "surface_contacts",
                         lambda vertices, faces, radius: (np.empty((0, 2), np.int64),
                                                          np.empty(0)))
     with pytest.raises(InputError, match=r"^arm\.obj: the generated cage has genus 1 where "

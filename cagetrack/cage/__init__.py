@@ -8,9 +8,10 @@ May import: cagetrack.errors, io, geom, settings, resources, capture, coords.
 from cagetrack import _public_names
 
 __all__, __getattr__, __dir__ = _public_names(__name__, {
-    "build": ["build_cage", "build_sequence_cage", "local_clearance"],
+    "build": ["build_cage", "build_sequence_cage"],
     "check": ["bridged_pairs", "check_cage"],
     "contacts": ["nearest_across", "surface_contacts"],
+    "gaps": ["local_clearance"],
     "motion": [
         "limb_contacts", "motion_frames", "motion_nonrigidity", "parting_pairs",
     ],

@@ -14,7 +14,7 @@ too, or the two sides share cage vertices and move together. Recipe:
    neighbourhood is from moving rigidly over the sequence: joints, and places where two
    limbs that move apart pass close by, keep more cage vertices; rigid segments fewer.
    A few weighting strengths are tried and the cage whose coordinates best span the
-   frames is kept.
+   frames is kept (:mod:`cagetrack.cage.wrap`).
 3. Fit: move the cage vertices, by a sequence of small linear programmes, the least (in
    L1) that puts every model vertex inside with its clearance, with linearized
    constraints that keep nearby, non-adjacent parts of the cage (vertex-face and
@@ -30,7 +30,7 @@ The cage passes between two parts of the body that are close in the model but mu
 apart, on two sheets, so that the gap is opened before wrapping (each side moved back by
 half the shortfall from the smallest ball's diameter plus the offsets, so the ball passes
 between them) and the model vertices there keep only a share of the gap as clearance;
-the fit then clears the real model. Which parts, and how:
+the fit then clears the real model (:mod:`cagetrack.cage.gaps`). Which parts, and how:
 
 - given the frames, pairs that are close in the reference pose and part in the sequence
   (the legs below the crotch: :func:`~cagetrack.cage.motion.parting_pairs`); a vertex
@@ -62,25 +62,19 @@ import logging
 import os
 
 import numpy as np
-import pymeshlab
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from cagetrack import settings
 from cagetrack.cage.check import bridged_pairs, check_cage
-from cagetrack.cage.clearance import (_GAP_KEEP, _VERTEX_TOLERANCE, _fit_clearance, _guarded,
+from cagetrack.cage.clearance import (_VERTEX_TOLERANCE, _fit_clearance, _guarded,
                                       _shortest_edges)
-from cagetrack.cage.contacts import nearest_across, surface_contacts
+from cagetrack.cage.gaps import OFFSET, ContactGaps, PartingGaps
+from cagetrack.cage.gaps import local_clearance  # noqa: F401 (cagetrack.cage.build's name)
 from cagetrack.cage.motion import (checked_sequence, limb_contacts, motion_frames,
-                                   motion_nonrigidity, parting_pairs)
+                                   motion_nonrigidity)
 from cagetrack.cage.refine import refine_positions, shape_guarded
 from cagetrack.cage.topology import surface_topology
-from cagetrack.coords.mean_value import mean_value_coordinates
-from cagetrack.coords.subspace import subspace_projection
+from cagetrack.cage.wrap import coarse_cage
 from cagetrack.errors import InputError
-from cagetrack.geom.distance import self_intersecting_faces
-from cagetrack.geom.kdtree import KDTree
-from cagetrack.geom.mesh import unique_edges
 
 log = logging.getLogger(__name__)
 
@@ -91,34 +85,13 @@ log = logging.getLogger(__name__)
 # cage of the requested size cannot pass through; after a cage of the wrong topology, a
 # wider opening and a smaller ball let the wrap through where that one could not.
 _ATTEMPTS = ((0.01, 1.0), (0.02, 1.0), (0.03, 1.0), (0.01, 2.0), (0.005, 2.0))
-# Wrap offset, fraction of the clearance; the fit adds the rest where the coarse cage cuts
-# inside.
-_OFFSET = 0.5
 # The workflow's cage settings: the defaults and bounds of target_vertices (vertices),
 # clearance (a fraction of the diagonal there), motion (from_motion) and reference.
 _SETTINGS = settings.block_defaults("cage")
-# Given the frames, where two parts part (parting_pairs), the cage passes between them:
-# a model vertex keeps _PARTING_SHARE of the distance to the nearest vertex it parts from
-# as clearance, the full clearance at most and _PARTING_FLOOR of it at least.
-_PARTING_SHARE = 1.0 / 3.0
-_PARTING_FLOOR = 0.25
-# From the model alone, where two parts far apart along the surface come close
-# (surface_contacts), two cage sheets lie in the gap g, kept _GAP_KEEP of the clearance
-# apart by the fit (s); each side keeps _ROOM_SHARE of half the room left, (g - s) / 2, as
-# clearance, between _CONTACT_FLOOR of the clearance and all of it. Gaps whose share would
-# be under that floor are not opened and stay bridged: the body itself almost touches.
-_ROOM_SHARE = 0.5
-_CONTACT_FLOOR = 0.1
-# Quadric weights (residual / median) ** exponent, one candidate cage per exponent: the
-# simplification reacts to small weight changes unpredictably, and which strength is best
-# differs from capture to capture, so the candidate whose span(H) (mean value
-# coordinates of about _SCORE_POINTS template vertices) best fits those frames is kept.
-_EXPONENTS = (0.25, 0.5, 0.75, 1.0)
-_SCORE_POINTS = 2000
-# Then the fitted cage's vertices are moved to lower that residual (on _REFINE_POINTS
-# template vertices; L-BFGS iterations; each vertex at most _REFINE_REACH of its shortest
-# edge per axis, the clearance fit's trust region, so fans do not fold): decimation places
-# them by surface quadrics, which know nothing of the motion.
+# The fitted cage's vertices are then moved to lower the frames' residual from span(H)
+# (on _REFINE_POINTS template vertices; L-BFGS iterations; each vertex at most
+# _REFINE_REACH of its shortest edge per axis, the clearance fit's trust region, so fans do
+# not fold): decimation places them by surface quadrics, which know nothing of the motion.
 _REFINE_POINTS = 1000
 _REFINE_ITERATIONS = 8
 _REFINE_REACH = 0.3
@@ -145,8 +118,9 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *,
         10 %.
     clearance : float, keyword-only
         Smallest allowed distance from a model vertex to the cage surface, model units,
-        less where the cage passes between two parts (:func:`local_clearance`).
-        Default: the setting ``cage.clearance`` times the model's bounding-box diagonal.
+        less where the cage passes between two parts
+        (:func:`~cagetrack.cage.gaps.local_clearance`). Default: the setting
+        ``cage.clearance`` times the model's bounding-box diagonal.
     frames : (t, m, 3) float array, keyword-only
         The sequence the cage will animate, in correspondence with ``vertices`` (model
         units; at most 35 evenly spaced frames are used). When given, the cage spends its
@@ -185,16 +159,10 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *,
     # A rigid sequence has zero non-rigidity everywhere: the tiny floor makes its weights
     # uniform instead of 0 / 0.
     residual = None if frames is None else motion_nonrigidity(vertices, frames) + 1e-9 * diag
-    # Gaps are opened to the first ball's diameter plus the offsets, so it passes through.
-    separations = (_Contacts(vertices, faces, clearance,
-                             2 * (_ATTEMPTS[0][0] * diag + _OFFSET * clearance))
-                   if frames is None else _Parting(vertices, faces, frames, clearance))
+    separations = _separations(vertices, faces, frames, clearance, diag)
     local, offset = separations.local, separations.offset
     width = 2 * (_ATTEMPTS[0][0] * diag + offset)
-    wanted = surface_topology(vertices, faces)
-    if wanted["genus"] is None:
-        log.warning("the model has edges of more than two faces: its genus is not defined, "
-                    "and the cage's is not checked")
+    wanted = _model_topology(vertices, faces)
     failures, wrong = [], []
     for alpha, opening in _ATTEMPTS:
         # A larger ball or a narrower opening bridges at least as much as an attempt that
@@ -202,13 +170,8 @@ def build_cage(vertices: np.ndarray, faces: np.ndarray, *,
         if any(a <= alpha and o >= opening for a, o, *_ in wrong):
             continue
         model = separations.opened(opening * width)
-        wrap_v, wrap_f = _wrap(model, faces, alpha * diag, offset)
-        if frames is None:
-            cage_v, cage_f = _decimate(wrap_v, wrap_f, target_vertices, None)
-        else:
-            cage_v, cage_f = _best_weighted_decimation(
-                wrap_v, wrap_f, target_vertices, residual[KDTree(vertices).query(wrap_v)[1]],
-                vertices, frames)
+        cage_v, cage_f = coarse_cage(model, faces, alpha * diag, offset, target_vertices,
+                                     residual, vertices, frames)
         attempt = f"alpha {alpha:g}" + (f", opening {opening:g}" if opening != 1 else "")
         joins = None
         try:
@@ -298,179 +261,27 @@ def build_sequence_cage(template: np.ndarray, faces: np.ndarray, frames: np.ndar
     return cage_v, cage_f, index, contacts
 
 
-def local_clearance(vertices: np.ndarray, faces: np.ndarray, frames: np.ndarray | None,
-                    clearance: float) -> np.ndarray:
-    """The clearance each model vertex gets: less where the cage passes between two parts.
 
-    Parameters
-    ----------
-    vertices : (m, 3) float64 array
-        Reference pose, model units.
-    faces : (f, 3) int64 array
-        Its triangles, outward-oriented.
-    frames : (t, m, 3) float64 array or None
-        The sequence, in correspondence; None for the model alone.
-    clearance : float
-        The clearance elsewhere, model units.
-
-    Returns
-    -------
-    (m,) float64 array, model units
-        Given frames, a third of the distance to the nearest vertex the vertex parts from
-        (:func:`~cagetrack.cage.motion.parting_pairs`), between a quarter of
-        ``clearance`` and ``clearance``. Without, across a gap g to a part far apart
-        along the surface (:func:`~cagetrack.cage.contacts.surface_contacts`; the gap
-        between the surfaces, the smaller of the two ends'), a quarter of the room two
-        cage sheets half ``clearance`` apart leave, ``(g - clearance / 2) / 4``, between
-        a tenth of ``clearance`` and ``clearance``. ``clearance`` elsewhere.
-    """
-    vertices = np.asarray(vertices, dtype=np.float64)
-    faces = np.asarray(faces, dtype=np.int64)
-    if frames is None:
-        return _Contacts(vertices, faces, clearance, 0.0).local
-    return _Parting(vertices, faces, np.asarray(frames, dtype=np.float64), clearance).local
+def _separations(vertices, faces, frames, clearance, diag):
+    """How the cage passes between parts: given the ``frames`` (t, m, 3), those that part
+    (:class:`~cagetrack.cage.gaps.PartingGaps`); without (None), those far apart along the
+    surface (:class:`~cagetrack.cage.gaps.ContactGaps`). ``clearance`` and ``diag`` (the
+    bounding-box diagonal) in model units."""
+    if frames is not None:
+        return PartingGaps(vertices, faces, frames, clearance)
+    # Gaps are opened to the first ball's diameter plus the offsets, so it passes through.
+    return ContactGaps(vertices, faces, clearance,
+                       2 * (_ATTEMPTS[0][0] * diag + OFFSET * clearance))
 
 
-class _Parting:
-    """How a cage built for a sequence passes between the parts that move apart.
-
-    Pairs of :func:`~cagetrack.cage.motion.parting_pairs`. ``local`` (m,) and ``offset``
-    are the model vertices' clearances (:func:`local_clearance`) and the wrap's offset,
-    half the least of them, model units.
-    """
-
-    def __init__(self, vertices, faces, frames, clearance):
-        self.vertices, self.faces, self.frames = vertices, faces, frames
-        pairs, gaps = parting_pairs(vertices, frames, clearance / _PARTING_SHARE)
-        self.local = np.clip(_PARTING_SHARE * _least(vertices.shape[0], pairs, gaps),
-                             _PARTING_FLOOR * clearance, clearance)
-        self.offset = _OFFSET * float(self.local.min())
-
-    def opened(self, width):
-        """The model with every parting gap narrower than ``width`` widened to it, (m, 3).
-
-        Each end of a pair moves away from the other by half the shortfall (the mean over
-        its pairs), so the wrap ball passes between the two sides; the fit then clears
-        the real model.
-        """
-        pairs, gaps = parting_pairs(self.vertices, self.frames, width)
-        pairs, gaps = pairs[gaps > 0], gaps[gaps > 0]      # coincident ends: no direction
-        unit = (self.vertices[pairs[:, 0]] - self.vertices[pairs[:, 1]]) / gaps[:, None]
-        push = 0.5 * (width - gaps)[:, None] * unit                              # (p, 3)
-        total = np.zeros_like(self.vertices)
-        count = np.zeros(self.vertices.shape[0])
-        np.add.at(total, pairs[:, 0], push)
-        np.add.at(total, pairs[:, 1], -push)
-        np.add.at(count, pairs.ravel(), 1.0)
-        return self.vertices + total / np.maximum(count, 1.0)[:, None]
-
-    def contacts(self, radius):
-        """Where the model comes close to itself, far apart along the surface, closer than
-        ``radius`` (:func:`~cagetrack.cage.contacts.surface_contacts`)."""
-        return surface_contacts(self.vertices, self.faces, radius)
-
-    def may_part(self, joins, wanted, got):
-        """Whether a later attempt may give the model's topology: here, always."""
-        return True
-
-
-class _Contacts:
-    """How a cage built from the model alone passes between parts far apart along it.
-
-    Pairs of :func:`~cagetrack.cage.contacts.surface_contacts`, found once, as far apart
-    as the clearance or the opening ``width`` asks for, and again if a wider opening
-    needs them. ``local`` (m,) and ``offset`` are the model vertices' clearances
-    (:func:`local_clearance`) and the wrap's offset, half ``clearance``, model units.
-    """
-
-    def __init__(self, vertices, faces, clearance, width):
-        self.vertices, self.faces, self.clearance = vertices, faces, clearance
-        self._full = _GAP_KEEP * clearance + 2 * clearance / _ROOM_SHARE  # local = clearance
-        self._reach = 0.0
-        self._find(max(self._full, width))
-        self.local = np.clip(self._room(self._across(self._full)[0]),
-                             _CONTACT_FLOOR * clearance, clearance)
-        self.offset = _OFFSET * clearance
-
-    def _find(self, radius):
-        if radius > self._reach:
-            self._pairs, self._gaps = surface_contacts(self.vertices, self.faces, radius)
-            self._reach = radius
-
-    def _room(self, gaps):
-        """Each side's share of the room two cage sheets leave in gaps, model units."""
-        return _ROOM_SHARE * 0.5 * (gaps - _GAP_KEEP * self.clearance)
-
-    def _across(self, radius):
-        """Per vertex the gap across the contacts closer than ``radius``, and the nearest
-        point on the other side: (m,) float64 (``inf`` for none) and (m, 3).
-
-        The gap of a pair is the smaller of its two ends' distances to the other side
-        (:func:`~cagetrack.cage.contacts.nearest_across`), and a vertex's the least of
-        its pairs': both sides of a gap then leave each other the same room.
-        """
-        pairs, _ = self.contacts(radius)
-        across, nearest = nearest_across(self.vertices, self.faces, pairs)
-        shared = np.minimum(across[pairs[:, 0]], across[pairs[:, 1]])
-        return _least(self.vertices.shape[0], pairs, shared), nearest
-
-    def opened(self, width):
-        """The model with every gap narrower than ``width`` that the cage passes widened
-        to it, (m, 3).
-
-        Each vertex across such a gap moves away from the nearest point on the other side
-        by half the shortfall, so the wrap ball passes between the two sides; the fit
-        then clears the real model.
-        """
-        gaps, nearest = self._across(width)
-        moved = self.vertices.copy()
-        push = np.flatnonzero((self._room(gaps) >= _CONTACT_FLOOR * self.clearance)
-                              & (gaps < width))
-        away = (moved[push] - nearest[push]) / gaps[push, None]
-        moved[push] += 0.5 * (width - gaps[push])[:, None] * away
-        return moved
-
-    def contacts(self, radius):
-        """The contacts closer than ``radius``: (p, 2) int64 pairs, (p,) float64 distances."""
-        self._find(radius)
-        near = self._gaps <= radius
-        return self._pairs[near], self._gaps[near]
-
-    def may_part(self, joins, wanted, got):
-        """Whether a later attempt may give the model's topology after one that did not.
-
-        A cage that fills a hole (too few handles, too many components) may, with a
-        smaller ball. One that joins parts may only if some place where it does lets the
-        cage pass everywhere: a group of bridged pairs (``joins``, of :func:`_bridged`;
-        midpoints within two median edges of each other) in all of whose gaps two
-        sheets fit. Where one of them is narrower, the wrap stays joined whatever the
-        opening.
-        """
-        if got["genus"] < wanted["genus"] or got["components"] > wanted["components"]:
-            return True
-        pairs, _ = joins
-        if len(pairs) == 0:
-            return False
-        across, _ = nearest_across(self.vertices, self.faces, pairs)
-        shared = np.minimum(across[pairs[:, 0]], across[pairs[:, 1]])
-        narrow = self._room(shared) < _CONTACT_FLOOR * self.clearance
-        edges = unique_edges(self.faces)
-        link = 2 * float(np.median(np.linalg.norm(
-            self.vertices[edges[:, 0]] - self.vertices[edges[:, 1]], axis=1)))
-        near = KDTree(self.vertices[pairs].mean(axis=1)).query_pairs(link)
-        count, group = connected_components(
-            coo_matrix((np.ones(len(near)), (near[:, 0], near[:, 1])),
-                       shape=(len(pairs),) * 2), directed=False)
-        return bool(count > np.unique(group[narrow]).size)
-
-
-def _least(count, pairs, values):
-    """Per vertex the least of ``values`` (p,) over the ``pairs`` (p, 2) it is in, (count,)
-    float64; ``inf`` for a vertex in none."""
-    least = np.full(count, np.inf)
-    for side in (0, 1):
-        np.minimum.at(least, pairs[:, side], values)
-    return least
+def _model_topology(vertices, faces):
+    """The model's :func:`~cagetrack.cage.topology.surface_topology`, with a warning when
+    its genus is not defined."""
+    wanted = surface_topology(vertices, faces)
+    if wanted["genus"] is None:
+        log.warning("the model has edges of more than two faces: its genus is not defined, "
+                    "and the cage's is not checked")
+    return wanted
 
 
 def _topology_text(topology):
@@ -519,36 +330,6 @@ def _joined(vertices, wanted, got, joins):
             f"a cage, or a template with those parts further apart")
 
 
-def _subspace_rms(cage_v, cage_f, points, motion):
-    """RMS distance of the frames from their least-squares fit in span(H), model units.
-
-    ``H`` is the (s, n) mean value coordinates of the template ``points`` (s, 3) in the
-    cage; ``motion`` (t, s, 3) the same points in the frames. Points need not be inside.
-    """
-    fitted = subspace_projection(mean_value_coordinates(points, cage_v, cage_f), motion)
-    return float(np.sqrt(np.mean(np.sum((motion - fitted) ** 2, axis=2))))
-
-
-def _best_weighted_decimation(wrap_v, wrap_f, target, residual, vertices, frames):
-    """The motion-weighted simplification of the wrap that represents the frames best.
-
-    ``residual`` (w,) is the non-rigidity at each wrap vertex (positive); one candidate
-    per exponent in ``_EXPONENTS``, scored by :func:`_subspace_rms` on evenly spread
-    template vertices and frames. Candidates that cross themselves cannot be fitted and
-    are passed over, unless all do; then the caller's fit fails and tries a larger wrap
-    ball. Returns (n, 3) float64 positions, (k, 3) int64 faces.
-    """
-    points = np.arange(0, vertices.shape[0], max(1, vertices.shape[0] // _SCORE_POINTS))
-    motion = frames[motion_frames(frames.shape[0])][:, points]
-    ratio = residual / np.median(residual)
-    candidates = [_decimate(wrap_v, wrap_f, target, ratio ** exponent)
-                  for exponent in _EXPONENTS]
-    usable = [c for c in candidates if not self_intersecting_faces(*c).any()] or candidates
-    scores = [_subspace_rms(cage_v, cage_f, vertices[points], motion)
-              for cage_v, cage_f in usable]
-    return usable[int(np.argmin(scores))]
-
-
 def _refined(cage_v, cage_f, vertices, frames, local, clearance):
     """The fitted cage with its vertices moved so its coordinates span the frames better.
 
@@ -581,40 +362,4 @@ def _refined(cage_v, cage_f, vertices, frames, local, clearance):
         return cage_v
     return refined
 
-
-def _wrap(vertices, faces, alpha, offset):
-    """Alpha wrap of the model: (w, 3) float64 positions and (k, 3) int64 triangles."""
-    ms = pymeshlab.MeshSet()
-    ms.add_mesh(pymeshlab.Mesh(vertices, faces))
-    ms.generate_alpha_wrap(alpha=pymeshlab.PureValue(alpha), offset=pymeshlab.PureValue(offset))
-    mesh = ms.current_mesh()
-    return (np.asarray(mesh.vertex_matrix(), dtype=np.float64),
-            np.asarray(mesh.face_matrix(), dtype=np.int64))
-
-
-def _decimate(vertices, faces, target, quality):
-    """Quadric edge collapse of a closed mesh to about ``target`` vertices, same topology.
-
-    ``quality`` ((w,) float array or None) scales each vertex's quadric error, so highly
-    weighted vertices are collapsed last. Returns (n, 3) float64 positions and (k, 3)
-    int64 outward-oriented triangles.
-    """
-    ms = pymeshlab.MeshSet()
-    ms.add_mesh(pymeshlab.Mesh(vertices, faces, v_scalar_array=quality)
-                if quality is not None else pymeshlab.Mesh(vertices, faces))
-    # Every option is passed: MeshLab keeps a filter's last values, so an omitted one
-    # (qualityweight in particular) would depend on whatever ran before in the process.
-    # A closed triangle mesh has E = 3 F / 2, so its Euler characteristic V - F / 2 (which
-    # a topology-preserving collapse keeps, whatever the genus and component count)
-    # fixes the face count of a mesh of ``target`` vertices.
-    euler = vertices.shape[0] - faces.shape[0] // 2
-    ms.meshing_decimation_quadric_edge_collapse(
-        targetfacenum=2 * (target - euler), targetperc=0.0, qualitythr=0.3,
-        preserveboundary=False, boundaryweight=1.0, preservenormal=True,
-        preservetopology=True, optimalplacement=True, planarquadric=True,
-        planarweight=0.001, qualityweight=quality is not None, autoclean=True,
-        selected=False)
-    mesh = ms.current_mesh()
-    return (np.asarray(mesh.vertex_matrix(), dtype=np.float64),
-            np.asarray(mesh.face_matrix(), dtype=np.int64))
 
