@@ -105,6 +105,32 @@ def check_cage(vertices: np.ndarray, faces: np.ndarray, *,
     """
     vertices = _as_points(vertices, "vertices")
     faces = _as_faces(faces)
+    tri, cross = _checked_faces(path, vertices, faces)
+    pairs = _edge_pairs(path, vertices.shape[0], faces)
+    _check_vertex_fans(path, faces, pairs)
+    start = faces.ravel()
+    flipped = int((start[pairs[:, 0]] == start[pairs[:, 1]]).sum())
+    if flipped:
+        raise InputError(path, f"cage is inconsistently oriented: {flipped} edges are traversed "
+                               "in the same direction by both their faces")
+    n_comp, genus, volume = _components(path, faces, pairs, tri, cross)
+    crossing = int(self_intersecting_faces(vertices, faces).sum())
+    if crossing:
+        raise InputError(path, f"cage self-intersects: {crossing} faces cross other faces")
+
+    report = {"vertices": vertices.shape[0], "faces": faces.shape[0], "edges": len(pairs),
+              "components": n_comp, "genus": int(genus.sum()), "volume": float(volume.sum()),
+              "min_clearance": None}
+    if model_vertices is not None:
+        report["min_clearance"] = _min_clearance(path, model_vertices, vertices, faces)
+    return report
+
+
+def _checked_faces(path, vertices: np.ndarray, faces: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Raise unless the (f, 3) ``faces`` index the (n, 3) finite ``vertices``, each of them,
+    and none is degenerate; return their corners (f, 3, 3) and the cross products of
+    their edges (f, 3), twice their areas along their normals."""
     n = vertices.shape[0]
     if faces.shape[0] == 0:
         raise InputError(path, "cage has no faces")
@@ -126,15 +152,15 @@ def check_cage(vertices: np.ndarray, faces: np.ndarray, *,
     unused = n - np.unique(faces).size
     if unused:
         raise InputError(path, f"{unused} cage vertices are not used by any face")
+    return tri, cross
 
-    pairs = _edge_pairs(path, n, faces)
-    _check_vertex_fans(path, faces, pairs)
-    start = faces.ravel()
-    flipped = int((start[pairs[:, 0]] == start[pairs[:, 1]]).sum())
-    if flipped:
-        raise InputError(path, f"cage is inconsistently oriented: {flipped} edges are traversed "
-                               "in the same direction by both their faces")
 
+def _components(path, faces: np.ndarray, pairs: np.ndarray, tri: np.ndarray,
+                cross: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+    """The connected components of a closed, manifold, consistently oriented cage: their
+    count, and per component the genus (int) and the enclosed volume (cubic model
+    units); raises if a component is inside out. ``pairs`` as of :func:`_edge_pairs`,
+    ``tri`` and ``cross`` as of :func:`_checked_faces`."""
     face_of = pairs // 3
     n_faces = faces.shape[0]
     graph = coo_matrix((np.ones(len(face_of)), (face_of[:, 0], face_of[:, 1])),
@@ -151,14 +177,12 @@ def check_cage(vertices: np.ndarray, faces: np.ndarray, *,
         raise InputError(path, f"cage is inside out: {int((volume <= 0).sum())} of {n_comp} "
                                f"components have non-positive signed volume "
                                f"(total {volume.sum():.6g}); faces must point outward")
-    crossing = int(self_intersecting_faces(vertices, faces).sum())
-    if crossing:
-        raise InputError(path, f"cage self-intersects: {crossing} faces cross other faces")
+    return n_comp, genus, volume
 
-    report = {"vertices": n, "faces": n_faces, "edges": len(pairs), "components": n_comp,
-              "genus": int(genus.sum()), "volume": float(volume.sum()), "min_clearance": None}
-    if model_vertices is None:
-        return report
+
+def _min_clearance(path, model_vertices, vertices: np.ndarray, faces: np.ndarray) -> float:
+    """The smallest distance from a model vertex to the cage surface, model units; raises
+    unless every one of the (m, 3) ``model_vertices`` is strictly inside the cage."""
     model = _as_points(model_vertices, "model_vertices")
     signed, _, _ = signed_distance(model, vertices, faces)
     dist, outside = np.abs(signed), signed <= 0
@@ -170,8 +194,7 @@ def check_cage(vertices: np.ndarray, faces: np.ndarray, *,
                                f"outside the cage ({box}; worst: vertex {worst} at "
                                f"({', '.join(f'{x:.4g}' for x in model[worst])}), "
                                f"{dist[worst]:.4g} outside)")
-    report["min_clearance"] = float(dist.min())
-    return report
+    return float(dist.min())
 
 
 def bridged_pairs(cage_vertices: np.ndarray, cage_faces: np.ndarray, first: np.ndarray,
