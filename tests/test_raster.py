@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 import cagetrack.geom.raster as raster
+import cagetrack.geom.scanline as scanline
 from cagetrack.geom.raster import Outline, rasterize_silhouette, render_shaded
 
 W, H = 64, 48
@@ -80,7 +81,7 @@ def test_batches_give_the_same_result(monkeypatch):
     rng = np.random.default_rng(0)
     uv, faces = as_mesh(rng.uniform([-10, -10], [W + 10, H + 10], size=(60, 3, 2)))
     whole = rasterize_silhouette(uv, faces, width=W, height=H)
-    monkeypatch.setattr(raster, "_BATCH_PIXELS", 50)
+    monkeypatch.setattr(scanline, "_BATCH_PIXELS", 50)
     np.testing.assert_array_equal(rasterize_silhouette(uv, faces, width=W, height=H), whole)
 
 
