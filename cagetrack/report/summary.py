@@ -119,21 +119,15 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         raise ValueError(f"need scores of at least one frame and camera, got "
                          f"{len(frame_rows)} frame and {len(camera_rows)} camera rows")
     column = {key: np.array([r[key] for r in frame_rows]) for key in frame_rows[0]}
-    views = np.array([r["silhouette_overlap_error"] for r in camera_rows])
     cameras = list(dict.fromkeys(r["camera"] for r in camera_rows))
-    error = overall_error(frame_rows)
-    measured = error is not None
-    rms_all = error[0] if measured else None
-    frames = len(frame_rows)
     tracked = fit.get("mode") == "track"
-    diagonal = capture["template_diagonal"]
     return {
         "format_version": FORMAT_VERSION,
         "capture": capture["name"],
         "mode": "track" if tracked else "fit",
         "units": capture["units"],
         "fps": capture["fps"],
-        "frames": frames,
+        "frames": len(frame_rows),
         "first_frame": int(column["frame"].min()),
         "last_frame": int(column["frame"].max()),
         "cameras": len(cameras),
@@ -143,31 +137,68 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         "cage_vertices": int(cage_vertices),
         "cage": {k: cage[k] for k in ("source", "genus", "reference_frame") if k in cage},
         "coordinates": rig_parameters.get("coordinates", "harmonic"),
-        **(_tracking(fit, column) if tracked else {
-            "constraint_fraction": fit["constraint_fraction"],
+        **(_tracking(fit, column) if tracked else _fitting(fit)),
+        **_errors(frame_rows, column, capture["template_diagonal"]),
+        **_deformation(column),
+        **_silhouettes(camera_rows, cameras, worst_count),
+        **_sizes(capture, len(frame_rows), storage, rig_files),
+        "rig_checks": rig_checks,
+        "seconds": {stage: t["seconds"] for stage, t in timings.items()},
+        "jobs": {stage: {k: t[k] for k in ("jobs", "longest_seconds", "max_rss_mb")}
+                 for stage, t in timings.items()},
+    }
+
+
+def _fitting(fit: dict) -> dict:
+    """A fit run's solver parameters, from the fit stage's ``fit`` parameters."""
+    return {"constraint_fraction": fit["constraint_fraction"],
             "laplacian_weight": fit["laplacian_weight"],
             "laplacian_weight_effective": fit.get("weight_effective"),
             "weight_choice": fit.get("weight_choice", "fixed"),
             "constraint_strategy": fit.get("strategy", "random"),
             "fit_options": fit.get("options", {}),
-            "seed": fit["seed"]}),
-        "rms_error": rms_all,
-        "max_error": error[1] if measured else None,
-        "rms_error_pct_diag": (100.0 * rms_all / capture["template_diagonal"] if measured
-                               else None),
-        "error_by_tenth_pct_diag": (_by_tenth(column["rms_error"].astype(float),
-                                              capture["template_diagonal"])
-                                    if measured else None),
-        "edge_length_variation": float(column["edge_length_variation"].mean()),
-        "edge_length_variation_max": float(column["edge_length_variation"].max()),
-        "volume_variation": float(np.sqrt(np.mean(column["volume_variation"] ** 2))),
-        "volume_variation_max": float(np.abs(column["volume_variation"]).max()),
-        "silhouette_overlap_error": float(views.mean()),
-        "silhouette_overlap_error_max": float(views.max()),
-        "silhouette_overlap_error_per_camera": {
-            name: float(np.mean([r["silhouette_overlap_error"] for r in camera_rows
-                                 if r["camera"] == name])) for name in cameras},
-        "worst_views": worst_views(camera_rows, count=worst_count),
+            "seed": fit["seed"]}
+
+
+def _errors(frame_rows: list[dict], column: dict, diagonal: float) -> dict:
+    """The vertex error against ground truth (:func:`overall_error`; None without), scene
+    units and % of the template's bounding-box ``diagonal``."""
+    error = overall_error(frame_rows)
+    measured = error is not None
+    rms_all = error[0] if measured else None
+    return {"rms_error": rms_all,
+            "max_error": error[1] if measured else None,
+            "rms_error_pct_diag": 100.0 * rms_all / diagonal if measured else None,
+            "error_by_tenth_pct_diag": (_by_tenth(column["rms_error"].astype(float), diagonal)
+                                        if measured else None)}
+
+
+def _deformation(column: dict) -> dict:
+    """The cages' edge length variation (mean and largest over the frames) and volume
+    variation (RMS and largest in magnitude), from the frames' metrics ``column``."""
+    return {"edge_length_variation": float(column["edge_length_variation"].mean()),
+            "edge_length_variation_max": float(column["edge_length_variation"].max()),
+            "volume_variation": float(np.sqrt(np.mean(column["volume_variation"] ** 2))),
+            "volume_variation_max": float(np.abs(column["volume_variation"]).max())}
+
+
+def _silhouettes(camera_rows: list[dict], cameras: list[str], worst_count: int) -> dict:
+    """The silhouette overlap error: mean and largest over the views, mean per camera,
+    and the ``worst_count`` :func:`worst_views`."""
+    views = np.array([r["silhouette_overlap_error"] for r in camera_rows])
+    return {"silhouette_overlap_error": float(views.mean()),
+            "silhouette_overlap_error_max": float(views.max()),
+            "silhouette_overlap_error_per_camera": {
+                name: float(np.mean([r["silhouette_overlap_error"] for r in camera_rows
+                                     if r["camera"] == name])) for name in cameras},
+            "worst_views": worst_views(camera_rows, count=worst_count)}
+
+
+def _sizes(capture: dict, frames: int, storage: dict, rig_files: dict | None) -> dict:
+    """The bytes of the mesh sequence, the cage animation and its parts, the USD export
+    and the rig files (with their errors also in % of the template's diagonal)."""
+    diagonal = capture["template_diagonal"]
+    return {
         "bytes_mesh_sequence": capture["bytes_mesh_sequence"],
         "bytes_cage_sequence": int(storage["animation"]),
         "bytes_cages": int(storage["cages"]),
@@ -177,10 +208,6 @@ def summarize(*, capture: dict, cage: dict, rig_parameters: dict, rig_checks: di
         **({"rig_files": {name: {**f, **{f"{key}_pct_diag": 100.0 * f[key] / diagonal
                                          for key in ("rms_error", "max_error")}}
                           for name, f in rig_files.items()}} if rig_files else {}),
-        "rig_checks": rig_checks,
-        "seconds": {stage: t["seconds"] for stage, t in timings.items()},
-        "jobs": {stage: {k: t[k] for k in ("jobs", "longest_seconds", "max_rss_mb")}
-                 for stage, t in timings.items()},
     }
 
 
