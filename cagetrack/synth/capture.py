@@ -140,38 +140,17 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
         raise ValueError(f"track_from must be None or one of {TRACK_SOURCES}, got "
                          f"{track_from!r}")
     seq = np.asarray(sequence, dtype=np.float64)
-    first = frames[0]
     names = [str(i + 1) for i in range(len(cameras))] if mit_layout else [c.name for c in cameras]
-    manifest: dict = {"format_version": 1, "name": name, "units": units, "up": "y",
-                      "fps": fps, "frames": {"first": first, "last": frames[-1]}}
     meshes = "meshes/mesh_{frame:04d}" + (
         ".obj" if mesh_sources is None else mesh_sources[0].suffix.lower())
-    if track_from is None:
-        manifest["meshes"] = meshes
-    else:
-        manifest["template"] = "template.obj"
+    manifest = _manifest(name=name, frames=frames, units=units, fps=fps, meshes=meshes,
+                         track_from=track_from)
+    if track_from is not None:
         write_mesh(out / manifest["template"], seq[0], faces)
-        if track_from in KINDS:
-            manifest["reconstructions"] = "recon/points_{frame:04d}.ply"
-            options = DEFAULTS[track_from] if points is None else points
-        manifest["ground_truth"] = meshes
-    if mit_layout:
-        manifest["cameras"] = {"pmat": "calibration/Camera{camera}.Pmat.cal", "names": names,
-                               "width": cameras[0].width, "height": cameras[0].height}
-        manifest["silhouettes"] = "silhouettes/Silhouette{camera}_{frame:04d}.png"
-        if images:
-            manifest["images"] = "images/Image{camera}_{frame:04d}.png"
-            manifest["backgrounds"] = "backgrounds/Background{camera}.png"
-        for cam, n in zip(cameras, names):
-            text = "\n".join(" ".join(f"{x:.12g}" for x in row) for row in cam.P) + "\n"
-            write_text(out / "calibration" / f"Camera{n}.Pmat.cal", text)
-    else:
-        manifest["cameras"] = {"file": "cameras.yaml"}
-        manifest["silhouettes"] = "{camera}/silhouette_{frame:04d}.png"
-        if images:
-            manifest["images"] = "{camera}/image_{frame:04d}.png"
-            manifest["backgrounds"] = "{camera}/background.png"
-        write_cameras_file(out / "cameras.yaml", cameras)
+    if track_from in KINDS:
+        options = DEFAULTS[track_from] if points is None else points
+    manifest.update(_write_calibration(out, cameras, names, mit_layout=mit_layout,
+                                       images=images))
     backgrounds = [background_image(c.width, c.height, seed=i) for i, c in enumerate(cameras)]
     if images:
         for n, bg in zip(names, backgrounds):
@@ -183,21 +162,8 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
         else:
             mesh_path.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(mesh_sources[k], mesh_path)
-        tri = seq[k][faces]
-        normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])   # world frame
-        masks = []
-        for cam, n, bg in zip(cameras, names, backgrounds):
-            uv = cam.project(seq[k])
-            masks.append(rasterize_silhouette(uv, faces, width=cam.width, height=cam.height))
-            if ragged:
-                masks[-1] = ragged_silhouette(masks[-1], np.random.default_rng(
-                    [seed, frame, len(masks)]))
-            write_image(out / manifest["silhouettes"].format(camera=n, frame=frame), masks[-1])
-            if images:
-                shaded = render_shaded(uv, cam.depth(seq[k]), normals, faces, width=cam.width,
-                                       height=cam.height, background=bg,
-                                       light_dir=cam.center - seq[k].mean(axis=0))
-                write_image(out / manifest["images"].format(camera=n, frame=frame), shaded)
+        masks = _write_views(out, manifest, frame, seq[k], faces, cameras, names,
+                             backgrounds, ragged=ragged, seed=seed)
         if "reconstructions" in manifest:
             cloud, cloud_normals = reconstruct(track_from, seq[k], faces, cameras, masks,
                                                options, np.random.default_rng([seed, frame]))
@@ -208,6 +174,71 @@ def write_capture(out: str | os.PathLike, *, name: str, frames: list[int],
     path = out / "capture.yaml"
     write_text(path, yaml.safe_dump(manifest, sort_keys=False))
     return path
+
+
+def _manifest(*, name: str, frames: list[int], units: str, fps: float, meshes: str,
+              track_from: str | None) -> dict:
+    """The start of a capture's manifest: its name, units, frames, and where its meshes
+    (the frames', or the template, ground truth and reconstructions) are."""
+    manifest: dict = {"format_version": 1, "name": name, "units": units, "up": "y",
+                      "fps": fps, "frames": {"first": frames[0], "last": frames[-1]}}
+    if track_from is None:
+        manifest["meshes"] = meshes
+    else:
+        manifest["template"] = "template.obj"
+        if track_from in KINDS:
+            manifest["reconstructions"] = "recon/points_{frame:04d}.ply"
+        manifest["ground_truth"] = meshes
+    return manifest
+
+
+def _write_calibration(out: Path, cameras: list[Camera], names: list[str], *,
+                       mit_layout: bool, images: bool) -> dict:
+    """Write the cameras' calibration (as :func:`write_capture`'s ``mit_layout`` says) and
+    return the manifest's ``cameras``, ``silhouettes`` and (with ``images``) ``images``
+    and ``backgrounds`` entries, in that order."""
+    if not mit_layout:
+        write_cameras_file(out / "cameras.yaml", cameras)
+        return {"cameras": {"file": "cameras.yaml"},
+                "silhouettes": "{camera}/silhouette_{frame:04d}.png",
+                **({"images": "{camera}/image_{frame:04d}.png",
+                    "backgrounds": "{camera}/background.png"} if images else {})}
+    for cam, n in zip(cameras, names):
+        text = "\n".join(" ".join(f"{x:.12g}" for x in row) for row in cam.P) + "\n"
+        write_text(out / "calibration" / f"Camera{n}.Pmat.cal", text)
+    return {"cameras": {"pmat": "calibration/Camera{camera}.Pmat.cal", "names": names,
+                        "width": cameras[0].width, "height": cameras[0].height},
+            "silhouettes": "silhouettes/Silhouette{camera}_{frame:04d}.png",
+            **({"images": "images/Image{camera}_{frame:04d}.png",
+                "backgrounds": "backgrounds/Background{camera}.png"} if images else {})}
+
+
+def _write_views(out: Path, manifest: dict, frame: int, vertices: np.ndarray,
+                 faces: np.ndarray, cameras: list[Camera], names: list[str],
+                 backgrounds: list[np.ndarray], *, ragged: bool, seed: int
+                 ) -> list[np.ndarray]:
+    """Write one frame's silhouette in every camera, and its shaded image when the
+    ``manifest`` has images; return the silhouettes, (height, width) bool each.
+
+    ``vertices`` (m, 3) are the frame's, scene units; ``ragged`` and ``seed`` as for
+    :func:`write_capture`.
+    """
+    tri = vertices[faces]
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])   # world frame
+    masks = []
+    for cam, n, bg in zip(cameras, names, backgrounds):
+        uv = cam.project(vertices)
+        masks.append(rasterize_silhouette(uv, faces, width=cam.width, height=cam.height))
+        if ragged:
+            masks[-1] = ragged_silhouette(masks[-1], np.random.default_rng(
+                [seed, frame, len(masks)]))
+        write_image(out / manifest["silhouettes"].format(camera=n, frame=frame), masks[-1])
+        if "images" in manifest:
+            shaded = render_shaded(uv, cam.depth(vertices), normals, faces, width=cam.width,
+                                   height=cam.height, background=bg,
+                                   light_dir=cam.center - vertices.mean(axis=0))
+            write_image(out / manifest["images"].format(camera=n, frame=frame), shaded)
+    return masks
 
 
 def default_capture(out: str | os.PathLike, *, name: str = "synthetic", frames: int = 6,
