@@ -45,19 +45,7 @@ def main(args):
     decision = reconstruction_kind(track["reconstruction"], capture, frames, cameras,
                                    previous, diagonal=bbox_diagonal(rig.template_vertices))
     kind = decision["kind"] if decision else "surface"
-    surface = clouds and kind == "surface"
-    shape = track["temporal_shape"]
-    if shape == "auto":
-        shape = auto_temporal_shape(clouds=surface)
-    try:
-        options = TrackOptions(samples=track["samples"], data_samples=args.data_samples,
-                               temporal_shape=shape, loss_factor=track["loss_factor"],
-                               velocity=track["velocity"],
-                               silhouette_weight=track["silhouette_weight"],
-                               edge_prior=track["edge_prior"], motion_gate=track["motion_gate"])
-    except ValueError as exc:
-        parser.error(str(exc))
-    tracker = Tracker(rig, options)
+    tracker = Tracker(rig, track_options(track, args, surface=clouds and kind == "surface"))
     start_tracker(tracker, args, capture, frames, previous)
 
     def observe(frame):
@@ -74,14 +62,8 @@ def main(args):
 
     results = []
     for frame, observed in zip(frames, read_ahead(observe, frames)):
-        result = tracker.track(observed)
-        results.append(result)
-        log.info("frame %d: residual %.3g (%.3f%% of the diagonal)%s%s", frame,
-                 result.residual, 100 * result.residual / tracker.diagonal,
-                 "" if result.fit is None else f", silhouette misfit {100 * result.fit:.2f}%",
-                 "" if not result.retried else ", tracked again" if not result.lost
-                 else ", lost and found again" if result.reliable
-                 else ", lost (not used for the next frames)")
+        results.append(tracker.track(observed))
+        log_result(frame, results[-1], tracker.diagonal)
     params = {"source": "track", "options": tracker.options.as_dict(),
               "reconstruction": decision, "early_fits": tracker.early_fits,
               **{key: [getattr(r, key) for r in results]
@@ -91,6 +73,34 @@ def main(args):
     log.info("tracked %d frames (%d..%d), %d lost, %d of them found again", len(frames),
              frames[0], frames[-1], sum(lost),
              sum(r.lost and r.reliable for r in results))
+
+
+def track_options(track: dict, args, *, surface: bool) -> TrackOptions:
+    """The tracker's options: the track block ``track``'s and ``--data-samples``, with
+    temporal_shape ``auto`` decided by whether the frames are tracked from ``surface``
+    point clouds. A value out of range stops the stage with a usage error."""
+    shape = track["temporal_shape"]
+    if shape == "auto":
+        shape = auto_temporal_shape(clouds=surface)
+    try:
+        return TrackOptions(samples=track["samples"], data_samples=args.data_samples,
+                            temporal_shape=shape, loss_factor=track["loss_factor"],
+                            velocity=track["velocity"],
+                            silhouette_weight=track["silhouette_weight"],
+                            edge_prior=track["edge_prior"], motion_gate=track["motion_gate"])
+    except ValueError as exc:
+        parser.error(str(exc))
+
+
+def log_result(frame: int, result, diagonal: float) -> None:
+    """Log how a frame was tracked: its residual (model units and % of the template's
+    ``diagonal``), its silhouette misfit, and whether it was tracked again or lost."""
+    log.info("frame %d: residual %.3g (%.3f%% of the diagonal)%s%s", frame,
+             result.residual, 100 * result.residual / diagonal,
+             "" if result.fit is None else f", silhouette misfit {100 * result.fit:.2f}%",
+             "" if not result.retried else ", tracked again" if not result.lost
+             else ", lost and found again" if result.reliable
+             else ", lost (not used for the next frames)")
 
 
 def reconstruction_kind(setting, capture, frames, cameras, previous, *,
