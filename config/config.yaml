@@ -30,7 +30,7 @@ fit:                        # fit mode: meshes in correspondence
   iterations: 1             # refinement passes per frame (rotations, huber reweighting)
   temporal_weight: 0.0      # smoothing of the cage trajectories over time (0 = off)
 track:                      # track mode: no meshes, the cage from the observations
-  samples: 1500             # template vertices tracked per frame
+  samples: auto             # template vertices tracked per frame (1500 / 3000 alone)
   temporal_shape: auto      # share of the previous frame's shape in the prior
   reconstruction: auto      # the reconstructions are a surface, a visual_hull, or auto
   loss_factor: 3.0          # residual jump (x recent median) that marks a frame lost

@@ -22,7 +22,7 @@ from cagetrack.errors import InputError
 from cagetrack.geom import bbox_diagonal
 from cagetrack.io import read_ahead, read_json
 from cagetrack.rig import read_rig
-from cagetrack.track import Tracker, TrackOptions, auto_temporal_shape, classify
+from cagetrack.track import Tracker, TrackOptions, auto_settings, classify
 
 
 def main(args):
@@ -76,15 +76,15 @@ def main(args):
 
 
 def track_options(track: dict, args, *, surface: bool) -> TrackOptions:
-    """The tracker's options: the track block ``track``'s and ``--data-samples``, with
-    temporal_shape ``auto`` decided by whether the frames are tracked from ``surface``
-    point clouds. A value out of range stops the stage with a usage error."""
-    shape = track["temporal_shape"]
-    if shape == "auto":
-        shape = auto_temporal_shape(clouds=surface)
+    """The tracker's options: the track block ``track``'s and ``--data-samples``, its
+    ``auto`` settings decided by whether the frames are tracked from ``surface`` point
+    clouds. A value out of range stops the stage with a usage error."""
+    auto = auto_settings(clouds=surface)
+    chosen = {"samples": track["samples"], "temporal_shape": track["temporal_shape"]}
     try:
-        return TrackOptions(samples=track["samples"], data_samples=args.data_samples,
-                            temporal_shape=shape, loss_factor=track["loss_factor"],
+        return TrackOptions(**{key: auto[key] if value == "auto" else value
+                               for key, value in chosen.items()},
+                            data_samples=args.data_samples, loss_factor=track["loss_factor"],
                             velocity=track["velocity"],
                             silhouette_weight=track["silhouette_weight"],
                             edge_prior=track["edge_prior"], motion_gate=track["motion_gate"])

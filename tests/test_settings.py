@@ -229,7 +229,7 @@ def test_options_take_their_defaults_from_the_schema():
         shared = [f.name for f in fields(options) if f.name in defaults]
         assert shared, name
         for key in shared:
-            if key != "temporal_shape":     # "auto": the tracker needs a number
+            if defaults[key] != "auto":     # the tracker needs a number
                 assert getattr(options, key) == defaults[key], (name, key)
     # Every FitOptions field is a fit setting; every track setting but the stage's own
     # (what the reconstructions are) is a TrackOptions field.
@@ -242,7 +242,7 @@ def test_options_take_their_defaults_from_the_schema():
     (lambda: TrackOptions(loss_factor=1.0),
      "setting track.loss_factor: got 1.0; allowed: a number > 1"),
     (lambda: TrackOptions(samples=np.int64(3)),
-     "setting track.samples: got 3; allowed: an integer >= 4"),
+     "setting track.samples: got 3; allowed: an integer >= 4 or 'auto'"),
     (lambda: TrackOptions(edge_prior=1.5),
      "setting track.edge_prior: got 1.5; allowed: a number >= 0 and <= 1"),
     (lambda: FitOptions(loss="tukey"), "setting fit.loss: got 'tukey'; allowed: one of l2, huber"),

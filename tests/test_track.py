@@ -695,7 +695,7 @@ def test_stage_tracks_from_silhouettes_alone(silhouette_capture, tmp_path):
     np.testing.assert_array_equal(frames, np.arange(6))
     params = read_cage_parameters(tmp_path / "sil.h5")
     # temporal_shape auto: the rest shape held firmer without reconstructions.
-    assert params["options"]["temporal_shape"] == 0.7
+    assert params["options"]["temporal_shape"] == 0.8 and params["options"]["samples"] == 3000
     assert params["reconstruction"] is None
     truth = [read_mesh(cap / "meshes" / f"mesh_{k:04d}.obj")[0] for k in range(6)]
     errors = [surface_rms(rig, c, v) for c, v in zip(cages, truth)]

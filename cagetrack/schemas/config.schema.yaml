@@ -140,12 +140,14 @@ properties:
     default: {}
     properties:
       samples:
-        description: "Template vertices tracked in every frame (an evenly spread subsample; the cage moves the rest). More is slower and steadier."
-        type: integer
-        minimum: 4
-        default: 1500
+        description: "Template vertices tracked in every frame (an evenly spread subsample; the cage moves the rest), or auto: 1500 with reconstructions, 3000 from silhouettes alone (only the samples on a rim see data). More is slower and steadier."
+        oneOf:
+          - type: integer
+            minimum: 4
+          - const: auto
+        default: auto
       temporal_shape:
-        description: "How much the cage's Laplacian prior keeps the previous frame's shape rather than the rest cage's, 0 to 1, or auto: 0.9 with reconstructions, 0.7 from silhouettes alone. Where nothing fixes the surface (along a reconstruction; off the rims, with silhouettes alone) the prior decides: the previous frame's shape follows the motion closer, the rest shape drifts less."
+        description: "How much the cage's Laplacian prior keeps the previous frame's shape rather than the rest cage's, 0 to 1, or auto: 0.9 with reconstructions, 0.8 from silhouettes alone. Where nothing fixes the surface (along a reconstruction; off the rims, with silhouettes alone) the prior decides: the previous frame's shape follows the motion closer, the rest shape drifts less."
         oneOf:
           - type: number
             minimum: 0

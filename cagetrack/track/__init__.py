@@ -11,7 +11,7 @@ __all__, __getattr__, __dir__ = _public_names(__name__, {
     "correspondences": ["Cloud", "match"],
     "monitor": ["SilhouetteGrid", "misfit"],
     "normals": ["estimate_normals"],
-    "options": ["Level", "TrackOptions", "auto_temporal_shape"],
+    "options": ["Level", "TrackOptions", "auto_settings"],
     "reconstruction": ["KINDS", "KindDecision", "classify", "prepare_points"],
     "tracker": ["Frame", "FrameResult", "Tracker"],
 })

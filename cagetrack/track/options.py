@@ -34,11 +34,17 @@ def _default_levels() -> tuple[Level, ...]:
             Level(0.01, 0.1, 2))
 
 
-def auto_temporal_shape(*, clouds: bool) -> float:
-    """``TrackOptions.temporal_shape`` by what the frames are tracked from: 0.9 with
-    reconstructions (they fix the surface wherever it was seen), 0.7 from silhouettes
-    alone (they fix the rims only, and the rest shape bounds the drift elsewhere)."""
-    return 0.9 if clouds else 0.7
+def auto_settings(*, clouds: bool) -> dict:
+    """The values of the track settings that can be ``auto`` (``samples``,
+    ``temporal_shape``), by what the frames are tracked from.
+
+    With reconstructions, which fix the surface wherever it was seen: 1500 samples and
+    0.9 of the previous frame's shape. From silhouettes alone, which fix only the rims:
+    twice the samples (only those on a rim see data, so a contour gets as many as with a
+    cloud) and 0.8, the rest shape bounding the drift elsewhere.
+    """
+    return {"samples": 1500, "temporal_shape": 0.9} if clouds else \
+        {"samples": 3000, "temporal_shape": 0.8}
 
 
 @dataclass(frozen=True)
@@ -47,7 +53,8 @@ class TrackOptions:
 
     A field named like a setting of the workflow's ``track`` block has its default and
     bounds (out of bounds: :class:`~cagetrack.errors.InputError`, a ``ValueError``);
-    ``temporal_shape`` is a number, :func:`auto_temporal_shape` gives the setting's auto.
+    ``samples`` and ``temporal_shape`` are numbers, :func:`auto_settings` gives the
+    settings' ``auto``.
 
     Attributes
     ----------
@@ -133,7 +140,7 @@ class TrackOptions:
     section "Tracking".
     """
 
-    samples: int = _SETTINGS["samples"]
+    samples: int = auto_settings(clouds=True)["samples"]
     data_samples: int = 2500
     factor_samples: int = 500
     levels: tuple[Level, ...] = field(default_factory=_default_levels)
@@ -143,7 +150,7 @@ class TrackOptions:
     hull_weight: float = 0.0
     scale_factor: float = 0.5
     velocity: bool = _SETTINGS["velocity"]
-    temporal_shape: float = auto_temporal_shape(clouds=True)
+    temporal_shape: float = auto_settings(clouds=True)["temporal_shape"]
     refactor: int = 3
     converged: float = 0.05
     silhouette_weight: float = _SETTINGS["silhouette_weight"]
@@ -167,9 +174,10 @@ class TrackOptions:
         object.__setattr__(self, "levels", levels)
         settings.check("track", {f.name: getattr(self, f.name) for f in fields(self)
                                  if f.name in _SETTINGS})
-        if isinstance(self.temporal_shape, str):
-            raise ValueError(f"temporal_shape must be a number, got {self.temporal_shape!r} "
-                             "(auto_temporal_shape gives the setting's auto)")
+        for name in auto_settings(clouds=True):
+            if isinstance(getattr(self, name), str):
+                raise ValueError(f"{name} must be a number, got {getattr(self, name)!r} "
+                                 "(auto_settings gives the setting's auto)")
         for name, low in (("factor_samples", 4), ("data_samples", 1), ("refactor", 1),
                           ("loss_window", 1)):
             value = getattr(self, name)

@@ -52,7 +52,7 @@ from benchtable import table  # noqa: E402
 from cagetrack.capture import load_capture, read_observation, read_observed  # noqa: E402
 from cagetrack.geom import bbox_diagonal, surface_distance  # noqa: E402
 from cagetrack.rig import read_rig  # noqa: E402
-from cagetrack.track import Tracker, TrackOptions, auto_temporal_shape, classify  # noqa: E402
+from cagetrack.track import Tracker, TrackOptions, auto_settings, classify  # noqa: E402
 
 
 def parse_settings(items: list[str]) -> dict:
@@ -203,8 +203,8 @@ def main():
             for label, st, obs in pairs:
                 kind = label.split()[-1]
                 # As the track stage's temporal shape auto, unless set.
-                shape = auto_temporal_shape(clouds=name != "silhouettes" and kind == "surface")
-                options.append(TrackOptions(**{"temporal_shape": shape, **st}))
+                auto = auto_settings(clouds=name != "silhouettes" and kind == "surface")
+                options.append(TrackOptions(**{**auto, **st}))
             results = track(rig, options, [obs for _, _, obs in pairs], run)
             rows += [row(name, label, run, r, truth, rig, frames)
                      for (label, _, _), r in zip(pairs, results)]
