@@ -20,9 +20,10 @@ from cagetrack.capture.folder import load_capture
 from cagetrack.export.animation import read_animation, write_animation
 from cagetrack.io.images import read_image
 from cagetrack.io.meshio import read_mesh
-from cagetrack.report.player import (FORMAT, FORMAT_VERSION, _Largest, camera_clip_matrix,
-    compress_weights, compressed_positions, regeneration_error, subject_rect,
-    vertex_positions, write_player)
+from cagetrack.report import (FORMAT, FORMAT_VERSION, camera_clip_matrix, compress_weights,
+                              compressed_positions, regeneration_error, subject_rect,
+                              vertex_positions, write_player)
+from cagetrack.report.player_data import Largest
 from cagetrack.rig.build import build_mean_value_rig
 from cagetrack.synth.capture import default_capture
 from cdp import Chromium
@@ -315,7 +316,7 @@ def test_the_quantile_of_the_largest_values_is_numpys(n):
     rng = np.random.default_rng(n)
     values = np.round(rng.lognormal(size=n), 1)            # ties too
     for q in (0.0, 0.5, 0.999, 1.0):
-        largest = _Largest(n, q)
+        largest = Largest(n, q)
         for block in np.array_split(values, min(n, 7)):
             largest.add(block)
         assert largest.quantile() == float(np.quantile(values, q))

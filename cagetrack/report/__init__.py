@@ -9,10 +9,10 @@ from cagetrack import _public_names
 __all__, __getattr__, __dir__ = _public_names(__name__, {
     "datauri": ["data_uri", "jpeg_data_uri"],
     "page": ["SECTIONS", "render_figures", "render_report"],
-    "player": [
-        "FORMAT", "FORMAT_VERSION", "camera_clip_matrix", "compress_weights",
-        "compressed_positions", "regeneration_error", "subject_rect", "vertex_positions",
-        "write_player",
+    "player": ["FORMAT", "FORMAT_VERSION", "write_player"],
+    "player_views": ["camera_clip_matrix", "subject_rect"],
+    "player_weights": [
+        "compress_weights", "compressed_positions", "regeneration_error", "vertex_positions",
     ],
     "plots": ["accuracy_plot", "metric_plots", "view_grid", "view_heatmap"],
     "summary": [
