@@ -38,7 +38,10 @@ def main(args):
             return read_truth(args.truth, frames)
     elif capture.truth_key:
         def truth(frames):
-            return np.stack([capture.read_truth(int(f), expect_vertices=m) for f in frames])
+            out = np.empty((len(frames), m, 3))
+            for i, f in enumerate(frames):
+                out[i] = capture.read_truth(int(f), expect_vertices=m)
+            return out
     stats = write_player(args.out, animation, k=player["weights"], cameras=cameras, image=image,
                          truth=truth, image_width=args.image_width, quality=args.jpeg_quality,
                          threads=args.threads, progress=log.info)

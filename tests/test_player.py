@@ -31,6 +31,7 @@ from cdp import Chromium
 REPO = Path(__file__).resolve().parent.parent
 # The module, which the package's name deform (the function) hides.
 DEFORM = importlib.import_module("cagetrack.coords.deform")
+PLAYER = importlib.import_module("cagetrack.report.player")
 
 
 def random_weights(m, n, seed, signed=False):
@@ -275,7 +276,7 @@ def test_the_page_made_a_few_frames_at_a_time_is_the_page_made_at_once(synthetic
     pages = {}
     monkeypatch.setattr(DEFORM, "_MIN_BLOCK", 1)
     for frames_a_block in (20, 3, 1):
-        monkeypatch.setattr(DEFORM, "BLOCK_BYTES", frames_a_block * 24 * m)
+        monkeypatch.setattr(PLAYER, "BLOCK_BYTES", frames_a_block * 24 * m)
         path = tmp_path / f"player{frames_a_block}.html"
         stats = write_player(path, anim, k=4, cameras=cams, image=image,
                              truth=truth_of(anim["frames"], truth), image_width=160)

@@ -63,16 +63,18 @@ def deform(weights: np.ndarray, cages: np.ndarray) -> np.ndarray:
     return h @ c if c.ndim == 2 else frames_product(h, c)
 
 
-def frame_blocks(frames: int, vertices: int) -> list[slice]:
+def frame_blocks(frames: int, vertices: int, *, block_bytes: int | None = None
+                 ) -> list[slice]:
     """Consecutive blocks of ``frames`` frames of ``vertices`` vertices each, so that a
-    block's (b, m, 3) float64 meshes take about :data:`BLOCK_BYTES` (at least 8 frames a
-    block, fewer in the last): what a sequence's deformed meshes are held as, one block
-    at a time.
+    block's (b, m, 3) float64 meshes take about ``block_bytes`` (default
+    :data:`BLOCK_BYTES`; at least 8 frames a block, fewer in the last): what a sequence's
+    deformed meshes are held as, one block at a time.
 
     Returns
     -------
     list of slice
         Covering ``range(frames)`` in order; empty when ``frames`` is 0.
     """
-    size = max(_MIN_BLOCK, BLOCK_BYTES // (24 * max(1, int(vertices))))
+    budget = BLOCK_BYTES if block_bytes is None else int(block_bytes)
+    size = max(_MIN_BLOCK, budget // (24 * max(1, int(vertices))))
     return [slice(s, min(s + size, frames)) for s in range(0, int(frames), size)]

@@ -36,6 +36,11 @@ from cagetrack.report.templates import render
 
 FORMAT = "cagetrack_player"
 FORMAT_VERSION = 1
+# The frames' meshes are made this many bytes of float64 positions at a time: a block
+# is held about six times over (the full and the compressed regeneration, the truth,
+# their differences), so that the page's memory is that of a block, whatever the
+# sequence's length; the products are per frame, the same in any blocks.
+BLOCK_BYTES = 1 << 22
 
 
 def write_player(path: str | os.PathLike, animation: dict, *,
@@ -47,10 +52,11 @@ def write_player(path: str | os.PathLike, animation: dict, *,
     """Write the player page of a cage animation, atomically.
 
     The frames' meshes are regenerated a block of frames at a time
-    (:func:`cagetrack.coords.deform.frame_blocks`) and the page is written as it is made,
-    so that no more than a block of frames is held in memory: first what the page says
-    of the whole motion (its box, the cameras' depth ranges, the errors), then the page
-    (the error levels from a scratch file of the per-vertex errors, beside ``path``).
+    (:func:`cagetrack.coords.deform.frame_blocks` of :data:`BLOCK_BYTES`) and the page is
+    written as it is made, so that no more than a block of frames is held in memory:
+    first what the page says of the whole motion (its box, the cameras' depth ranges,
+    the errors), then the page (the error levels from a scratch file of the per-vertex
+    errors, beside ``path``).
 
     Parameters
     ----------
@@ -92,7 +98,7 @@ def write_player(path: str | os.PathLike, animation: dict, *,
     specs = {name: (a.dtype, a.shape) for name, a in arrays.items()}
     if truth is not None:
         specs["vertex_error"] = (np.dtype(np.uint8), (frames.size, m))
-    blocks = frame_blocks(frames.size, m)
+    blocks = frame_blocks(frames.size, m, block_bytes=BLOCK_BYTES)
     head, middle, tail = _template(f"cagetrack player: {animation.get('capture', '')}")
     written = {"bytes": 0}
     with atomic_path(path) as tmp, open(tmp, "wb") as out, \

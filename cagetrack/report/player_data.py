@@ -90,10 +90,19 @@ class Packed:
         self.zip = zlib.compressobj(6, zlib.DEFLATED, 31)
         self.rest = b""
 
+    # Larger arrays are compressed this many bytes of rows at a time: their bytes, the
+    # compressed bytes and their text are never whole in memory.
+    PIECE = 1 << 20
+
     def write(self, name: str, array: np.ndarray) -> None:
         """Array ``name``, or its next rows (C order), after the arrays before it."""
         entry = self.table[name]
         a = np.ascontiguousarray(array)
+        rows = max(1, self.PIECE // max(1, a[:1].nbytes)) if a.ndim else 1
+        if a.ndim and a.shape[0] > rows:
+            for s in range(0, a.shape[0], rows):
+                self.write(name, a[s:s + rows])
+            return
         data = a.astype(a.dtype.newbyteorder("<"), copy=False).tobytes()
         start = max(self.at, entry["offset"])
         if not (self.at <= entry["offset"] + entry["bytes"] and self.at >= entry["offset"] - 7
@@ -138,38 +147,75 @@ def motion_figures(H, cages, frames, blocks, compressed, cameras, truth, scratch
         without ``truth``; else ``top``, ``levels``, ``rms``, ``max``, ``frame_rms``),
         the per-vertex errors (b, m) float64 of every block written to ``scratch``.
     """
-    m = H.shape[0]
-    low, high, figure = np.full(3, np.inf), np.full(3, -np.inf), -np.inf
-    compression = RegenerationError(frames.size, m)
-    seen = [Seen(cam) for cam in cameras]
+    motion = Motion(frames.size, H.shape[0], cameras, truth is not None, scratch)
+    for block in blocks:
+        # A block's arrays are a function's locals: freed before the next block's are
+        # made, so that one block is held at a time.
+        _add_block(motion, H, cages[block], frames[block], compressed, truth)
+    return motion.result()
+
+
+def _add_block(motion: Motion, H, cages, frames, compressed, truth) -> None:
+    full = vertex_positions(H, cages)
+    motion.add_regeneration(full, compressed_positions(*compressed, cages))
     if truth is not None:
-        errors = RegenerationError(frames.size, m)
+        expected = np.asarray(truth(frames), dtype=np.float64)
+        if expected.shape != full.shape:
+            raise ValueError(f"truth of frames {frames[0]}-{frames[-1]} must be "
+                             f"{full.shape}, got {expected.shape}")
+        motion.add_error(expected, full)
+
+
+class Motion:
+    """The figures of :func:`motion_figures`, given a block of frames at a time.
+
+    Parameters
+    ----------
+    frames, vertices : int
+        F and m, the size of the whole motion.
+    cameras : list of cagetrack cameras
+    errors : bool
+        Whether the per-vertex errors against the input meshes are measured
+        (:meth:`add_error` after each block's :meth:`add_regeneration`).
+    scratch : binary file
+        Where each block's per-vertex errors (b, m) float64 are written, in order.
+    """
+
+    def __init__(self, frames: int, vertices: int, cameras: Sequence, errors: bool, scratch):
+        self.low, self.high, self.figure = np.full(3, np.inf), np.full(3, -np.inf), -np.inf
+        self.compression = RegenerationError(frames, vertices)
+        self.seen = [Seen(cam) for cam in cameras]
+        self.scratch = scratch
+        self.errors = RegenerationError(frames, vertices) if errors else None
         # The colour scale tops out at the 99.9th percentile: a few outliers would
         # otherwise wash every other vertex out to the bottom colour.
-        largest = Largest(frames.size * m, 0.999)
-        frame_rms: list[float] = []
-    for block in blocks:
-        full = vertex_positions(H, cages[block])
-        compression.add(full, compressed_positions(*compressed, cages[block]))
-        low, high = np.minimum(low, full.min(axis=(0, 1))), np.maximum(high,
-                                                                       full.max(axis=(0, 1)))
-        figure = max(figure, float(np.linalg.norm(full.max(axis=1) - full.min(axis=1),
-                                                  axis=1).max()))
+        self.largest = Largest(frames * vertices, 0.999) if errors else None
+        self.frame_rms: list[float] = []
+
+    def add_regeneration(self, full: np.ndarray, compressed: np.ndarray) -> None:
+        """The next frames' full and compressed regenerations, (b, m, 3) each."""
+        self.compression.add(full, compressed)
+        self.low = np.minimum(self.low, full.min(axis=(0, 1)))
+        self.high = np.maximum(self.high, full.max(axis=(0, 1)))
+        self.figure = max(self.figure, float(np.linalg.norm(
+            full.max(axis=1) - full.min(axis=1), axis=1).max()))
         points = full.reshape(-1, 3)
-        for camera in seen:
+        for camera in self.seen:
             camera.add(points)
-        if truth is not None:
-            expected = np.asarray(truth(frames[block]), dtype=np.float64)
-            if expected.shape != full.shape:
-                raise ValueError(f"truth of frames {frames[block][0]}-{frames[block][-1]} "
-                                 f"must be {full.shape}, got {expected.shape}")
-            d = errors.add(expected, full)
-            largest.add(d)
-            frame_rms += np.sqrt(np.mean(d ** 2, axis=1)).tolist()
-            d.tofile(scratch)
-    vertex_error = None
-    if truth is not None:
-        vertex_error = {"top": largest.quantile() or 1.0, "levels": ERROR_LEVELS,
-                        **errors.result(), "frame_rms": frame_rms}
-    return {"low": low.tolist(), "high": high.tolist(), "figure": figure,
-            "compression": compression.result(), "seen": seen, "vertex_error": vertex_error}
+
+    def add_error(self, expected: np.ndarray, full: np.ndarray) -> None:
+        """The same frames' input meshes and full regeneration, (b, m, 3) each."""
+        d = self.errors.add(expected, full)
+        self.largest.add(d)
+        self.frame_rms += np.sqrt(np.mean(d ** 2, axis=1)).tolist()
+        d.tofile(self.scratch)
+
+    def result(self) -> dict:
+        """The figures of :func:`motion_figures`, once every frame is in."""
+        vertex_error = None
+        if self.errors is not None:
+            vertex_error = {"top": self.largest.quantile() or 1.0, "levels": ERROR_LEVELS,
+                            **self.errors.result(), "frame_rms": self.frame_rms}
+        return {"low": self.low.tolist(), "high": self.high.tolist(), "figure": self.figure,
+                "compression": self.compression.result(), "seen": self.seen,
+                "vertex_error": vertex_error}
