@@ -62,6 +62,9 @@ rules:
   report:
     memory: {base_mb: 213, kb_per_vertex: 0, mb_per_megapixel: 6.6, scales_with: []}
     time: {seconds: 2.1, scales_with: [frames|megapixels]}
+  player_pictures:       # every frame's images decoded once, downscaled, stored as PNG
+    memory: {base_mb: 150, kb_per_vertex: 0, mb_per_megapixel: 5, scales_with: []}
+    time: {seconds: 60, scales_with: [frames, megapixels]}
   player:                # every frame's mesh and (downscaled) pictures; time at load 6
     memory: {base_mb: 218, kb_per_vertex: 10, mb_per_megapixel: 49, scales_with: [job_frames]}
     time: {seconds: 86, scales_with: [frames, megapixels|vertices]}

@@ -252,11 +252,28 @@ def track_sources(wildcards):
 
 
 def player_sources(wildcards):
-    """What player reads: every frame's mesh (the error colours; a track capture's ground
-    truth through check_truth's file), the cameras and, when it embeds them, the images.
-    """
-    kinds = ("meshes",) + (("images",) if config["player"]["images"] else ())
-    return capture_files(capture_info()["frames"], kinds, calibration=True)
+    """What player reads of the capture: every frame's mesh (the error colours; a track
+    capture's ground truth through check_truth's file) and the cameras."""
+    return capture_files(capture_info()["frames"], ("meshes",), calibration=True)
+
+
+def want_pictures():
+    """Whether the player shows the camera images: the setting player.images, and a
+    capture that has them."""
+    if not config["player"]["images"]:
+        return False
+    capture, _ = opened_capture(capture_info()["root"])
+    return capture.has("images")
+
+
+def player_pictures(wildcards):
+    """The player's camera pictures (player_pictures), when it shows them."""
+    return [rules.player_pictures.output[0]] if want_pictures() else []
+
+
+def picture_sources(wildcards):
+    """What player_pictures reads: every frame's images and the cameras."""
+    return capture_files(capture_info()["frames"], ("images",), calibration=True)
 
 
 def all_capture_files(wildcards):

@@ -1,4 +1,27 @@
-# The animation player: one self-contained page that regenerates and plays every frame.
+# The animation player: one self-contained page that regenerates and plays every frame,
+# and its camera pictures, made from the capture alone while the cage is computed.
+
+
+rule player_pictures:
+    input:
+        capture=capture_json(),
+        sources=picture_sources,
+    output:
+        f"{OUT}/player/pictures.h5",
+    log:
+        f"{LOGS}/player_pictures.log",
+    benchmark:
+        f"{BENCH}/player_pictures.tsv"
+    # One thread: the job runs beside the cage, the rig and the fit, one core each.
+    threads: 1
+    resources:
+        mem_mb=mem_mb("player_pictures"),
+        runtime=runtime("player_pictures"),
+    params:
+        run=stage("player_pictures"),
+    shell:
+        "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture}"
+        " --threads {threads} --out {output} 2> {log}"
 
 
 rule player:
@@ -6,6 +29,7 @@ rule player:
         capture=capture_json(),
         sources=player_sources,
         truth=truth_checked,
+        pictures=player_pictures,
         animation=rules.export.output.animation,
     output:
         html=f"{OUT}/report/player.html",
@@ -14,7 +38,7 @@ rule player:
         f"{LOGS}/player.log",
     benchmark:
         f"{BENCH}/player.tsv"
-    # Two pictures read and encoded at once: the camera images are most of its time.
+    # Two frames' pictures decoded, cropped and encoded at once.
     threads: 2
     resources:
         mem_mb=mem_mb("player"),
@@ -23,8 +47,11 @@ rule player:
         run=stage("player"),
         settings=stage_settings("player"),
         truth=lambda wildcards, input: f"--truth {input.truth}" if input.truth else "",
+        pictures=lambda wildcards, input: (
+            f"--pictures {input.pictures}" if input.pictures else ""
+        ),
     shell:
         "OMP_NUM_THREADS=1 {params.run} --capture-json {input.capture}"
         " --animation {input.animation} --settings {params.settings}"
-        " --threads {threads} {params.truth}"
+        " --threads {threads} {params.truth} {params.pictures}"
         " --out {output.html} --stats {output.stats} 2> {log}"

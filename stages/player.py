@@ -1,7 +1,7 @@
 """Write the animation player: one self-contained HTML page that regenerates every frame
 of the cage animation in the browser and plays it, with a view through each capture
-camera over its (downscaled) images and the mesh coloured by its error against the input
-frames."""
+camera over its images (from player_pictures' downscaled pictures) and the mesh coloured
+by its error against the input frames."""
 
 import argparse
 from pathlib import Path
@@ -11,9 +11,10 @@ import numpy as np
 from cagetrack import settings
 from cagetrack.capture import load_capture, read_truth
 from cagetrack.cli import log, run
+from cagetrack.errors import InputError
 from cagetrack.export import read_animation
-from cagetrack.io import read_image, read_json, write_json
-from cagetrack.report import write_player
+from cagetrack.io import read_json, write_json
+from cagetrack.report import IMAGE_WIDTH, PictureFile, write_player
 
 
 def main(args):
@@ -22,13 +23,13 @@ def main(args):
     capture = load_capture(info["root"])
     animation = read_animation(args.animation)
     cameras = capture.load_cameras()
-    image = None
-    if player["images"] and capture.has("images"):
-        sizes = {c.name: (c.width, c.height) for c in cameras}
-
-        def image(camera, frame):
-            return read_image(capture.image_path("images", camera, frame),
-                              expect_size=sizes[camera], dtype=np.uint8)
+    pictures = None
+    if args.pictures is not None and player["images"]:
+        pictures = PictureFile(args.pictures)
+        if pictures.image_width != args.image_width:
+            raise InputError(args.pictures, f"has pictures for a width of "
+                                            f"{pictures.image_width} pixels, not "
+                                            f"{args.image_width} (--image-width)")
     m = animation["H"].shape[0]
     # The error colours need meshes in correspondence: the frames, or the ground truth
     # (from check_truth's file when given: one read instead of parsing every mesh).
@@ -42,9 +43,15 @@ def main(args):
             for i, f in enumerate(frames):
                 out[i] = capture.read_truth(int(f), expect_vertices=m)
             return out
-    stats = write_player(args.out, animation, k=player["weights"], cameras=cameras, image=image,
-                         truth=truth, image_width=args.image_width, quality=args.jpeg_quality,
-                         threads=args.threads, progress=log.info)
+    try:
+        stats = write_player(args.out, animation, k=player["weights"], cameras=cameras,
+                             image=None if pictures is None else pictures.image,
+                             truth=truth, image_width=args.image_width,
+                             quality=args.jpeg_quality, threads=args.threads,
+                             progress=log.info)
+    finally:
+        if pictures is not None:
+            pictures.close()
     write_json(args.stats, {key: stats[key] for key in ("bytes", "image_bytes", "k", "rms",
                                                         "max", "diagonal")})
     log.info("player %s: %d bytes (%d of pictures), %d weights per vertex, regeneration "
@@ -62,11 +69,13 @@ parser.add_argument("--out", required=True, type=Path, help="player.html to writ
 parser.add_argument("--stats", required=True, type=Path,
                     help="JSON to write: the page's size and compression error")
 settings.add_option(parser, "player")
-parser.add_argument("--image-width", type=int, default=400,
-                    help="width of the embedded full pictures, pixels")
+parser.add_argument("--pictures", type=Path,
+                    help="player_pictures.h5 of player_pictures (default: no pictures)")
+parser.add_argument("--image-width", type=int, default=IMAGE_WIDTH,
+                    help="width of the embedded full pictures, pixels (the pictures' own)")
 parser.add_argument("--jpeg-quality", type=int, default=60)
 parser.add_argument("--threads", type=int, default=1,
-                    help="camera pictures read and encoded at once")
+                    help="camera pictures decoded and encoded at once")
 
 if __name__ == "__main__":
     run(main, parser)

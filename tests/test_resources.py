@@ -9,7 +9,8 @@ import pytest
 from cagetrack import resources
 
 RULES = ["prepare_cage", "tetrahedralize", "rig", "plan_fit", "accuracy_curve", "fit",
-         "regenerate", "score", "export", "rebind", "report", "player", "track"]
+         "regenerate", "score", "export", "rebind", "report", "player_pictures", "player",
+         "track"]
 
 
 def test_every_rule_of_the_workflow_has_a_cost():

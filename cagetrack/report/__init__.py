@@ -9,8 +9,10 @@ from cagetrack import _public_names
 __all__, __getattr__, __dir__ = _public_names(__name__, {
     "datauri": ["data_uri", "jpeg_data_uri"],
     "page": ["SECTIONS", "render_figures", "render_report"],
+    "pictures": ["PictureFile", "write_pictures"],
     "player": ["FORMAT", "FORMAT_VERSION", "write_player"],
-    "player_views": ["camera_clip_matrix", "subject_rect"],
+    "player_views": ["IMAGE_WIDTH", "camera_clip_matrix", "downscaled", "shown_size",
+                     "subject_rect"],
     "player_weights": [
         "compress_weights", "compressed_positions", "regeneration_error", "vertex_positions",
     ],

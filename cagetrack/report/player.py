@@ -5,13 +5,15 @@ every frame's mesh in JavaScript (``H @ cages[k]``, eq. 2) as the paper's player
 draws with WebGL2 (the template ``templates/player.html`` beside this module, format
 ``FORMAT`` version ``FORMAT_VERSION`` in its data block). Compression keeps ``k``
 weights of each vertex, the rig exports' skin (non-negative, a partition of unity,
-fitted to the animation's frames), as 16-bit fixed point (:func:`compress_weights`);
-:func:`regeneration_error` measures what that costs against the full H. The arrays
-travel as one gzip block that the browser's own DecompressionStream unpacks. Camera
-images are embedded as JPEG: for each camera one full picture of the first frame and,
-per frame, only the rectangle the subject ever covers in that camera (outside it every
-frame shows the same static scene), so the file grows with the subject's size in the
-images, not theirs.
+fitted to the animation's frames), as 16-bit fixed point
+(:func:`cagetrack.report.compress_weights`, module ``player_weights``);
+:func:`cagetrack.report.regeneration_error` measures what that costs against the full
+H. The arrays travel as one gzip block that the browser's own DecompressionStream
+unpacks (``player_data``). Camera images are embedded as JPEG (``player_views``): for
+each camera one full picture of the first frame and, per frame, only the rectangle the
+subject ever covers in that camera (outside it every frame shows the same static scene),
+so the file grows with the subject's size in the images, not theirs. The workflow
+downscales the pictures beforehand, from the capture alone (``pictures``).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from cagetrack.geom.mesh import unique_edges
 from cagetrack.io.atomic import atomic_path
 from cagetrack.report.player_data import (ERROR_LEVELS, Packed, in_order, motion_figures,
                                           script_json)
-from cagetrack.report.player_views import camera_view
+from cagetrack.report.player_views import IMAGE_WIDTH, camera_view
 from cagetrack.report.player_weights import compress_weights
 from cagetrack.report.templates import render
 
@@ -47,7 +49,7 @@ def write_player(path: str | os.PathLike, animation: dict, *,
                  k: int = settings.block_defaults("player")["weights"],
                  cameras: Sequence = (), image: Callable[[str, int], np.ndarray] | None = None,
                  truth: Callable[[np.ndarray], np.ndarray] | None = None,
-                 image_width: int = 400, quality: int = 60, threads: int = 1,
+                 image_width: int = IMAGE_WIDTH, quality: int = 60, threads: int = 1,
                  progress: Callable[[str], None] | None = None) -> dict:
     """Write the player page of a cage animation, atomically.
 
@@ -70,18 +72,21 @@ def write_player(path: str | os.PathLike, animation: dict, *,
     cameras : list of cagetrack cameras, keyword-only
         Views to look through (may be empty).
     image : callable or None, keyword-only
-        ``image(camera_name, frame)`` -> (h, w, 3) RGB picture at the camera's size; None
-        for views without pictures.
+        ``image(camera_name, frame)`` -> (h, w, c) RGB or grey picture, at the camera's
+        size or already at the size shown (:func:`cagetrack.report.shown_size`, as
+        :class:`cagetrack.report.PictureFile` gives them); None for views without
+        pictures. Each frame's is asked for once.
     truth : callable or None, keyword-only
         ``truth(frames)`` -> (b, m, 3) float, the input meshes of those b frame numbers
         (consecutive frames of the animation), scene units; colours the mesh by
         per-vertex error.
     image_width : int, keyword-only
-        Width of the embedded full pictures, pixels (crops at the same scale).
+        Width of the embedded full pictures, pixels (crops at the same scale, cut from
+        each frame's picture as shown).
     quality : int, keyword-only
         JPEG quality of the pictures.
     threads : int, keyword-only
-        Pictures read and encoded at once (the decoders release the GIL).
+        Pictures read and encoded at once (the decoders and encoders release the GIL).
     progress : callable or None, keyword-only
         Called with a line after each camera's pictures.
 

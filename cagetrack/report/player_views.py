@@ -6,9 +6,43 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 
+import cv2
 import numpy as np
 
 from cagetrack.report.datauri import jpeg_data_uri
+
+# Width of the player's full pictures, pixels (narrower images are shown at their size).
+IMAGE_WIDTH = 400
+
+
+def shown_size(width: int, height: int, image_width: int = IMAGE_WIDTH) -> tuple[int, int]:
+    """(width, height) in pixels at which the player shows a camera's pictures: scaled
+    to ``image_width`` wide, never enlarged, at least one pixel each way."""
+    s = min(1.0, image_width / width)
+    size = np.maximum(1, np.rint(np.array([width, height]) * s)).astype(int)
+    return int(size[0]), int(size[1])
+
+
+def downscaled(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """A picture as 8-bit pixels at ``size`` (width, height), by area interpolation.
+
+    Parameters
+    ----------
+    image : (h, w, c) or (h, w); uint8, or float in [0, 1]
+    size : (width, height), pixels
+
+    Returns
+    -------
+    (height, width, c) or (height, width) uint8, as ``image``; ``image`` itself when it
+    is 8-bit at that size already.
+    """
+    img = np.asarray(image)
+    if img.dtype != np.uint8:
+        img = np.clip(np.rint(img * 255.0), 0, 255).astype(np.uint8)
+    if tuple(size) == (img.shape[1], img.shape[0]):
+        return img
+    out = cv2.resize(img, tuple(int(v) for v in size), interpolation=cv2.INTER_AREA)
+    return out.reshape(out.shape[:2] + img.shape[2:])
 
 
 def camera_clip_matrix(camera, near: float, far: float) -> np.ndarray:
@@ -109,8 +143,10 @@ def camera_view(seen: Seen, frames: Sequence[int],
     ``center`` (optical centre, scene units), and with pictures ``full`` (data URI of the
     first frame's picture, ``image_width`` wide), ``crop_at`` (x, y: where the crops go in
     it, its pixels) and, when the subject is nowhere in the picture, ``crops`` = [].
-    The crop function gives a frame's data URI of the subject's rectangle at the same
-    scale; None without pictures or without a rectangle.
+    The crop function gives a frame's data URI of the subject's rectangle, cut from its
+    picture as shown; None without pictures or without a rectangle. ``image(camera,
+    frame)`` gives a picture at the camera's size or already at the size shown
+    (:func:`shown_size` of ``image_width``).
     """
     cam = seen.camera
     near, far = seen.near_far()
@@ -120,23 +156,37 @@ def camera_view(seen: Seen, frames: Sequence[int],
     if image is None:
         return view, None
     s = min(1.0, image_width / cam.width)
-    full = np.maximum(1, np.rint(np.array([cam.width, cam.height]) * s)).astype(int)
+    full = np.array(shown_size(cam.width, cam.height, image_width))
     x0, y0, x1, y1 = seen.rect(0.1)
     # Where the crop goes in the downscaled picture, and its size there: the page pastes
     # each frame's crop into the first frame's picture.
     at = np.minimum(np.rint(np.array([x0, y0]) * s).astype(int), full - 1)
     size = np.clip(np.rint(np.array([x1 - x0, y1 - y0]) * s).astype(int), 1, full - at)
     view["crop_at"] = at.tolist()
-    # One extra read of the first frame: holding every frame's full picture would take
-    # gigabytes on a real capture.
-    view["full"] = jpeg_data_uri(image(cam.name, frames[0]), tuple(full), quality)
+    first = _shown(image(cam.name, frames[0]), cam, full)
+    view["full"] = jpeg_data_uri(first, None, quality)
 
     if x1 <= x0 or y1 <= y0:
         view["crops"] = []
         return view, None
+    (ax, ay), (w, h) = at, size
 
     def crop(frame: int) -> str:
-        return jpeg_data_uri(image(cam.name, frame)[y0:y1, x0:x1], tuple(size), quality)
+        # Cut from the picture as shown, where the page pastes it: each image is
+        # decoded and downscaled once (the first frame's kept for its crop).
+        picture = first if frame == frames[0] else _shown(image(cam.name, frame), cam, full)
+        return jpeg_data_uri(picture[ay:ay + h, ax:ax + w], None, quality)
 
     return view, crop
 
+
+
+def _shown(picture: np.ndarray, camera, size) -> np.ndarray:
+    """A camera's picture at the size shown, ``size`` (width, height): 8-bit, downscaled
+    unless it is at that size already."""
+    h, w = np.shape(picture)[:2]
+    if (w, h) != tuple(size) and (w, h) != (camera.width, camera.height):
+        raise ValueError(f"camera {camera.name}: a {w}x{h} picture, expected "
+                         f"{camera.width}x{camera.height} or the size shown, "
+                         f"{size[0]}x{size[1]}")
+    return downscaled(picture, tuple(int(v) for v in size))
