@@ -164,7 +164,12 @@ def main():
                 for name, value in got.items():
                     row[name + suffix] = value
         else:
-            row["note"] = "only before" if have[0] else "only after"
+            label = "before" if have[0] else "after"
+            row["note"] = f"only {label}"
+            runs = [run[rule] for run in stats[label] if rule in run]
+            if runs:
+                row[label] = statistics.median(r["s"] for r in runs)
+                row[f"{label} MB"] = statistics.median(r["rss"] for r in runs)
         rows.append(row)
     rows.append({"stage": "wall (whole run)", **paired(walls["before"], walls["after"])})
     print(f"\njob seconds per stage (jobs summed) and max RSS, medians of {args.runs} runs, "
