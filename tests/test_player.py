@@ -178,15 +178,24 @@ def synthetic(tmp_path_factory):
     info.write_text(json.dumps({"name": capture.name, "root": str(capture.root),
                                 "fps": capture.fps}))
     page = root / "report" / "player.html"
+    pictures = root / "player" / "pictures.h5"
+    # The pictures at the images' own size (160 wide): cut as the player always cut them.
+    proc = subprocess.run([sys.executable, str(REPO / "stages" / "player_pictures.py"),
+                           "--capture-json", str(info), "--out", str(pictures),
+                           "--image-width", "160"], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
     # 4 of the cage's 8 weights per vertex: a compression error the page must stay within.
     proc = subprocess.run([sys.executable, str(REPO / "stages" / "player.py"),
                            "--animation", str(animation), "--capture-json", str(info),
                            "--out", str(page), "--stats", str(root / "player.json"),
-                           "--settings", '{"weights": 4}', "--image-width", "160"],
+                           "--settings", '{"weights": 4}', "--image-width", "160",
+                           "--pictures", str(pictures)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return {"capture": capture, "animation": read_animation(animation), "truth": truth,
-            "page": page, "html": page.read_text(encoding="utf-8")}
+            "page": page, "html": page.read_text(encoding="utf-8"), "pictures": pictures,
+            "info": info}
 
 
 def test_page_carries_the_animation_and_its_stated_error(synthetic):
