@@ -227,7 +227,7 @@ properties:
     default: {}
     properties:
       images:
-        description: "Embed the capture's images (downscaled JPEG) in report/player.html, so its view through each capture camera shows that camera's picture of the frame behind the mesh; false: a smaller page without them."
+        description: "Embed the capture's images (downscaled JPEG) in report/player.html, so its view through each capture camera shows that camera's picture of the frame behind the mesh (downscaled by the player_pictures job, player/pictures.h5, beside the cage and the fit); false: a smaller page without them, and no player_pictures job."
         type: boolean
         default: true
       weights:
