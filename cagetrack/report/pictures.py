@@ -26,12 +26,20 @@ from cagetrack.report.player_views import IMAGE_WIDTH, downscaled, shown_size
 _FORMAT = "player_pictures"
 _FORMAT_VERSION = 1
 
+# zlib's fastest level, and one PNG filter (each row less the row above) instead of the
+# encoder's choice per row: on crane's 400 x 300 pictures 3.7 ms a picture instead of
+# 6.9, for 87 KB instead of 90 (OpenCV before 4.8 has no filter option: its default).
+_PNG_OPTIONS = [cv2.IMWRITE_PNG_COMPRESSION, 1] + (
+    [cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_UP]
+    if hasattr(cv2, "IMWRITE_PNG_FILTER") else [])
+
+
 def _png(picture: np.ndarray) -> np.ndarray:
     """PNG bytes of an 8-bit RGB or grey picture, as uint8 (fast, lossless)."""
     bgr = picture
     if picture.ndim == 3 and picture.shape[2] == 3:
         bgr = cv2.cvtColor(picture, cv2.COLOR_RGB2BGR)
-    ok, data = cv2.imencode(".png", bgr, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    ok, data = cv2.imencode(".png", bgr, _PNG_OPTIONS)
     if not ok:
         raise ValueError(f"cannot encode a {picture.shape} picture as PNG")
     return data.reshape(-1)
