@@ -62,12 +62,14 @@ rules:
   report:
     memory: {base_mb: 213, kb_per_vertex: 0, mb_per_megapixel: 6.6, scales_with: []}
     time: {seconds: 2.1, scales_with: [frames|megapixels]}
-  player_pictures:       # every frame's images decoded once, downscaled, stored as PNG
-    memory: {base_mb: 150, kb_per_vertex: 0, mb_per_megapixel: 5, scales_with: []}
+  player_pictures:       # every image decoded once, downscaled, stored as PNG: crane_perf
+    # (3.84 Mpx) 142 MB, 25 s at load 6 (17.6 s CPU); the reference's 4x pixels decode 4x
+    memory: {base_mb: 118, kb_per_vertex: 0, mb_per_megapixel: 6, scales_with: []}
     time: {seconds: 60, scales_with: [frames, megapixels]}
-  player:                # every frame's mesh and (downscaled) pictures; time at load 6
-    memory: {base_mb: 218, kb_per_vertex: 10, mb_per_megapixel: 49, scales_with: [job_frames]}
-    time: {seconds: 86, scales_with: [frames, megapixels|vertices]}
+  player:                # the truth meshes, a block of frames at a time, and crops of the
+    # pictures (as shown): crane_perf 151 MB, 25-31 s at load 6, the same at any length
+    memory: {base_mb: 89, kb_per_vertex: 6.2, mb_per_megapixel: 0, scales_with: []}
+    time: {seconds: 30, scales_with: [frames, megapixels|vertices]}
   track:                 # from tests/benchmarks/bench_track.py, not through a SLURM job
     memory: {base_mb: 150, kb_per_vertex: 20, mb_per_megapixel: 0, scales_with: []}
     time: {seconds: 2.3, scales_with: [job_frames]}

@@ -29,8 +29,10 @@ def test_reference_job_by_hand():
     # Each retry asks 1.5 times more.
     assert resources.mem_mb("score", ref, 2, chunk=True) == 150 + 100 * math.ceil(
         1.5 ** 2 * estimate / 100)
-    # player: 86 s x 3 on the reference, in whole minutes.
-    assert resources.runtime("player", ref, chunk=False) == math.ceil(3 * 86 / 60)
+    # player: 30 s x 3 on the reference, in whole minutes (10 times the frames: above the
+    # floor).
+    longer = dict(ref, frames=10 * ref["frames"])
+    assert resources.runtime("player", longer, chunk=False) == math.ceil(3 * 30 * 10 / 60)
     # Short jobs get the floor.
     assert resources.runtime("rig", ref, chunk=False) == resources.model()["min_runtime"]
 
@@ -55,11 +57,11 @@ def test_job_frames_are_compared_with_the_same_kind_of_job(chunk, frames):
     ref = resources.reference_sizes()
     same = dict(ref, job_frames=frames)
     double = dict(ref, job_frames=2 * frames)
-    base = resources.model()["rules"]["player"]["memory"]["base_mb"]
-    growth = 10 * ref["vertices"] / 1e3 + 49 * ref["megapixels"]
-    assert resources.mem_mb("player", same, 1, chunk=chunk) == 150 + 100 * math.ceil(
+    base = resources.model()["rules"]["fit"]["memory"]["base_mb"]
+    growth = 1.1 * ref["vertices"] / 1e3
+    assert resources.mem_mb("fit", same, 1, chunk=chunk) == 150 + 100 * math.ceil(
         1.5 * (base + growth) / 100)
-    assert resources.mem_mb("player", double, 1, chunk=chunk) == 150 + 100 * math.ceil(
+    assert resources.mem_mb("fit", double, 1, chunk=chunk) == 150 + 100 * math.ceil(
         1.5 * (base + 2 * growth) / 100)
 
 
