@@ -109,12 +109,20 @@ class Seen:
         """Add (p, 3) points, scene units."""
         depth = self.camera.depth(points)
         ahead = depth > 0
-        if ahead.any():
-            self.depth = [min(self.depth[0], float(depth[ahead].min())),
-                          max(self.depth[1], float(depth[ahead].max()))]
-            uv = self.camera.project(points[ahead])
-            self.lo = np.minimum(self.lo, uv.min(axis=0))
-            self.hi = np.maximum(self.hi, uv.max(axis=0))
+        if ahead.all():                 # the usual case: no copies of the points
+            seen = depth
+        elif ahead.any():
+            seen, points = depth[ahead], points[ahead]
+        else:
+            return
+        self.depth = [min(self.depth[0], float(seen.min())),
+                      max(self.depth[1], float(seen.max()))]
+        uv = self.camera.project(points)
+        # Each column on its own: contiguous reductions, several times faster than
+        # along the first axis of the (p, 2) array (the same values: a minimum is exact).
+        u, v = np.ascontiguousarray(uv.T)
+        self.lo = np.minimum(self.lo, [u.min(), v.min()])
+        self.hi = np.maximum(self.hi, [u.max(), v.max()])
 
     def near_far(self) -> tuple[float, float]:
         """The clip planes' depths: half the nearest, twice the farthest (0.01 and 100
