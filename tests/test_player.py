@@ -20,9 +20,10 @@ from cagetrack.capture.folder import load_capture
 from cagetrack.export.animation import read_animation, write_animation
 from cagetrack.io.images import read_image
 from cagetrack.io.meshio import read_mesh
-from cagetrack.report.player import (FORMAT, FORMAT_VERSION, _Largest, camera_clip_matrix,
-    compress_weights, compressed_positions, regeneration_error, subject_rect,
-    vertex_positions, write_player)
+from cagetrack.report import (FORMAT, FORMAT_VERSION, camera_clip_matrix, compress_weights,
+                              compressed_positions, regeneration_error, subject_rect,
+                              vertex_positions, write_player)
+from cagetrack.report.player_data import Largest
 from cagetrack.rig.build import build_mean_value_rig
 from cagetrack.synth.capture import default_capture
 from cdp import Chromium
@@ -30,6 +31,7 @@ from cdp import Chromium
 REPO = Path(__file__).resolve().parent.parent
 # The module, which the package's name deform (the function) hides.
 DEFORM = importlib.import_module("cagetrack.coords.deform")
+PLAYER = importlib.import_module("cagetrack.report.player")
 
 
 def random_weights(m, n, seed, signed=False):
@@ -176,15 +178,24 @@ def synthetic(tmp_path_factory):
     info.write_text(json.dumps({"name": capture.name, "root": str(capture.root),
                                 "fps": capture.fps}))
     page = root / "report" / "player.html"
+    pictures = root / "player" / "pictures.h5"
+    # The pictures at the images' own size (160 wide): cut as the player always cut them.
+    proc = subprocess.run([sys.executable, str(REPO / "stages" / "player_pictures.py"),
+                           "--capture-json", str(info), "--out", str(pictures),
+                           "--image-width", "160"], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
     # 4 of the cage's 8 weights per vertex: a compression error the page must stay within.
     proc = subprocess.run([sys.executable, str(REPO / "stages" / "player.py"),
                            "--animation", str(animation), "--capture-json", str(info),
                            "--out", str(page), "--stats", str(root / "player.json"),
-                           "--settings", '{"weights": 4}', "--image-width", "160"],
+                           "--settings", '{"weights": 4}', "--image-width", "160",
+                           "--pictures", str(pictures)],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return {"capture": capture, "animation": read_animation(animation), "truth": truth,
-            "page": page, "html": page.read_text(encoding="utf-8")}
+            "page": page, "html": page.read_text(encoding="utf-8"), "pictures": pictures,
+            "info": info}
 
 
 def test_page_carries_the_animation_and_its_stated_error(synthetic):
@@ -274,7 +285,7 @@ def test_the_page_made_a_few_frames_at_a_time_is_the_page_made_at_once(synthetic
     pages = {}
     monkeypatch.setattr(DEFORM, "_MIN_BLOCK", 1)
     for frames_a_block in (20, 3, 1):
-        monkeypatch.setattr(DEFORM, "BLOCK_BYTES", frames_a_block * 24 * m)
+        monkeypatch.setattr(PLAYER, "BLOCK_BYTES", frames_a_block * 24 * m)
         path = tmp_path / f"player{frames_a_block}.html"
         stats = write_player(path, anim, k=4, cameras=cams, image=image,
                              truth=truth_of(anim["frames"], truth), image_width=160)
@@ -315,7 +326,7 @@ def test_the_quantile_of_the_largest_values_is_numpys(n):
     rng = np.random.default_rng(n)
     values = np.round(rng.lognormal(size=n), 1)            # ties too
     for q in (0.0, 0.5, 0.999, 1.0):
-        largest = _Largest(n, q)
+        largest = Largest(n, q)
         for block in np.array_split(values, min(n, 7)):
             largest.add(block)
         assert largest.quantile() == float(np.quantile(values, q))
