@@ -14,8 +14,6 @@ MODULE_LINES = 400
 BODY_LINES = 60
 # Modules exempt for now, each with why; an entry that no longer needs it fails.
 ALLOWED = {
-    # Being split (554 lines, write_player 79).
-    "cagetrack/report/player.py",
     # Its main (76 lines) is left to the rework of the report stage under way.
     "stages/report.py",
 }
