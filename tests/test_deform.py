@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from cagetrack.coords.deform import deform, frames_product
+from cagetrack.coords.deform import deform, frame_blocks, frames_product
 
 
 def test_deform_one_and_many_frames():
@@ -30,3 +30,19 @@ def test_bad_shapes_and_dtypes():
         deform(h, np.zeros((3, 3)))
     with pytest.raises(ValueError, match="float32 or float64"):
         deform(h.astype(np.int64), np.zeros((4, 3)))
+
+
+def test_frame_blocks_are_multiples_of_8_frames_and_deform_the_same_as_all_at_once():
+    # 3 x 25 = 75 columns leave OpenBLAS a remainder the whole product has elsewhere:
+    # blocks of 25 frames would differ from it in the last bits.
+    rng = np.random.default_rng(2)
+    h = rng.random((300, 20))
+    h /= h.sum(axis=1, keepdims=True)
+    cages = rng.normal(size=(101, 20, 3))
+    blocks = frame_blocks(101, 300, budget=25 * 24 * 300)
+    assert [b.stop - b.start for b in blocks] == [24, 24, 24, 24, 5]
+    assert frame_blocks(101, 300, budget=1) == frame_blocks(101, 300, budget=8 * 24 * 300)
+    assert frame_blocks(0, 300) == []
+    whole = deform(h, cages)
+    np.testing.assert_array_equal(np.concatenate([deform(h, cages[b]) for b in blocks]),
+                                  whole)

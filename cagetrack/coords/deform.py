@@ -6,9 +6,10 @@ import numpy as np
 
 # A block of frames' meshes takes about this many bytes as float64 positions.
 BLOCK_BYTES = 1 << 26
-# Fewer columns than 8 frames' take another path through OpenBLAS, whose last bits can
-# differ: with blocks of at least this many frames, deform's frames are the same in
-# blocks as all at once.
+# OpenBLAS takes the columns of a product in groups, and those left over after the last
+# whole group by another path, whose last bits can differ: with blocks of a multiple of
+# this many frames (24 columns; a block of 25 frames is not one), every frame's columns
+# take the same path in blocks as all at once, and deform's frames are the same.
 _MIN_BLOCK = 8
 
 
@@ -63,16 +64,17 @@ def deform(weights: np.ndarray, cages: np.ndarray) -> np.ndarray:
     return h @ c if c.ndim == 2 else frames_product(h, c)
 
 
-def frame_blocks(frames: int, vertices: int) -> list[slice]:
+def frame_blocks(frames: int, vertices: int, *, budget: int | None = None) -> list[slice]:
     """Consecutive blocks of ``frames`` frames of ``vertices`` vertices each, so that a
-    block's (b, m, 3) float64 meshes take about :data:`BLOCK_BYTES` (at least 8 frames a
-    block, fewer in the last): what a sequence's deformed meshes are held as, one block
-    at a time.
+    block's (b, m, 3) float64 meshes take about ``budget`` bytes (default
+    :data:`BLOCK_BYTES`; a multiple of 8 frames a block, fewer in the last): what a
+    sequence's deformed meshes are held as, one block at a time.
 
     Returns
     -------
     list of slice
         Covering ``range(frames)`` in order; empty when ``frames`` is 0.
     """
-    size = max(_MIN_BLOCK, BLOCK_BYTES // (24 * max(1, int(vertices))))
+    budget = BLOCK_BYTES if budget is None else int(budget)
+    size = max(1, budget // (24 * max(1, int(vertices))) // _MIN_BLOCK) * _MIN_BLOCK
     return [slice(s, min(s + size, frames)) for s in range(0, int(frames), size)]
