@@ -18,7 +18,7 @@ from cagetrack.export.animation import (
     write_animation,
     write_sequence,
 )
-from cagetrack.export.bundle import write_bundle
+from cagetrack.export.bundle import rig_file_errors, write_bundle
 from cagetrack.export.usd import meters_per_unit, point_cache, write_usd
 from cagetrack.io.meshio import read_mesh
 from cagetrack.rig.store import Rig
@@ -26,6 +26,7 @@ from cagetrack.rig.store import Rig
 FRAMES = np.array([10, 11, 12, 14])
 # The module, which the package's name deform (the function) hides.
 DEFORM = importlib.import_module("cagetrack.coords.deform")
+BUNDLE = importlib.import_module("cagetrack.export.bundle")
 
 
 @pytest.fixture(scope="module")
@@ -196,6 +197,12 @@ def test_the_export_in_blocks_of_frames_is_the_export_at_once(animation, tmp_pat
     text = Sdf.Layer.FindOrOpen(str(once / "a.usd")).ExportToString()
     assert Sdf.Layer.FindOrOpen(str(blocks / "a.usd")).ExportToString() == text
     assert "timeSamples" in text
+    # The report's errors of the rig files, skinned 8 frames at a time and at once.
+    files = {name: once / name for name in ("r.usda", "r.glb")}
+    monkeypatch.setattr(BUNDLE, "SKIN_BLOCK_BYTES", 1)
+    in_blocks = rig_file_errors(a, files)
+    monkeypatch.setattr(BUNDLE, "SKIN_BLOCK_BYTES", 1 << 40)
+    assert rig_file_errors(a, files) == in_blocks
 
 
 def test_a_point_cache_takes_blocks_of_any_size_and_checks_them(animation, tmp_path):

@@ -11,8 +11,8 @@ from rig_scenes import FPS, FRAMES, write_scene
 
 from cagetrack.export.animation import read_animation
 from cagetrack.export.bundle import rig_file_errors
-from cagetrack.export.gltf import from_gltf, read_glb_rig, to_gltf, write_glb
-from cagetrack.export.usd_rig import joint_names, read_usd_rig, write_usd_rig
+from cagetrack.export.gltf import GlbRig, from_gltf, read_glb_rig, to_gltf, write_glb
+from cagetrack.export.usd_rig import UsdRig, joint_names, read_usd_rig, write_usd_rig
 from cagetrack.rig.skin import regeneration_error, skinned_positions
 
 # float32 positions in the files: a few units in the 7th digit of the scene's extent.
@@ -152,6 +152,17 @@ def test_cagetrack_reads_back_what_it_wrote(scene):
     assert np.abs(got["mesh"] - skinned).max() < FLOAT32 * extent(scene)
     assert np.abs(got["cage"] - scene["cages"]).max() < FLOAT32 * extent(scene)
     assert (got["frames"] == FRAMES).all() and got["fps"] == FPS
+
+
+def test_a_block_of_frames_is_skinned_as_all_at_once(scene):
+    for path, rig, read in ((scene["glb"], GlbRig, read_glb_rig),
+                            (scene["usd_rig"], UsdRig, read_usd_rig)):
+        whole, rig = read(path), rig(path)
+        blocks = [rig.skinned(slice(0, 3)), rig.skinned(slice(3, None))]
+        for part in ("mesh", "cage"):
+            np.testing.assert_array_equal(np.concatenate([b[part] for b in blocks]),
+                                          whole[part])
+        assert rig.info.keys() <= whole.keys()
 
 
 def test_the_report_states_both_files_errors(scene):

@@ -13,11 +13,10 @@ from cagetrack.capture.folder import MANIFEST, load_capture
 from cagetrack.coords.deform import deform, frame_blocks
 from cagetrack.errors import InputError
 from cagetrack.export.animation import write_animation
-from cagetrack.export.gltf import read_glb_rig, write_glb
+from cagetrack.export.gltf import GlbRig, write_glb
 from cagetrack.export.usd import meters_per_unit, point_cache
-from cagetrack.export.usd_rig import read_usd_rig, write_usd_rig
-from cagetrack.rig.skin import (RegenerationError, regeneration_error, skin_weights,
-                                skinned_positions)
+from cagetrack.export.usd_rig import UsdRig, write_usd_rig
+from cagetrack.rig.skin import RegenerationError, skin_weights, skinned_positions
 from cagetrack.rig.store import Rig
 
 
@@ -98,12 +97,18 @@ def write_bundle(rig: Rig, frames: np.ndarray, cages: np.ndarray, *,
     return {"weights": indices.shape[1], **error.result()}
 
 
+# Bytes of one (b, m, k, 3) float64 array of a block of frames a rig file is skinned at
+# (glTF holds a few of them): rig_file_errors' memory does not grow with the frames.
+SKIN_BLOCK_BYTES = 1 << 22
+
+
 def rig_file_errors(animation: dict, files: dict[str, str | os.PathLike]) -> dict:
     """How closely each rig file replays a cage animation, read back as a client would.
 
     The UsdSkel rig is skinned by USD's own UsdSkel, the glTF rig by the glTF skinning
-    formula from its accessors (:func:`cagetrack.export.gltf.read_glb_rig`); both are
-    compared with ``H @ cages[f]`` of every frame of the animation.
+    formula from its accessors (:class:`cagetrack.export.gltf.GlbRig`); both are compared
+    with ``H @ cages[f]`` of every frame of the animation, a block of frames at a time
+    (the figures are those of all frames at once, to the last bit).
 
     Parameters
     ----------
@@ -123,14 +128,20 @@ def rig_file_errors(animation: dict, files: dict[str, str | os.PathLike]) -> dic
     ValueError
         If a file's frames are not the animation's.
     """
-    expected = deform(animation["H"].astype(np.float64), animation["cages"])
+    h = animation["H"].astype(np.float64)
+    cages = animation["cages"]
+    m = h.shape[0]
     out = {}
     for name, path in files.items():
-        got = read_glb_rig(path) if str(path).endswith(".glb") else read_usd_rig(path)
-        if not np.array_equal(got["frames"], animation["frames"]):
-            raise ValueError(f"{path}: frames {got['frames'].tolist()} are not the "
+        rig = GlbRig(path) if str(path).endswith(".glb") else UsdRig(path)
+        if not np.array_equal(rig.info["frames"], animation["frames"]):
+            raise ValueError(f"{path}: frames {rig.info['frames'].tolist()} are not the "
                              f"animation's")
-        error = regeneration_error(expected, got["mesh"])
-        out[name] = {"bytes": Path(path).stat().st_size, "weights": int(got["weights"]),
-                     "rms_error": error["rms"], "max_error": error["max"]}
+        error = RegenerationError(cages.shape[0], m)
+        for block in frame_blocks(cages.shape[0], m * rig.held_per_vertex,
+                                  budget=SKIN_BLOCK_BYTES):
+            error.add(deform(h, cages[block]), rig.skinned(block)["mesh"])
+        result = error.result()
+        out[name] = {"bytes": Path(path).stat().st_size, "weights": int(rig.info["weights"]),
+                     "rms_error": result["rms"], "max_error": result["max"]}
     return out

@@ -149,42 +149,72 @@ def read_glb_rig(path: str | os.PathLike) -> dict:
         ``times`` (F,) float32 seconds, ``mesh`` (F, m, 3) and ``cage`` (F, n, 3)
         float64 in the capture's units and axes, ``extras`` (dict).
     """
-    doc, blob = read_glb(path)
-    extras = doc["asset"]["extras"]
-    up, units = extras["up"], extras["units"]
-    skin = doc["skins"][0]
-    joints = skin["joints"]
-    inverse_bind = _read(doc, blob, skin["inverseBindMatrices"]).reshape(-1, 4, 4)
-    node_of = {node: j for j, node in enumerate(joints)}
-    animation = doc["animations"][0]
-    translations = [None] * len(joints)
-    times = None
-    for channel in animation["channels"]:
-        sampler = animation["samplers"][channel["sampler"]]
-        times = _read(doc, blob, sampler["input"])
-        translations[node_of[channel["target"]["node"]]] = _read(doc, blob,
-                                                                 sampler["output"])
-    translations = np.stack(translations, axis=1).astype(np.float64)   # (F, n, 3)
-    # Column-major 4x4: the linear part of B^-1 is its transpose's top-left block.
-    linear = inverse_bind[:, :3, :3].transpose(0, 2, 1).astype(np.float64)
-    offset = inverse_bind[:, 3, :3].astype(np.float64)
-    out = {"frames": np.asarray(extras["frames"], dtype=np.int64), "fps": extras["fps"],
-           "weights": extras["weights"], "times": times, "extras": extras}
-    for node in (node for node in doc["nodes"] if "skin" in node):
-        primitive = doc["meshes"][node["mesh"]]["primitives"][0]
-        attributes = primitive["attributes"]
-        bind = _read(doc, blob, attributes["POSITION"]).astype(np.float64)
-        sets = sorted(key for key in attributes if key.startswith("JOINTS_"))
-        ids = np.concatenate([_read(doc, blob, attributes[s]) for s in sets], axis=1)
-        w = np.concatenate([_read(doc, blob, attributes["WEIGHTS_" + s[7:]])
-                            for s in sets], axis=1).astype(np.float64)
-        ids = ids.astype(np.int64)
-        # B_j^-1 v for every influence, then moved by the key's translation of joint j.
-        local = np.einsum("vkab,vb->vka", linear[ids], bind) + offset[ids]      # (m, k, 3)
-        moved = local[None] + translations[:, ids]                                 # (F, m, k, 3)
-        points = np.einsum("vk,fvka->fva", w, moved)
-        out[node["name"].lower()] = from_gltf(points, up=up, units=units)
-    return out
+    rig = GlbRig(path)
+    return {**rig.info, **rig.skinned(slice(None))}
+
+
+class GlbRig:
+    """A rig written by :func:`write_glb`, read once and skinned a block of keys at a
+    time (:func:`read_glb_rig` skins them all).
+
+    Attributes
+    ----------
+    info : dict
+        ``frames``, ``fps``, ``weights``, ``times`` and ``extras``, as
+        :func:`read_glb_rig` gives them.
+    held_per_vertex : int
+        The most joints a vertex of the mesh or the cage has (its weight sets times 4):
+        the skinning of b keys holds (b, m, held_per_vertex, 3) float64 arrays.
+    """
+
+    def __init__(self, path: str | os.PathLike):
+        doc, blob = read_glb(path)
+        extras = doc["asset"]["extras"]
+        self._axes = {"up": extras["up"], "units": extras["units"]}
+        skin = doc["skins"][0]
+        joints = skin["joints"]
+        inverse_bind = _read(doc, blob, skin["inverseBindMatrices"]).reshape(-1, 4, 4)
+        node_of = {node: j for j, node in enumerate(joints)}
+        animation = doc["animations"][0]
+        translations = [None] * len(joints)
+        times = None
+        for channel in animation["channels"]:
+            sampler = animation["samplers"][channel["sampler"]]
+            times = _read(doc, blob, sampler["input"])
+            translations[node_of[channel["target"]["node"]]] = _read(doc, blob,
+                                                                     sampler["output"])
+        self._translations = np.stack(translations, axis=1)          # (F, n, 3) float32
+        # Column-major 4x4: the linear part of B^-1 is its transpose's top-left block.
+        linear = inverse_bind[:, :3, :3].transpose(0, 2, 1).astype(np.float64)
+        offset = inverse_bind[:, 3, :3].astype(np.float64)
+        self.info = {"frames": np.asarray(extras["frames"], dtype=np.int64),
+                     "fps": extras["fps"], "weights": extras["weights"], "times": times,
+                     "extras": extras}
+        self._parts = {}
+        for node in (node for node in doc["nodes"] if "skin" in node):
+            primitive = doc["meshes"][node["mesh"]]["primitives"][0]
+            attributes = primitive["attributes"]
+            bind = _read(doc, blob, attributes["POSITION"]).astype(np.float64)
+            sets = sorted(key for key in attributes if key.startswith("JOINTS_"))
+            ids = np.concatenate([_read(doc, blob, attributes[s]) for s in sets], axis=1)
+            w = np.concatenate([_read(doc, blob, attributes["WEIGHTS_" + s[7:]])
+                                for s in sets], axis=1).astype(np.float64)
+            ids = ids.astype(np.int64)
+            # B_j^-1 v for every influence, moved by each key's translation of joint j.
+            local = np.einsum("vkab,vb->vka", linear[ids], bind) + offset[ids]  # (m, k, 3)
+            self._parts[node["name"].lower()] = (ids, w, local)
+        self.held_per_vertex = max(ids.shape[1] for ids, _, _ in self._parts.values())
+
+    def skinned(self, keys: slice) -> dict:
+        """``mesh`` (b, m, 3) and ``cage`` (b, n, 3) float64 at the keys ``keys``, in the
+        capture's units and axes; each key's figures are those of all keys at once."""
+        translations = self._translations[keys].astype(np.float64)
+        out = {}
+        for name, (ids, w, local) in self._parts.items():
+            moved = local[None] + translations[:, ids]                     # (b, m, k, 3)
+            points = np.einsum("vk,fvka->fva", w, moved)
+            out[name] = from_gltf(points, **self._axes)
+        return out
 
 
 def _read(doc: dict, blob: bytes, index: int) -> np.ndarray:

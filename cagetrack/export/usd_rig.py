@@ -107,33 +107,61 @@ def read_usd_rig(path: str | os.PathLike) -> dict:
         axes, before any root transform; ``fps`` (float), ``weights`` (influences per
         vertex) and the layer's ``customLayerData`` as ``metadata``.
     """
-    stage = Usd.Stage.Open(str(path))
-    root = stage.GetDefaultPrim()
-    cache = UsdSkel.Cache()
-    skel_root = UsdSkel.Root(root)
-    cache.Populate(skel_root, Usd.PrimDefaultPredicate)
-    skeleton = UsdSkel.Skeleton(root.GetChild("Skeleton"))
-    query = cache.GetSkelQuery(skeleton)
-    motion = UsdSkel.Animation(root.GetChild("Motion"))
-    frames = np.array(motion.GetTranslationsAttr().GetTimeSamples(), dtype=np.float64)
-    out = {"frames": frames.astype(np.int64), "fps": stage.GetTimeCodesPerSecond(),
-           "metadata": dict(stage.GetRootLayer().customLayerData)}
-    for part in ("Mesh", "Cage"):
-        prim = root.GetChild(part)
-        skinning = cache.GetSkinningQuery(prim)
-        rest_points = UsdGeom.Mesh(prim).GetPointsAttr().Get()
-        frames_points = []
-        for frame in frames:
-            time = Usd.TimeCode(float(frame))
-            xforms = query.ComputeSkinningTransforms(time)
-            points = Vt.Vec3fArray(rest_points)
-            if not skinning.ComputeSkinnedPoints(xforms, points, time):
-                raise ValueError(f"{path}: UsdSkel could not skin {part} at frame {frame}")
-            frames_points.append(np.array(points, dtype=np.float64))
-        out[part.lower()] = np.stack(frames_points)
-        if part == "Mesh":
-            out["weights"] = skinning.GetNumInfluencesPerComponent()
-    return out
+    rig = UsdRig(path)
+    return {**rig.info, **rig.skinned(slice(None))}
+
+
+class UsdRig:
+    """A rig file opened once and skinned by UsdSkel a block of frames at a time
+    (:func:`read_usd_rig` skins them all).
+
+    Attributes
+    ----------
+    info : dict
+        ``frames``, ``fps``, ``metadata`` and ``weights``, as :func:`read_usd_rig` gives
+        them.
+    held_per_vertex : int
+        1: UsdSkel skins a frame at a time, and b frames are (b, m, 3) float64.
+    """
+
+    held_per_vertex = 1
+
+    def __init__(self, path: str | os.PathLike):
+        self._path = path
+        self._stage = stage = Usd.Stage.Open(str(path))
+        root = stage.GetDefaultPrim()
+        cache = UsdSkel.Cache()
+        cache.Populate(UsdSkel.Root(root), Usd.PrimDefaultPredicate)
+        self._query = cache.GetSkelQuery(UsdSkel.Skeleton(root.GetChild("Skeleton")))
+        motion = UsdSkel.Animation(root.GetChild("Motion"))
+        frames = np.array(motion.GetTranslationsAttr().GetTimeSamples(), dtype=np.float64)
+        self._frames = frames
+        self._parts = {}
+        for part in ("Mesh", "Cage"):
+            prim = root.GetChild(part)
+            self._parts[part] = (cache.GetSkinningQuery(prim),
+                                 UsdGeom.Mesh(prim).GetPointsAttr().Get())
+        self._cache = cache      # the queries are the cache's
+        self.info = {"frames": frames.astype(np.int64), "fps": stage.GetTimeCodesPerSecond(),
+                     "metadata": dict(stage.GetRootLayer().customLayerData),
+                     "weights": self._parts["Mesh"][0].GetNumInfluencesPerComponent()}
+
+    def skinned(self, frames: slice) -> dict:
+        """``mesh`` (b, m, 3) and ``cage`` (b, n, 3) float64 at the frames ``frames`` (a
+        slice of :attr:`info`'s)."""
+        out = {}
+        for part, (skinning, rest_points) in self._parts.items():
+            frames_points = []
+            for frame in self._frames[frames]:
+                time = Usd.TimeCode(float(frame))
+                xforms = self._query.ComputeSkinningTransforms(time)
+                points = Vt.Vec3fArray(rest_points)
+                if not skinning.ComputeSkinnedPoints(xforms, points, time):
+                    raise ValueError(f"{self._path}: UsdSkel could not skin {part} at "
+                                     f"frame {frame}")
+                frames_points.append(np.array(points, dtype=np.float64))
+            out[part.lower()] = np.stack(frames_points)
+        return out
 
 
 def checked_rig(frames, fps, up, units, rest_cage, cages, cage_faces, indices, skin,
