@@ -6,15 +6,12 @@ import time
 from pathlib import Path
 
 from cagetrack import settings
-from cagetrack.capture import load_capture
 from cagetrack.cli import log, run
-from cagetrack.export import read_animation, regenerate_frame, rig_file_errors, storage_bytes
-from cagetrack.fit import read_accuracy_curve
-from cagetrack.io import (get_json, open_checked, read_json, read_table, write_json, write_table,
-                          write_text)
-from cagetrack.report import (benchmark_stats, overall_error, render_figures, render_report,
-                              summarize, validate_summary, worst_views)
-from cagetrack.score import draw_view, find_overlays
+from cagetrack.export import read_animation, rig_file_errors, storage_bytes
+from cagetrack.io import get_json, open_checked, read_json, write_json, write_table, write_text
+from cagetrack.report import (accuracy_figures, read_scores, render_figures, render_report,
+                              stage_timings, summarize, tracking_parameters, validate_summary,
+                              worst_view_pictures)
 
 START = time.perf_counter()
 
@@ -27,54 +24,25 @@ def main(args):
     with open_checked(args.rig, "rig") as f:
         rig_parameters, rig_checks = get_json(f, "parameters"), get_json(f, "checks")
         cage_vertices = int(f["cage/vertices"].shape[0])
+    misfits = None
     if args.solver is not None:
         with open_checked(args.solver, "fit_solver") as f:
             fit = get_json(f, "parameters")
     else:   # track mode: the tracker's options, its decisions and its own fit per frame
         fit, misfits = tracking_parameters(args.track)
-    camera_order = {name: i for i, name in enumerate(info["cameras"])}
-    frame_rows = sorted((r for d in args.scores for r in read_table(d / "frames.csv",
-                                                                    "frame_metrics")),
-                        key=lambda r: r["frame"])
-    if args.solver is None:
-        for row in frame_rows:
-            row["tracking_misfit"] = misfits.get(row["frame"])
-    camera_rows = sorted((r for d in args.scores for r in read_table(d / "cameras.csv",
-                                                                     "camera_metrics")),
-                         key=lambda r: (r["frame"], camera_order[r["camera"]]))
-    grid = find_overlays([d / "overlays" for d in args.scores])
-
-    # The worst views are drawn from the exported cage animation alone (H @ cage), so the
-    # pictures show what an animator gets, not the regenerate stage's files.
-    capture = load_capture(info["root"])
-    cameras = {c.name: c for c in capture.load_cameras()}
+    frame_rows, camera_rows, grid = read_scores(args.scores, info["cameras"], misfits)
     animation = read_animation(args.animation)
-    index = {int(f): k for k, f in enumerate(animation["frames"])}
-    worst = []
-    for view in worst_views(camera_rows, count=worst_count):
-        k = index[view["frame"]]
-        pictures = draw_view(capture, cameras[view["camera"]], view["frame"],
-                             regenerate_frame(animation, k), animation["template/faces"],
-                             cage=(animation["cages"][k].astype(float), animation["cage/faces"]))
-        worst.append((view, pictures))
-
-    accuracy = None
-    if args.accuracy_curve is not None:
-        rms, largest = overall_error(frame_rows)
-        run_fit = {k: fit[k] for k in ("constraints", "constraint_fraction",
-                                       "laplacian_weight", "weight_choice")}
-        accuracy = (read_accuracy_curve(args.accuracy_curve),
-                    {**run_fit, "rms_error_pct_diag": 100 * rms / info["template_diagonal"],
-                     "max_error_pct_diag": 100 * largest / info["template_diagonal"]})
+    worst = worst_view_pictures(info["root"], animation, camera_rows, worst_count)
+    accuracy = (None if args.accuracy_curve is None else accuracy_figures(
+        args.accuracy_curve, fit, frame_rows, info["template_diagonal"]))
     figures = render_figures(frame_rows, camera_rows, units=info["units"],
                              camera_names=info["cameras"], worst=worst, grid=grid,
                              accuracy=accuracy)
-    timings = {stage: benchmark_stats(paths) for stage, paths in
-               (("check_capture", args.bench_check), ("prepare_cage", args.bench_prepare),
-                ("rig", args.bench_rig),
-                ("fit" if args.solver is not None else "track", args.bench_fit),
-                ("regenerate", args.bench_regenerate), ("score", args.bench_score),
-                ("export", args.bench_export))}
+    timings = stage_timings({
+        "check_capture": args.bench_check, "prepare_cage": args.bench_prepare,
+        "rig": args.bench_rig, "fit" if args.solver is not None else "track": args.bench_fit,
+        "regenerate": args.bench_regenerate, "score": args.bench_score,
+        "export": args.bench_export})
     held = storage_bytes(args.animation)
     storage = {"animation": held["file"], "cages": held["cages"], "usd": args.usd.stat().st_size}
     rig_files = rig_file_errors(animation, {p.name: p for p in (args.usd_rig, args.glb)})
@@ -96,25 +64,6 @@ def main(args):
              "variation %.4f, RMS %s%% of the diagonal", summary["capture"], summary["mode"],
              summary["silhouette_overlap_error"], summary["edge_length_variation"],
              summary["volume_variation"], summary["rms_error_pct_diag"])
-
-
-def tracking_parameters(paths: list[Path]) -> tuple[dict, dict]:
-    """The tracker's options, what it decided the reconstructions are, the frames it lost
-    (and found again or not), over the chunks' cages files; and ``{frame: misfit}``."""
-    chunks = []
-    for path in paths:
-        with open_checked(path, "cages") as f:
-            chunks.append((f["frames"][:].tolist(), get_json(f, "parameters")))
-    per_frame = [(frame, params["lost"][i], params["reliable"][i],
-                  params.get("fit", [None] * len(frames))[i])
-                 for frames, params in chunks for i, frame in enumerate(frames)]
-    first = chunks[0][1]
-    fit = {"mode": "track", **first["options"],
-           "reconstruction": first.get("reconstruction"),
-           "lost_frames": [f for f, lost, _, _ in per_frame if lost],
-           "recovered_frames": [f for f, lost, ok, _ in per_frame if lost and ok],
-           "unrecovered_frames": [f for f, lost, ok, _ in per_frame if lost and not ok]}
-    return fit, {f: misfit for f, _, _, misfit in per_frame}
 
 
 parser = argparse.ArgumentParser(prog="report", description=__doc__)

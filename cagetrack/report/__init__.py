@@ -8,6 +8,10 @@ from cagetrack import _public_names
 
 __all__, __getattr__, __dir__ = _public_names(__name__, {
     "datauri": ["data_uri", "jpeg_data_uri"],
+    "gather": [
+        "accuracy_figures", "read_scores", "stage_timings", "tracking_parameters",
+        "worst_view_pictures",
+    ],
     "page": ["SECTIONS", "render_figures", "render_report"],
     "player": [
         "FORMAT", "FORMAT_VERSION", "camera_clip_matrix", "compress_weights",
