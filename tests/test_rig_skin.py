@@ -218,3 +218,14 @@ def test_bad_input_is_refused():
         skin_weights(np.zeros((3, 4)), 2)
     with pytest.raises(ValueError, match=r"cages must be \(F, 4, 3\)"):
         skin_weights(H, 2, np.zeros((2, 5, 3)))
+
+
+def test_cages_in_blocks_fit_the_skin_of_their_concatenation_to_the_last_bit():
+    h = peaked_weights(700, 30, seed=5)
+    cages = moving_cages(30, 1100, seed=6)       # more frames than one centring pass
+    whole = skin_weights(h, 6, cages)
+    blocks = skin_weights(h, 6, [cages[:1], cages[1:600], cages[600:]])
+    for a, b in zip(whole, blocks):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(ValueError, match=r"cages must be \(F, 30, 3\)"):
+        skin_weights(h, 6, [cages[:1], cages[1:, :5]])

@@ -43,10 +43,11 @@ def skin_weights(weights: np.ndarray, k: int, cages: np.ndarray | None = None
         H, rows summing to one.
     k : int
         Weights kept per vertex, >= 1; ``k >= n`` keeps all n.
-    cages : (F, n, 3) float, scene units, optional
+    cages : (F, n, 3) float, scene units, or a list of (b, n, 3) blocks, optional
         The cage positions to fit to (the animation's frames and, to keep the rest pose,
-        the rest cage). None: no fit, the ``k`` largest weights of each row, the negative
-        ones set to zero, divided by their sum.
+        the rest cage); blocks are taken one after the other, as their concatenation
+        would be, without making it. None: no fit, the ``k`` largest weights of each
+        row, the negative ones set to zero, divided by their sum.
 
     Returns
     -------
@@ -71,12 +72,7 @@ def skin_weights(weights: np.ndarray, k: int, cages: np.ndarray | None = None
     if cages is None:
         top = _largest(h, k)
         return top, _clipped(np.take_along_axis(h, top, axis=1))
-    cages = np.asarray(cages, dtype=np.float64)
-    if cages.ndim != 3 or cages.shape[1:] != (n, 3):
-        raise ValueError(f"cages must be (F, {n}, 3), got {cages.shape}")
-    centred = cages - cages.mean(axis=1, keepdims=True)
-    trajectories = np.ascontiguousarray(centred.transpose(1, 0, 2)).reshape(n, -1)
-    gram = trajectories @ trajectories.T                                 # (n, n)
+    gram = _trajectory_gram(cages if isinstance(cages, list) else [cages], n)
     pool = min(n, k + _EXTRA)
     indices = np.empty((m, k), dtype=np.int64)
     skin = np.empty((m, k))
@@ -84,6 +80,26 @@ def skin_weights(weights: np.ndarray, k: int, cages: np.ndarray | None = None
         rows = slice(s, s + _CHUNK)
         indices[rows], skin[rows] = _fit_rows(h[rows], gram, k, pool)
     return indices, skin
+
+
+def _trajectory_gram(blocks: list, n: int) -> np.ndarray:
+    """The Gram matrix (n, n) of the cage vertices' trajectories over the frames of
+    ``blocks``, each frame centred on its centroid; held as one (n, F, 3) array."""
+    blocks = [np.asarray(b, dtype=np.float64) for b in blocks]
+    for b in blocks:
+        if b.ndim != 3 or b.shape[1:] != (n, 3):
+            raise ValueError(f"cages must be (F, {n}, 3), got {b.shape}")
+    trajectories = np.empty((n, sum(b.shape[0] for b in blocks), 3))
+    at = 0
+    for block in blocks:
+        # A frame's centroid is summed over its vertices alone: the same in any block.
+        for s in range(0, block.shape[0], _CHUNK):
+            part = block[s:s + _CHUNK]
+            centred = part - part.mean(axis=1, keepdims=True)
+            trajectories[:, at:at + part.shape[0]] = centred.transpose(1, 0, 2)
+            at += part.shape[0]
+    trajectories = trajectories.reshape(n, -1)
+    return trajectories @ trajectories.T
 
 
 def skinned_positions(indices: np.ndarray, skin: np.ndarray, cages: np.ndarray
