@@ -5,12 +5,9 @@ per cage vertex) in USD and glTF, and a per-frame mesh sequence."""
 import argparse
 from pathlib import Path
 
-import numpy as np
-
 from cagetrack import settings
-from cagetrack.cage import read_cages
 from cagetrack.cli import log, run
-from cagetrack.export import capture_scene, write_bundle, write_sequence
+from cagetrack.export import capture_scene, read_cage_chunks, write_bundle, write_sequence
 from cagetrack.io import read_json
 from cagetrack.rig import read_rig
 
@@ -20,10 +17,7 @@ def main(args):
     info = read_json(args.capture_json)
     units, up = capture_scene(info["root"])
     rig = read_rig(args.rig)
-    chunks = [read_cages(p) for p in args.cages]
-    frames = np.concatenate([f for f, _ in chunks])
-    order = np.argsort(frames)
-    frames, cages = frames[order], np.concatenate([c for _, c in chunks])[order]
+    frames, cages = read_cage_chunks(args.cages)
     args.sequence.mkdir(parents=True, exist_ok=True)
 
     def write_meshes(block_frames, meshes):

@@ -18,14 +18,14 @@ from cagetrack.export.animation import (
     write_animation,
     write_sequence,
 )
-from cagetrack.export.bundle import rig_file_errors, write_bundle
+from cagetrack.cage.store import write_cages
+from cagetrack.export.bundle import read_cage_chunks, rig_file_errors, write_bundle
 from cagetrack.export.usd import meters_per_unit, point_cache, write_usd
 from cagetrack.io.meshio import read_mesh
 from cagetrack.rig.store import Rig
 
 FRAMES = np.array([10, 11, 12, 14])
 # The module, which the package's name deform (the function) hides.
-DEFORM = importlib.import_module("cagetrack.coords.deform")
 BUNDLE = importlib.import_module("cagetrack.export.bundle")
 
 
@@ -171,7 +171,7 @@ def test_the_export_in_blocks_of_frames_is_the_export_at_once(animation, tmp_pat
     cages = rig.cage_vertices + rng.normal(scale=0.1, size=(frames.size, 8, 3))
     made, meshes = {}, {}
     for label, budget in (("once", 1 << 40), ("blocks", 1)):
-        monkeypatch.setattr(DEFORM, "BLOCK_BYTES", budget)
+        monkeypatch.setattr(BUNDLE, "MESH_BLOCK_BYTES", budget)
         folder = tmp_path / label
         paths = {"animation": folder / "a.h5", "usd": folder / "a.usd",
                  "usd_rig": folder / "r.usda", "glb": folder / "r.glb"}
@@ -227,3 +227,13 @@ def test_a_point_cache_takes_blocks_of_any_size_and_checks_them(animation, tmp_p
             add(meshes[:1])
             add(meshes[1:2, :49])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["blocks.usda", "once.usda"]
+
+
+def test_the_chunks_cages_are_read_in_frame_order(tmp_path):
+    rng = np.random.default_rng(4)
+    cages = rng.normal(size=(12, 5, 3))
+    for name, rows in (("b", [7, 8, 9, 10, 11]), ("a", [0, 1, 2]), ("c", [3, 4, 5, 6])):
+        write_cages(tmp_path / f"{name}.h5", [f + 20 for f in rows], cages[rows], {})
+    frames, got = read_cage_chunks([tmp_path / f"{n}.h5" for n in "bac"])
+    np.testing.assert_array_equal(frames, np.arange(20, 32))
+    np.testing.assert_array_equal(got, cages)

@@ -12,7 +12,7 @@ __all__, __getattr__, __dir__ = _public_names(__name__, {
         "SEQUENCE_FORMATS", "read_animation", "regenerate_frame", "storage_bytes",
         "write_animation", "write_sequence",
     ],
-    "bundle": ["capture_scene", "rig_file_errors", "write_bundle"],
+    "bundle": ["capture_scene", "read_cage_chunks", "rig_file_errors", "write_bundle"],
     "gltf": ["from_gltf", "read_glb", "read_glb_rig", "to_gltf", "write_glb"],
     "usd": ["meters_per_unit", "write_usd"],
     "usd_rig": ["checked_rig", "joint_names", "read_usd_rig", "write_usd_rig"],

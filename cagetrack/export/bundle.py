@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cagetrack.cage.store import read_cages
 from cagetrack.capture.folder import MANIFEST, load_capture
 from cagetrack.coords.deform import deform, frame_blocks
 from cagetrack.errors import InputError
@@ -18,6 +19,11 @@ from cagetrack.export.usd import meters_per_unit, point_cache
 from cagetrack.export.usd_rig import UsdRig, write_usd_rig
 from cagetrack.rig.skin import RegenerationError, skin_weights, skinned_positions
 from cagetrack.rig.store import Rig
+
+
+# Bytes of one block of frames' (b, m, 3) float64 meshes (a few copies are held): small
+# enough that a long sequence's blocks are no larger than a short one's whole.
+MESH_BLOCK_BYTES = 1 << 22
 
 
 def capture_scene(root: str | os.PathLike) -> tuple[str, str]:
@@ -37,6 +43,24 @@ def capture_scene(root: str | os.PathLike) -> tuple[str, str]:
     return units, up
 
 
+def read_cage_chunks(paths: list[str | os.PathLike]) -> tuple[np.ndarray, np.ndarray]:
+    """The cages of every chunk's cages file (:func:`cagetrack.cage.read_cages`), in
+    frame order: frames (F,) and cages (F, n, 3) float64, scene units, each held once
+    (a chunk's file is let go once its cages are in place)."""
+    parts = [read_cages(p) for p in paths]
+    frames = np.concatenate([f for f, _ in parts])
+    order = np.argsort(frames)
+    place = np.empty_like(order)
+    place[order] = np.arange(order.size)
+    cages = np.empty((frames.size, *parts[0][1].shape[1:]))
+    at = 0
+    while parts:
+        chunk_frames, chunk_cages = parts.pop(0)
+        cages[place[at:at + chunk_frames.size]] = chunk_cages
+        at += chunk_frames.size
+    return frames[order], cages
+
+
 def write_bundle(rig: Rig, frames: np.ndarray, cages: np.ndarray, *,
                  animation: str | os.PathLike, usd: str | os.PathLike,
                  usd_rig: str | os.PathLike, glb: str | os.PathLike, weights: int,
@@ -45,7 +69,8 @@ def write_bundle(rig: Rig, frames: np.ndarray, cages: np.ndarray, *,
     """Write a rig's animation as cage_animation.h5, USD point cache, USD and glTF rigs.
 
     The frames' meshes are made a block of frames at a time
-    (:func:`cagetrack.coords.deform.frame_blocks`), never all at once.
+    (:func:`cagetrack.coords.deform.frame_blocks` of :data:`MESH_BLOCK_BYTES`), never
+    all at once.
 
     Parameters
     ----------
@@ -76,14 +101,13 @@ def write_bundle(rig: Rig, frames: np.ndarray, cages: np.ndarray, *,
     frames = np.asarray(frames)
     cages = np.asarray(cages, dtype=np.float64)
     write_animation(animation, rig, frames, cages, fps=fps, name=name, units=units, up=up)
-    indices, skin = skin_weights(rig.weights, weights,
-                                 np.concatenate([rig.cage_vertices[None], cages]))
+    indices, skin = skin_weights(rig.weights, weights, [rig.cage_vertices[None], cages])
     m = rig.weights.shape[0]
     error = RegenerationError(frames.size, m)
     with point_cache(usd, name=name, frames=frames, fps=fps, mesh_faces=rig.template_faces,
                      cage_points=cages, cage_faces=rig.cage_faces, up=up,
                      units=units) as add_meshes:
-        for block in frame_blocks(frames.size, m):
+        for block in frame_blocks(frames.size, m, budget=MESH_BLOCK_BYTES):
             meshes = deform(rig.weights, cages[block])
             add_meshes(meshes)
             error.add(meshes, skinned_positions(indices, skin, cages[block]))
