@@ -31,6 +31,7 @@ _MAGIC, _JSON, _BIN = 0x46546C67, 0x4E4F534A, 0x004E4942
 _FLOAT, _UBYTE, _USHORT, _UINT = 5126, 5121, 5123, 5125
 _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 _WIDTH = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+_KEY_BLOCK = 256  # frames of keys converted at once
 # Capture axes to glTF's (+Y up), as rows: a capture point p is R @ p in glTF.
 _TO_Y_UP = {"y": np.eye(3),
             "z": np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]]),     # -90 degrees about X
@@ -65,7 +66,6 @@ def write_glb(path: str | os.PathLike, *, name: str, frames: np.ndarray, fps: fl
         frames, fps, up, units, rest_cage, cages, cage_faces, indices, skin, mesh_faces)
     n = rest_cage.shape[0]
     rest = to_gltf(rest_cage, up=up, units=units)
-    moving = to_gltf(cages, up=up, units=units)
     doc = _Document()
     mesh = doc.primitive(to_gltf(bind[0], up=up, units=units), mesh_faces, indices, skin, n,
                          doc.material("mesh", MESH_COLOR))
@@ -80,8 +80,14 @@ def write_glb(path: str | os.PathLike, *, name: str, frames: np.ndarray, fps: fl
     inverse_bind[:, 3, :3] = -rest           # column-major: the translation is last
     times = doc.accessor(np.asarray(frames, dtype=np.float32) / np.float32(fps), "SCALAR",
                          bounds=True)
-    # One block of every joint's keys, (n, F, 3), and an accessor per joint into it.
-    keys = doc.view(np.ascontiguousarray(moving.transpose(1, 0, 2), dtype=np.float32))
+    # One block of every joint's keys, (n, F, 3), and an accessor per joint into it;
+    # converted a block of frames at a time (each frame's keys are the same).
+    moving = np.empty((n, frames.size, 3), dtype=np.float32)
+    for s in range(0, frames.size, _KEY_BLOCK):
+        moving[:, s:s + _KEY_BLOCK] = to_gltf(cages[s:s + _KEY_BLOCK], up=up,
+                                              units=units).transpose(1, 0, 2)
+    keys = doc.view(moving)
+    del moving
     per_joint = frames.size * 12
     samplers = [{"input": times, "output": doc.accessor_in(keys, j * per_joint, frames.size,
                                                            _FLOAT, "VEC3"),
@@ -105,7 +111,7 @@ def write_glb(path: str | os.PathLike, *, name: str, frames: np.ndarray, fps: fl
                                      for j in range(n)]}]})
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
-            fh.write(doc.glb())
+            doc.write(fh)
 
 
 def read_glb(path: str | os.PathLike) -> tuple[dict, bytes]:
@@ -249,7 +255,8 @@ class _Document:
         view = {"buffer": 0, "byteOffset": len(self.blob), "byteLength": data.nbytes}
         if target is not None:
             view["target"] = target
-        self.blob += data.astype(data.dtype.newbyteorder("<"), copy=False).tobytes()
+        self.blob += memoryview(np.ascontiguousarray(
+            data.astype(data.dtype.newbyteorder("<"), copy=False))).cast("B")
         self.json["bufferViews"].append(view)
         return len(self.json["bufferViews"]) - 1
 
@@ -307,13 +314,15 @@ class _Document:
         return {"attributes": attributes, "indices": triangles, "material": material,
                 "mode": 4}
 
-    def glb(self) -> bytes:
-        """The document as a glTF binary: header, JSON chunk, BIN chunk."""
+    def write(self, fh) -> None:
+        """Write the document to the binary file ``fh`` as a glTF binary: header, JSON
+        chunk, BIN chunk (the buffer written as it is, not copied)."""
         self.blob += b"\0" * (-len(self.blob) % 4)
         self.json["buffers"] = [{"byteLength": len(self.blob)}]
         text = json.dumps(self.json, separators=(",", ":")).encode("utf-8")
         text += b" " * (-len(text) % 4)
         total = 12 + 8 + len(text) + 8 + len(self.blob)
-        return b"".join([struct.pack("<III", _MAGIC, 2, total),
-                         struct.pack("<II", len(text), _JSON), text,
-                         struct.pack("<II", len(self.blob), _BIN), bytes(self.blob)])
+        for part in (struct.pack("<III", _MAGIC, 2, total),
+                     struct.pack("<II", len(text), _JSON), text,
+                     struct.pack("<II", len(self.blob), _BIN), self.blob):
+            fh.write(part)

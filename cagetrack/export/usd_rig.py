@@ -82,9 +82,9 @@ def write_usd_rig(path: str | os.PathLike, *, name: str, frames: np.ndarray, fps
         motion.CreateRotationsAttr(Vt.QuatfArray([Gf.Quatf(1.0)] * n))
         motion.CreateScalesAttr(Vt.Vec3hArray([Gf.Vec3h(1.0, 1.0, 1.0)] * n))
         translations = motion.CreateTranslationsAttr()
-        cages32 = cages.astype(np.float32)
         for k, frame in enumerate(frames):
-            translations.Set(Vt.Vec3fArray.FromNumpy(cages32[k]), Usd.TimeCode(float(frame)))
+            translations.Set(Vt.Vec3fArray.FromNumpy(cages[k].astype(np.float32)),
+                             Usd.TimeCode(float(frame)))
         UsdSkel.BindingAPI.Apply(skeleton.GetPrim()).CreateAnimationSourceRel().SetTargets(
             [motion.GetPath()])
         mesh = define_mesh(stage, base.AppendChild("Mesh"), mesh_faces, MESH_COLOR)
