@@ -15,7 +15,7 @@ import yaml
 from cagetrack.capture.cameras import Camera
 from cagetrack.errors import InputError
 from cagetrack.io.atomic import write_text
-from cagetrack.io.h5store import SCHEMA_DIR
+from cagetrack.io.schemas import SCHEMA_DIR
 
 _SCHEMA_PATH = SCHEMA_DIR / "cameras.schema.yaml"
 

@@ -15,7 +15,7 @@ import numpy as np
 import yaml
 
 from cagetrack.errors import InputError
-from cagetrack.io.h5store import SCHEMA_DIR
+from cagetrack.io.schemas import SCHEMA_DIR
 from cagetrack.io.meshio import read_mesh
 
 MANIFEST = "capture.yaml"

@@ -9,11 +9,12 @@ from cagetrack import _public_names
 __all__, __getattr__, __dir__ = _public_names(__name__, {
     "ahead": ["read_ahead"],
     "atomic": ["atomic_path", "write_bytes", "write_text"],
-    "h5store": ["SCHEMA_DIR", "get_json", "open_checked"],
+    "h5store": ["get_json", "open_checked"],
     "images": ["check_image", "read_image", "read_mask", "write_image"],
     "jsonio": ["read_json", "write_json"],
     "manifest": ["folder_digest", "load_manifest", "verify"],
     "meshio": ["read_mesh", "write_mesh"],
     "pointcloud": ["read_points", "write_points"],
+    "schemas": ["SCHEMA_DIR"],
     "tables": ["columns", "read_table", "sidecar_path", "write_table"],
 })

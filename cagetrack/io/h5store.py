@@ -21,8 +21,7 @@ import yaml
 from cagetrack import __version__
 from cagetrack.errors import InputError
 from cagetrack.io.atomic import atomic_path
-
-SCHEMA_DIR = Path(__file__).resolve().parent.parent / "schemas"
+from cagetrack.io.schemas import SCHEMA_DIR
 
 
 @contextmanager
