@@ -9,19 +9,33 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import functools
+import importlib
+
 import numpy as np
-import OpenImageIO as oiio
 
 from cagetrack.errors import InputError
 from cagetrack.io.atomic import atomic_path
 
 _NO_FLOAT = {".png", ".jpg", ".jpeg"}  # formats without float pixels: floats go to 8 bit
-# Colour with alpha is kept as stored (not premultiplied by alpha) on read and write, so
-# an RGBA PNG's colour channels read back unchanged.
-_UNASSOCIATED = oiio.ImageSpec()
-_UNASSOCIATED.attribute("oiio:UnassociatedAlpha", 1)
 _TYPES = {np.dtype(np.uint8): "uint8", np.dtype(np.uint16): "uint16",
           np.dtype(np.float32): "float"}
+
+
+@functools.cache
+def _oiio():
+    """OpenImageIO, imported when first needed: checking PNG headers
+    (:func:`check_image`) needs none of it."""
+    return importlib.import_module("OpenImageIO")
+
+
+@functools.cache
+def _unassociated():
+    """The read configuration that keeps colour with alpha as stored (not premultiplied
+    by alpha), so that an RGBA PNG's colour channels read back unchanged."""
+    spec = _oiio().ImageSpec()
+    spec.attribute("oiio:UnassociatedAlpha", 1)
+    return spec
 
 
 def read_image(path: str | os.PathLike, *, expect_size: tuple[int, int] | None = None,
@@ -57,9 +71,9 @@ def read_image(path: str | os.PathLike, *, expect_size: tuple[int, int] | None =
     path = Path(path)
     if not path.is_file():
         raise InputError(path, "image file not found")
-    inp = oiio.ImageInput.open(str(path), _UNASSOCIATED)
+    inp = _oiio().ImageInput.open(str(path), _unassociated())
     if inp is None:
-        raise InputError(path, f"cannot read image ({_first_line(oiio.geterror())})")
+        raise InputError(path, f"cannot read image ({_first_line(_oiio().geterror())})")
     try:
         spec = inp.spec()
         if expect_size is not None and (spec.width, spec.height) != tuple(expect_size):
@@ -108,9 +122,9 @@ def check_image(path: str | os.PathLike, *, expect_size: tuple[int, int]) -> Non
     except OSError as exc:
         raise InputError(path, f"cannot read image ({exc.strerror or exc})") from None
     if size is None:
-        inp = oiio.ImageInput.open(str(path))
+        inp = _oiio().ImageInput.open(str(path))
         if inp is None:
-            raise InputError(path, f"cannot read image ({_first_line(oiio.geterror())})")
+            raise InputError(path, f"cannot read image ({_first_line(_oiio().geterror())})")
         size = (inp.spec().width, inp.spec().height)
         inp.close()
     if size != tuple(expect_size):
@@ -171,6 +185,7 @@ def write_image(path: str | os.PathLike, array: np.ndarray) -> None:
                          f"got {array.dtype}")
     h, w, c = array.shape
     with atomic_path(path) as tmp:
+        oiio = _oiio()
         out = oiio.ImageOutput.create(str(tmp))
         if out is None:
             raise ValueError(f"{path}: cannot write image ({_first_line(oiio.geterror())})")
