@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from cagetrack.io.meshio import _parse_obj, _parse_plain_obj, read_mesh, write_mesh
+from cagetrack.errors import InputError
+from cagetrack.io.meshio import _parse_obj, _parse_plain_obj, face_lines, read_mesh, write_mesh
 
 
 def plain_obj(seed=0):
@@ -51,3 +52,42 @@ def test_files_without_a_final_newline_or_faces():
     fast = _parse_plain_obj(verts_only.rstrip("\n").encode())
     np.testing.assert_array_equal(fast[0], v)
     assert fast[1].shape == (0, 3)
+
+
+def test_known_face_lines_give_the_same_mesh_and_the_same_errors(tmp_path):
+    text, v, f = plain_obj()
+    (tmp_path / "t.obj").write_text(text)
+    known = face_lines(tmp_path / "t.obj")
+    assert known is not None and known[0] == text[text.index("\nf ") + 1:].encode()
+    np.testing.assert_array_equal(known[1], f)
+    faces = known[1]
+    moved = v + 1.0
+    head = "".join(f"v {a:.17g} {b:.17g} {c:.17g}\n" for a, b, c in moved)
+    tail = text[text.index("\nf ") + 1:]
+    cases = {
+        "same": head + tail,                                   # parsed before the faces only
+        "comment": "# written elsewhere\n" + head + tail,      # the general parser's head
+        "other faces": head + "f 1 2 3\n" + tail,              # a face more: full parse
+        "other end": head + tail.replace("f ", "f  ", 1),
+        "bad number": head.replace(" ", " x", 1) + tail,
+        "no vertices": tail,
+        "too few vertices": head[:head.index("\n") + 1] + tail,
+    }
+    for name, body in cases.items():
+        path = tmp_path / f"{name}.obj"
+        path.write_text(body)
+        try:
+            expected = read_mesh(path)
+        except InputError as exc:
+            with pytest.raises(InputError) as got:
+                read_mesh(path, known_faces=known)
+            assert str(got.value) == str(exc), name
+            continue
+        got = read_mesh(path, known_faces=known)
+        np.testing.assert_array_equal(got[0], expected[0])
+        np.testing.assert_array_equal(got[1], expected[1])
+        assert (got[1] is faces) == (name in ("same", "comment")), name
+    for other in ("# not plain\n" + text, text[:text.index("\nf ") + 1]):
+        (tmp_path / "o.obj").write_text(other)
+        assert face_lines(tmp_path / "o.obj") is None
+    assert face_lines(tmp_path / "missing.obj") is None

@@ -20,13 +20,18 @@ from cagetrack.io.atomic import write_bytes
 from cagetrack.io.ply import face_polygons, read_ply, vertex_columns, write_ply
 
 
-def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
+def read_mesh(path: str | os.PathLike, *, known_faces: tuple[bytes, np.ndarray] | None = None
+              ) -> tuple[np.ndarray, np.ndarray]:
     """Read a triangle mesh from an OBJ or PLY file.
 
     Parameters
     ----------
     path : str or os.PathLike
         ``.obj`` or ``.ply`` file.
+    known_faces : (bytes, (f, 3) int64 array), keyword-only, optional
+        :func:`face_lines` of another OBJ file: an OBJ file that ends in those very face
+        lines, with no face before them, has those triangles (the array is returned as
+        it is) and only its lines before them are parsed. The result is the same.
 
     Returns
     -------
@@ -47,7 +52,9 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
         raise InputError(path, f"unknown mesh format {suffix!r} (expected .obj or .ply)")
     try:
         if suffix == ".obj":
-            vertices, faces = _parse_obj(path.read_bytes())
+            data = path.read_bytes()
+            known = None if known_faces is None else _with_faces(data, *known_faces)
+            vertices, faces = known or _parse_obj(data)
         else:
             ply = read_ply(path)
             vertices, faces = vertex_columns(ply, ("x", "y", "z")), _fan(face_polygons(ply))
@@ -56,6 +63,34 @@ def read_mesh(path: str | os.PathLike) -> tuple[np.ndarray, np.ndarray]:
     except (ValueError, IndexError, KeyError, UnicodeDecodeError) as exc:
         raise InputError(path, f"malformed {suffix[1:].upper()} file ({exc})") from None
     return _checked(path, vertices, faces)
+
+
+def face_lines(path: str | os.PathLike) -> tuple[bytes, np.ndarray] | None:
+    """The face lines of a plain OBJ file (``v`` lines, then ``f`` lines only, as
+    :func:`write_mesh` writes them) and its triangles, for :func:`read_mesh`'s
+    ``known_faces``; None for any other file, or one that does not read."""
+    try:
+        data = Path(path).read_bytes()
+        plain = _parse_plain_obj(data) if Path(path).suffix.lower() == ".obj" else None
+    except (OSError, ValueError):
+        return None
+    if plain is None or plain[1].size == 0:
+        return None
+    start = data.find(b"\nf ") + 1
+    return data[start:], plain[1]
+
+
+def _with_faces(data: bytes, text: bytes, faces: np.ndarray):
+    """(vertices, ``faces``) of an OBJ file's ``data`` that ends in the face lines
+    ``text`` with only other lines than faces before them; None otherwise."""
+    head = data[:len(data) - len(text)]
+    if not data.endswith(text) or not head.endswith(b"\n"):
+        return None
+    try:
+        vertices, head_faces = _parse_obj(head)
+    except (ValueError, IndexError, KeyError, UnicodeDecodeError):
+        return None          # the whole file's parse says what is wrong
+    return None if head_faces.size else (vertices, faces)
 
 
 def check_finite(path, points: np.ndarray, one: str, many: str) -> None:
