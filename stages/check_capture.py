@@ -12,10 +12,9 @@ import argparse
 import time
 from pathlib import Path
 
-from cagetrack.capture import (check_cameras_see, check_corresponding, check_files_exist,
-                               check_images, check_paths, check_reconstructions,
-                               degenerate_edge_count, degenerate_edge_warning, load_capture,
-                               load_checked_cameras, read_observation)
+from cagetrack.capture import (check_cameras_see, check_files_exist, check_frame_files,
+                               check_paths, degenerate_edge_count, degenerate_edge_warning,
+                               load_capture, load_checked_cameras)
 from cagetrack.cli import log, run
 from cagetrack.geom import bbox_diagonal
 from cagetrack.io import read_mesh, write_json
@@ -30,20 +29,12 @@ def main(args):
     check_files_exist(capture, names)
     template, faces = read_mesh(capture.template_path)
     check_cameras_see(capture, cameras, template)
-    frame_edges = []
-    if capture.mode == "fit":
-        frame_edges = check_corresponding([capture.mesh_path(f) for f in capture.frames],
-                                          template.shape[0], faces, threads=args.threads,
-                                          progress=log.info)
+    frame_edges, images = check_frame_files(capture, cameras, template, faces,
+                                            threads=args.threads, progress=log.info)
     warning = degenerate_edge_warning(degenerate_edge_count(template, faces), frame_edges,
                                       "meshes")
     if warning:
         log.warning("%s", warning)
-    if capture.has("reconstructions"):
-        check_reconstructions([capture.reconstruction_path(f) for f in capture.frames],
-                              lambda p: read_observation(p)[0], threads=args.threads,
-                              progress=log.info)
-    images = check_images(capture, cameras)
     log.info("%d images checked", images)
     observed = ([capture.mesh_path(f) for f in capture.frames] if capture.mode == "fit"
                 else [capture.reconstruction_path(f) for f in capture.frames]

@@ -20,7 +20,8 @@ __all__, __getattr__, __dir__ = _public_names(__name__, {
     "truth_store": ["read_truth", "write_truth"],
     "validate": [
         "check_camera_names", "check_cameras_see", "check_corresponding", "check_files_exist",
-        "check_images", "check_paths", "check_reconstructions", "corresponding_meshes",
+        "check_frame_files", "check_images", "check_paths", "check_reconstructions",
+        "corresponding_meshes",
         "degenerate_edge_count", "degenerate_edge_warning", "load_checked_cameras",
     ],
 })

@@ -18,10 +18,11 @@ import numpy as np
 
 from cagetrack.capture.cameras import check_in_front
 from cagetrack.capture.folder import FRAME_PATTERNS, MANIFEST, Capture, missing_files
+from cagetrack.capture.observations import read_observation
 from cagetrack.errors import InputError
 from cagetrack.geom.mesh import degenerate_edges, unique_edges
 from cagetrack.io.images import check_image
-from cagetrack.io.meshio import read_mesh
+from cagetrack.io.meshio import face_lines, read_mesh
 
 # Names that end up in file names: no separators, no leading dot or dash.
 SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -76,7 +77,8 @@ def check_files_exist(capture: Capture, names: list[str]) -> None:
         raise InputError(capture.root, f"{len(missing)} files are missing: {shown}{more}")
 
 
-def corresponding_mesh(path: Path, m: int, faces: np.ndarray) -> np.ndarray:
+def corresponding_mesh(path: Path, m: int, faces: np.ndarray, *,
+                       known_faces: tuple[bytes, np.ndarray] | None = None) -> np.ndarray:
     """A frame's mesh, checked to have the template's vertex count and triangles.
 
     Parameters
@@ -87,44 +89,58 @@ def corresponding_mesh(path: Path, m: int, faces: np.ndarray) -> np.ndarray:
         The template's vertex count.
     faces : (f, 3) int array
         The template's triangles.
+    known_faces : keyword-only, optional
+        :func:`cagetrack.io.meshio.face_lines` of a file whose triangles are ``faces``
+        (the face array itself): a file ending in those lines is only parsed before them.
 
     Returns
     -------
     (m, 3) float64, scene units: its positions, finite (:func:`read_mesh` refuses NaN).
     """
-    vertices, frame_faces = read_mesh(path)
+    vertices, frame_faces = read_mesh(path, known_faces=known_faces)
     if vertices.shape[0] != m:
         raise InputError(path, f"has {vertices.shape[0]} vertices, the template has {m}: "
                                "frames must be in full correspondence")
-    if not np.array_equal(frame_faces, faces):
+    if frame_faces is not faces and not np.array_equal(frame_faces, faces):
         raise InputError(path, "its triangles differ from the template's: frames must "
                                "share the template's connectivity")
     return vertices
 
 
 def check_corresponding(paths: list[Path], m: int, faces: np.ndarray, *, threads: int = 2,
-                        progress: Callable[[str], None] | None = None) -> list[int]:
+                        progress: Callable[[str], None] | None = None,
+                        meanwhile: Callable[[], object] | None = None) -> list[int]:
     """Each file is a :func:`corresponding_mesh`, ``threads`` of them at once; ``progress``
     receives ``meshes: <k>/<n> checked`` every tenth of the way.
 
     Text meshes are parsed under Python's global lock: with more than one thread, in as
     many processes (forked, each given the template once), the first error in frame order
-    reported as the check of one file at a time would report it.
+    reported as the check of one file at a time would report it. ``meanwhile``, if given,
+    is called in this process while they parse (once they are forked: a fork copies no
+    other thread, nor the locks it holds); it is not called with one thread.
+
+    When the first file is a plain OBJ with the template's triangles, a file that ends
+    in the same face lines is parsed only before them
+    (:func:`cagetrack.io.meshio.face_lines`).
 
     Returns
     -------
     list of int: each mesh's zero-length edges (:func:`degenerate_edge_count`).
     """
+    known = face_lines(paths[0]) if paths else None
+    known = (known[0], faces) if known and np.array_equal(known[1], faces) else None
     if threads <= 1 or len(paths) <= 1:
         edges = unique_edges(faces)
-        return _each(lambda path: _mesh_edges(path, m, faces, edges), paths, 1, progress,
-                     "meshes")
+        return _each(lambda path: _mesh_edges(path, m, faces, edges, known), paths, 1,
+                     progress, "meshes")
     pool = ProcessPoolExecutor(max_workers=threads, mp_context=get_context("fork"),
-                               initializer=_template_is, initargs=(m, faces))
+                               initializer=_template_is, initargs=(m, faces, known))
     counts = []
     try:
-        for result in _counted(pool.map(_check_mesh, paths, chunksize=4), len(paths),
-                               progress, "meshes"):
+        results = pool.map(_check_mesh, paths, chunksize=4)
+        if meanwhile is not None:
+            meanwhile()
+        for result in _counted(results, len(paths), progress, "meshes"):
             if isinstance(result, tuple):
                 raise InputError(*result)
             counts.append(result)
@@ -133,21 +149,23 @@ def check_corresponding(paths: list[Path], m: int, faces: np.ndarray, *, threads
     return counts
 
 
-_TEMPLATE: tuple[int, np.ndarray, np.ndarray] = (0, np.zeros((0, 3), dtype=np.int64),
-                                                 np.zeros((0, 2), dtype=np.int64))
+_TEMPLATE: tuple = (0, np.zeros((0, 3), dtype=np.int64), np.zeros((0, 2), dtype=np.int64),
+                   None)
 
 
-def _template_is(m: int, faces: np.ndarray) -> None:
-    """The template meshes are checked against, in this process: vertex count, triangles
-    and their unique edges."""
+def _template_is(m: int, faces: np.ndarray, known: tuple | None) -> None:
+    """The template meshes are checked against, in this process: vertex count, triangles,
+    their unique edges and their face lines (or None)."""
     global _TEMPLATE
-    _TEMPLATE = (m, faces, unique_edges(faces))
+    _TEMPLATE = (m, faces, unique_edges(faces), None if known is None else (known[0], faces))
 
 
-def _mesh_edges(path: Path, m: int, faces: np.ndarray, edges: np.ndarray) -> int:
-    """:func:`corresponding_mesh` of ``path``; its zero-length edges among the template's
-    unique ``edges`` (E, 2)."""
-    return int(degenerate_edges(corresponding_mesh(path, m, faces), edges).sum())
+def _mesh_edges(path: Path, m: int, faces: np.ndarray, edges: np.ndarray,
+                known: tuple | None = None) -> int:
+    """:func:`corresponding_mesh` of ``path`` (``known``: its ``known_faces``); its
+    zero-length edges among the template's unique ``edges`` (E, 2)."""
+    return int(degenerate_edges(corresponding_mesh(path, m, faces, known_faces=known),
+                                edges).sum())
 
 
 def _check_mesh(path: Path) -> int | tuple[str, str]:
@@ -208,8 +226,10 @@ def check_reconstructions(paths: list[Path], read: Callable[[Path], np.ndarray],
     _each(check, paths, threads, progress, "reconstructions")
 
 
-def check_images(capture: Capture, cameras: list) -> int:
-    """Every image, silhouette and background has its camera's size and is complete.
+def check_images(capture: Capture, cameras: list, *, threads: int = 1) -> int:
+    """Every image, silhouette and background has its camera's size and is complete,
+    judged from its header (and a PNG's last bytes), ``threads`` files at a time; the
+    first bad file in order (kind, frame, camera) is the error.
 
     Returns the number of files checked.
     """
@@ -221,9 +241,58 @@ def check_images(capture: Capture, cameras: list) -> int:
     if capture.has("backgrounds"):
         jobs += [(capture.image_path("backgrounds", c.name), (c.width, c.height))
                  for c in cameras]
-    for path, size in jobs:
-        check_image(path, expect_size=size)
+    _each(lambda job: check_image(job[0], expect_size=job[1]), jobs, threads, None, "images")
     return len(jobs)
+
+
+def check_frame_files(capture: Capture, cameras: list, template: np.ndarray,
+                      faces: np.ndarray, *, threads: int = 2,
+                      progress: Callable[[str], None] | None = None) -> tuple[list[int], int]:
+    """Every frame's files checked: the meshes (fit mode, :func:`check_corresponding`),
+    the reconstructions (:func:`check_reconstructions`) and the images
+    (:func:`check_images`), the first error in that order.
+
+    The images' headers are read while other processes parse the meshes.
+
+    Returns
+    -------
+    frame_edges : list of int
+        Each mesh's zero-length edges (empty in track mode).
+    images : int
+        The number of image files checked.
+    """
+    images = _Deferred(lambda: check_images(capture, cameras, threads=threads))
+    frame_edges = []
+    if capture.mode == "fit":
+        frame_edges = check_corresponding([capture.mesh_path(f) for f in capture.frames],
+                                          template.shape[0], faces, threads=threads,
+                                          progress=progress, meanwhile=images.run)
+    if capture.has("reconstructions"):
+        check_reconstructions([capture.reconstruction_path(f) for f in capture.frames],
+                              lambda p: read_observation(p)[0], threads=threads,
+                              progress=progress)
+    return frame_edges, images.result()
+
+
+class _Deferred:
+    """A check run now or later, its error raised only when its result is asked for."""
+
+    def __init__(self, check: Callable[[], object]):
+        self._check, self._done, self._value, self._error = check, False, None, None
+
+    def run(self) -> None:
+        if not self._done:
+            self._done = True
+            try:
+                self._value = self._check()
+            except InputError as exc:
+                self._error = exc
+
+    def result(self):
+        self.run()
+        if self._error is not None:
+            raise self._error
+        return self._value
 
 
 def check_cameras_see(capture: Capture, cameras: list, template: np.ndarray) -> None:
