@@ -13,7 +13,7 @@ __all__, __getattr__, __dir__ = _public_names(__name__, {
         "write_animation", "write_sequence",
     ],
     "bundle": ["capture_scene", "read_cage_chunks", "rig_file_errors", "write_bundle"],
-    "gltf": ["from_gltf", "read_glb", "read_glb_rig", "to_gltf", "write_glb"],
+    "gltf": ["GlbRig", "from_gltf", "read_glb", "read_glb_rig", "to_gltf", "write_glb"],
     "usd": ["meters_per_unit", "write_usd"],
-    "usd_rig": ["checked_rig", "joint_names", "read_usd_rig", "write_usd_rig"],
+    "usd_rig": ["UsdRig", "checked_rig", "joint_names", "read_usd_rig", "write_usd_rig"],
 })
