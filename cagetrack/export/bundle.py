@@ -13,6 +13,7 @@ from cagetrack.cage.store import read_cages
 from cagetrack.capture.folder import MANIFEST, load_capture
 from cagetrack.coords.deform import deform, frame_blocks
 from cagetrack.errors import InputError
+from cagetrack.io.h5store import open_checked
 from cagetrack.export.animation import write_animation
 from cagetrack.export.gltf import GlbRig, write_glb
 from cagetrack.export.usd import meters_per_unit, point_cache
@@ -45,19 +46,26 @@ def capture_scene(root: str | os.PathLike) -> tuple[str, str]:
 
 def read_cage_chunks(paths: list[str | os.PathLike]) -> tuple[np.ndarray, np.ndarray]:
     """The cages of every chunk's cages file (:func:`cagetrack.cage.read_cages`), in
-    frame order: frames (F,) and cages (F, n, 3) float64, scene units, each held once
-    (a chunk's file is let go once its cages are in place)."""
-    parts = [read_cages(p) for p in paths]
-    frames = np.concatenate([f for f, _ in parts])
+    frame order: frames (F,) and cages (F, n, 3) float64, scene units.
+
+    The files' frames are read first, then each file's cages into their place: the
+    sequence is held once, never as its chunks beside it.
+    """
+    counts = []
+    for path in paths:
+        with open_checked(path, "cages") as f:
+            counts.append(f["frames"].shape[0])
+    cages, frames, at = None, np.empty(sum(counts), dtype=np.int64), 0
+    for path, count in zip(paths, counts):
+        chunk_frames, chunk_cages = read_cages(path)
+        if cages is None:
+            cages = np.empty((frames.size, *chunk_cages.shape[1:]))
+        frames[at:at + count] = chunk_frames
+        cages[at:at + count] = chunk_cages
+        at += count
     order = np.argsort(frames)
-    place = np.empty_like(order)
-    place[order] = np.arange(order.size)
-    cages = np.empty((frames.size, *parts[0][1].shape[1:]))
-    at = 0
-    while parts:
-        chunk_frames, chunk_cages = parts.pop(0)
-        cages[place[at:at + chunk_frames.size]] = chunk_cages
-        at += chunk_frames.size
+    if (order != np.arange(order.size)).any():     # chunks out of order: sorted in place
+        cages[:] = cages[order]
     return frames[order], cages
 
 

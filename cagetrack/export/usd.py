@@ -236,12 +236,12 @@ def set_points(mesh: UsdGeom.Mesh, frames: np.ndarray, points: np.ndarray) -> No
     if not len(frames):
         return
     points_attr, extent_attr = mesh.GetPointsAttr(), mesh.GetExtentAttr()
-    points32 = np.asarray(points).astype(np.float32)
-    lo, hi = points32.min(axis=1), points32.max(axis=1)
-    for k, frame in enumerate(frames):
+    for frame, frame_points in zip(frames, np.asarray(points)):
         time = Usd.TimeCode(float(frame))
-        points_attr.Set(Vt.Vec3fArray.FromNumpy(points32[k]), time)
-        extent_attr.Set(Vt.Vec3fArray.FromNumpy(np.stack([lo[k], hi[k]])), time)
+        points32 = frame_points.astype(np.float32)       # a frame at a time: no copy of all
+        points_attr.Set(Vt.Vec3fArray.FromNumpy(points32), time)
+        extent_attr.Set(Vt.Vec3fArray.FromNumpy(np.stack([points32.min(axis=0),
+                                                          points32.max(axis=0)])), time)
 
 
 def see_through(cage: UsdGeom.Mesh) -> None:
