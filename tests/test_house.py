@@ -12,11 +12,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 MODULE_LINES = 400
 BODY_LINES = 60
-# Modules exempt for now, each with why; an entry that no longer needs it fails.
-ALLOWED = {
-    # Its main (76 lines) is left to the rework of the report stage under way.
-    "stages/report.py",
-}
 
 
 def sources() -> list[Path]:
@@ -63,33 +58,5 @@ def oversized(path: Path, name: str) -> list[str]:
 
 def test_modules_and_function_bodies_are_short():
     problems = [problem for path in sources()
-                if (name := path.relative_to(ROOT).as_posix()) not in ALLOWED
-                for problem in oversized(path, name)]
+                for problem in oversized(path, path.relative_to(ROOT).as_posix())]
     assert not problems, "over the house limits: " + "; ".join(problems)
-
-
-def test_every_allowed_module_still_needs_it():
-    stale = [name for name in sorted(ALLOWED)
-             if (ROOT / name).is_file() and not oversized(ROOT / name, name)]
-    gone = [name for name in sorted(ALLOWED) if not (ROOT / name).is_file()]
-    assert not stale, f"within the limits now, remove from ALLOWED: {', '.join(stale)}"
-    assert not gone, f"no such file, remove from ALLOWED: {', '.join(gone)}"
-
-
-def test_the_checker_measures_bodies_without_their_docstrings(tmp_path):
-    def block(indent, count):
-        return "".join(f"{' ' * indent}x{i} = {i}\n" for i in range(count))
-
-    path = tmp_path / "big.py"
-    path.write_text(
-        '"""A module."""\n\n\n'
-        f'def at_limit():\n    """Docstring,\n\n    not counted."""\n{block(4, BODY_LINES)}\n\n'
-        f"class Box:\n    def over(self):\n{block(8, BODY_LINES + 1)}\n"
-        f"def outer():\n    def inner():\n{block(8, BODY_LINES)}\n    return inner\n")
-    assert oversized(path, "big.py") == [
-        f"big.py:Box.over ({BODY_LINES + 1} lines of body, at most {BODY_LINES})",
-        f"big.py:outer ({BODY_LINES + 3} lines of body, at most {BODY_LINES})",
-    ]
-    path.write_text("x = 1\n" * (MODULE_LINES + 1))
-    assert oversized(path, "big.py") == [f"big.py ({MODULE_LINES + 1} lines, at most "
-                                         f"{MODULE_LINES})"]

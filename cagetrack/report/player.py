@@ -103,7 +103,7 @@ def write_player(path: str | os.PathLike, animation: dict, *,
     specs = {name: (a.dtype, a.shape) for name, a in arrays.items()}
     if truth is not None:
         specs["vertex_error"] = (np.dtype(np.uint8), (frames.size, m))
-    blocks = frame_blocks(frames.size, m, block_bytes=BLOCK_BYTES)
+    blocks = frame_blocks(frames.size, m, budget=BLOCK_BYTES)
     head, middle, tail = _template(f"cagetrack player: {animation.get('capture', '')}")
     written = {"bytes": 0}
     with atomic_path(path) as tmp, open(tmp, "wb") as out, \
