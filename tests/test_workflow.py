@@ -8,12 +8,14 @@ import sys
 from pathlib import Path
 
 import jsonschema
+import numpy as np
 import pytest
 import yaml
 
 from conftest import run_workflow as snakemake
 
 from cagetrack.fit import FRACTIONS, read_accuracy_curve
+from cagetrack.io import read_mesh
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -110,13 +112,15 @@ def test_the_accuracy_curve_passes_through_the_runs_own_fit(synthetic_run, tmp_p
     for row in curve["rows"]:
         assert row["constraints"] == max(round(row["fraction"] * 818), least)
     assert curve["rows"][-1]["constraint_fraction"] == 1.0
-    # At the run's share it is the run's fit: the same constraints, weight and errors
-    # (the scores measure the exported float32 cages' meshes).
+    # At the run's share it is the run's fit: the same constraints, weight and errors.
+    # The scores measure the exported float32 cages' meshes: with harmonic weights
+    # (summing to one) a vertex moves by at most float32's rounding of the cage.
     (own,) = [r for r in curve["rows"] if r["fraction"] == 0.05]
     assert own["constraint_fraction"] == summary["constraint_fraction"]
     assert own["laplacian_weight"] == summary["laplacian_weight"]
     assert own["rms_error_pct_diag"] == pytest.approx(summary["rms_error_pct_diag"], rel=1e-5)
-    assert own["max_error"] == pytest.approx(summary["max_error"], rel=1e-5)
+    rounding = np.finfo(np.float32).eps * np.abs(read_mesh(out / "cage" / "cage.obj")[0]).max()
+    assert own["max_error"] == pytest.approx(summary["max_error"], abs=rounding)
     html = (out / "report" / "index.html").read_text()
     assert ('<section id="accuracy"><h2>Accuracy against the share of constraints '
             "(Fig. 5)</h2>") in html
