@@ -15,7 +15,9 @@ from scipy.spatial.transform import Rotation
 from cagetrack.coords.tetmesh import TetMesh, boundary_faces
 from cagetrack.geom.distance import surface_distance
 from cagetrack.geom.mesh import bbox_diagonal, tet_signed_volumes
-from cagetrack.rig.build import build_harmonic_rig
+from cagetrack.export.animation import write_animation
+from cagetrack.io.meshio import read_mesh
+from cagetrack.rig.build import build_harmonic_rig, build_mean_value_rig
 from cagetrack.synth.figures import capsule
 from cdp import pytest_runtest_setup  # noqa: F401  (the browser tests' gate)
 
@@ -37,6 +39,21 @@ def box_cage(lo, hi):
     f = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
                   [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
     return v, f
+
+
+def write_box_animation(capture, path):
+    """A capture's frames as a cage animation at ``path``: a box cage 0.1 larger than
+    every frame, its mean value rig of the template, the cages fitted to each frame by
+    least squares. Returns the frames' vertices, (F, m, 3)."""
+    template, faces = read_mesh(capture.template_path)
+    truth = np.stack([capture.read_frame(f, expect_vertices=template.shape[0])
+                      for f in capture.frames])
+    cage, cage_faces = box_cage(truth.min(axis=(0, 1)) - 0.1, truth.max(axis=(0, 1)) + 0.1)
+    rig = build_mean_value_rig(cage, cage_faces, template, faces)
+    cages = np.stack([np.linalg.lstsq(rig.weights, t, rcond=None)[0] for t in truth])
+    write_animation(path, rig, np.array(capture.frames), cages, fps=capture.fps,
+                    name=capture.name, units="m", up="y")
+    return truth
 
 
 def box_tetmesh(lo, hi, cells, cage_vertices, cage_faces):

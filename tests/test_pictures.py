@@ -16,14 +16,13 @@ import numpy as np
 import pytest
 
 from conftest import run_workflow as snakemake
+from conftest import write_box_animation
 
 from cagetrack.capture.folder import load_capture
 from cagetrack.errors import InputError
-from cagetrack.export.animation import read_animation, write_animation
+from cagetrack.export.animation import read_animation
 from cagetrack.io.images import read_image
-from cagetrack.io.meshio import read_mesh
 from cagetrack.report import PictureFile, downscaled, jpeg_data_uri, shown_size, write_player
-from cagetrack.rig.build import build_mean_value_rig
 from cagetrack.synth.capture import default_capture
 
 REPO = Path(__file__).resolve().parent.parent
@@ -116,20 +115,8 @@ def page_meta(html: str) -> dict:
 @pytest.fixture(scope="module")
 def animation(made, tmp_path_factory):
     """An animation of the tiny capture's frames through a box cage's mean value rig."""
-    capture = made["capture"]
-    template, faces = read_mesh(capture.template_path)
-    truth = np.stack([capture.read_frame(f, expect_vertices=template.shape[0])
-                      for f in capture.frames])
-    lo, hi = truth.min(axis=(0, 1)) - 0.1, truth.max(axis=(0, 1)) + 0.1
-    cage = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                     for z in (lo[2], hi[2])])
-    cage_faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-                           [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
-    rig = build_mean_value_rig(cage, cage_faces, template, faces)
-    cages = np.stack([np.linalg.lstsq(rig.weights, t, rcond=None)[0] for t in truth])
     path = tmp_path_factory.mktemp("animation") / "cage_animation.h5"
-    write_animation(path, rig, np.array(capture.frames), cages, fps=capture.fps,
-                    name=capture.name, units="m", up="y")
+    write_box_animation(made["capture"], path)
     return path
 
 

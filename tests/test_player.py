@@ -17,16 +17,15 @@ import pytest
 
 from cagetrack.capture.cameras import Camera
 from cagetrack.capture.folder import load_capture
-from cagetrack.export.animation import read_animation, write_animation
+from cagetrack.export.animation import read_animation
 from cagetrack.io.images import read_image
-from cagetrack.io.meshio import read_mesh
 from cagetrack.report import (FORMAT, FORMAT_VERSION, camera_clip_matrix, compress_weights,
                               compressed_positions, regeneration_error, subject_rect,
                               vertex_positions, write_player)
 from cagetrack.report.player_data import Largest
-from cagetrack.rig.build import build_mean_value_rig
 from cagetrack.synth.capture import default_capture
 from cdp import Chromium
+from conftest import write_box_animation
 
 REPO = Path(__file__).resolve().parent.parent
 # The module, which the package's name deform (the function) hides.
@@ -161,19 +160,8 @@ def synthetic(tmp_path_factory):
     exported animation and its player page written by the stage."""
     root = tmp_path_factory.mktemp("player")
     capture = load_capture(default_capture(root / "capture").parent)
-    template, faces = read_mesh(capture.template_path)
-    truth = np.stack([capture.read_frame(f, expect_vertices=template.shape[0])
-                      for f in capture.frames])
-    lo, hi = truth.min(axis=(0, 1)) - 0.1, truth.max(axis=(0, 1)) + 0.1
-    cage = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
-                     for z in (lo[2], hi[2])])
-    cage_faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
-                           [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
-    rig = build_mean_value_rig(cage, cage_faces, template, faces)
-    cages = np.stack([np.linalg.lstsq(rig.weights, t, rcond=None)[0] for t in truth])
     animation = root / "cage_animation.h5"
-    write_animation(animation, rig, np.array(capture.frames), cages, fps=capture.fps,
-                    name=capture.name, units="m", up="y")
+    truth = write_box_animation(capture, animation)
     info = root / "capture.json"
     info.write_text(json.dumps({"name": capture.name, "root": str(capture.root),
                                 "fps": capture.fps}))
