@@ -1,10 +1,10 @@
 """Shared fixtures: a small cage and template, and a rig built on them once per session."""
 
 import itertools
-import os
-import signal
+import shlex
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -146,32 +146,49 @@ def run_workflow(workdir, *args):
     return subprocess.run(workflow_command(workdir, *args), capture_output=True, text=True)
 
 
+def _shared_root(config, tmp_path_factory):
+    """The folder the session's workers share: the session's base temporary folder, or
+    of a pytest-xdist worker the one holding each worker's."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if hasattr(config, "workerinput") else base
+
+
 @pytest.fixture(scope="session", autouse=True)
 def _shared_run_started(request, tmp_path_factory):
     """Starts :func:`synthetic_run`'s workflow when the session begins, if any selected
     test uses it: it runs beside the tests before them (most of them use one core of
-    two). Yields (working directory, process, its output file) or None; the process is
-    ended at the end of the session if it is still running."""
+    two). Of several pytest-xdist workers, the first to get here starts it, for all.
+    Yields the shared folder (its ``work`` the working directory; ``rc`` appears
+    when the run ends, holding its exit status; ``snakemake.out`` its output) or None.
+    The worker that started it waits for its end before its own."""
     if not any("synthetic_run" in item.fixturenames for item in request.session.items):
         yield None
         return
-    root = tmp_path_factory.mktemp("shared")
-    output = root / "snakemake.out"
-    with open(output, "w") as out:
-        proc = subprocess.Popen(workflow_command(root / "work"), stdout=out,
-                                stderr=subprocess.STDOUT, start_new_session=True)
+    root = _shared_root(request.config, tmp_path_factory) / "shared"
     try:
-        yield root / "work", proc, output
+        root.mkdir()
+    except FileExistsError:          # another worker started it
+        yield root
+        return
+    command = " ".join(map(shlex.quote, workflow_command(root / "work")))
+    proc = subprocess.Popen(["sh", "-c", f"{command} > snakemake.out 2>&1; "
+                             "echo $? > rc.part && mv rc.part rc"], cwd=root,
+                            start_new_session=True)
+    try:
+        yield root
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGTERM)
-            proc.wait()
+        proc.wait()
 
 
 @pytest.fixture(scope="session")
 def synthetic_run(_shared_run_started):
     """The workflow run once on its embedded synthetic capture, default settings, for
     every test that only reads its results: its working directory."""
-    workdir, proc, output = _shared_run_started
-    assert proc.wait() == 0, output.read_text()[-3000:]
-    return workdir
+    root = _shared_run_started
+    deadline = time.monotonic() + 1800
+    while not (root / "rc").exists():
+        assert time.monotonic() < deadline, "the shared run has not ended in 30 minutes"
+        time.sleep(0.2)
+    assert (root / "rc").read_text().strip() == "0", \
+        (root / "snakemake.out").read_text()[-3000:]
+    return root / "work"
