@@ -52,7 +52,10 @@ CAGES = f"{OUT}/{MODE}/cages_{{chunk}}.h5"
 HARMONIC = config["rig"]["coordinates"] == "harmonic"
 # The paper's Fig. 5 (fit mode, setting report.accuracy_curve): the report shows it.
 ACCURACY = f"{OUT}/fit/accuracy_curve.json"
-WANT_ACCURACY = MODE == "fit" and config["report"]["accuracy_curve"]
+WANT_ACCURACY = config["report"]["accuracy_curve"]
+if WANT_ACCURACY and MODE != "fit":
+    sys.exit(f"error: setting report.accuracy_curve: needs meshes in correspondence with "
+             f"the template (fit mode); {CAPTURE_DIR} is a capture to track")
 
 
 def rebind_table():

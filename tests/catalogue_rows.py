@@ -295,6 +295,10 @@ ROWS = [
         lambda cap: ["fit={laplacian_weight: heavy}"],
         "error: setting fit.laplacian_weight: got 'heavy'; allowed: a number >= 0 or "
         "'auto'"),
+    Row("accuracy-curve-track", "report.accuracy_curve asked of a capture to track",
+        lambda cap: ["report={accuracy_curve: true}"],
+        "error: setting report.accuracy_curve: needs meshes in correspondence with the "
+        "template (fit mode); <capture> is a capture to track", track_from="points"),
     Row("constraints-missing", "fit.constraints_file names a file that does not exist",
         lambda cap: [f"fit={{constraints_file: {cap}/no_such_list.txt}}"],
         "error: setting fit.constraints_file: <capture>/no_such_list.txt: not found"),

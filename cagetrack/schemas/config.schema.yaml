@@ -214,7 +214,7 @@ properties:
         minimum: 0
         default: 4
       accuracy_curve:
-        description: "Fit mode: measure the paper's Fig. 5, the fit's vertex error against the share of constrained vertices (1% to 100% and the run's own share), and show it in the report. At every share the constraints and the Laplacian weight are chosen as plan_fit chooses them with the fit block's settings (with fit.constraints_file, by fit.constraint_strategy), so on the frames it measures its row at the run's share is the run's own fit. An extra job (accuracy_curve, fit/accuracy_curve.json) that plans the fit once per share: off by default."
+        description: "Fit mode only (a capture to track stops the run with a line saying so): measure the paper's Fig. 5, the fit's vertex error against the share of constrained vertices (1% to 100% and the run's own share), and show it in the report. At every share the constraints and the Laplacian weight are chosen as plan_fit chooses them with the fit block's settings (with fit.constraints_file, by fit.constraint_strategy), so on the frames it measures its row at the run's share is the run's own fit. An extra job (accuracy_curve, fit/accuracy_curve.json) that plans the fit once per share: off by default."
         type: boolean
         default: false
       accuracy_frames:
