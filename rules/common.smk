@@ -54,8 +54,10 @@ HARMONIC = config["rig"]["coordinates"] == "harmonic"
 ACCURACY = f"{OUT}/fit/accuracy_curve.json"
 WANT_ACCURACY = config["report"]["accuracy_curve"]
 if WANT_ACCURACY and MODE != "fit":
-    sys.exit(f"error: setting report.accuracy_curve: needs meshes in correspondence with "
-             f"the template (fit mode); {CAPTURE_DIR} is a capture to track")
+    sys.exit(
+        f"error: setting report.accuracy_curve: needs meshes in correspondence with "
+        f"the template (fit mode); {CAPTURE_DIR} is a capture to track"
+    )
 
 
 def rebind_table():
