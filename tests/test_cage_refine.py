@@ -3,9 +3,9 @@
 import numpy as np
 from conftest import box_cage
 
-from cagetrack.cage.refine import (_corner_weights, _objective, edge_folds, face_angles,
+from cagetrack.cage.refine import (_objective, _pullback, _rows, edge_folds, face_angles,
                                    refine_positions, shape_guarded)
-from cagetrack.coords.mean_value import mean_value_coordinates
+from cagetrack.coords.mean_value import face_terms, mean_value_coordinates
 from cagetrack.coords.subspace import subspace_projection
 
 
@@ -29,11 +29,11 @@ def _jittered_box(seed=1):
     return v, f
 
 
-def test_corner_weights_scatter_to_mean_value_coordinates():
+def test_face_weights_scatter_to_mean_value_coordinates():
     v, f = _jittered_box()
     p, _ = _bent_points()
     w = np.zeros((p.shape[0], v.shape[0]))
-    np.add.at(w.T, f.ravel(), _corner_weights(p, v[f]).reshape(p.shape[0], -1).T)
+    np.add.at(w.T, f.ravel(), face_terms(p, v[f]).w.reshape(p.shape[0], -1).T)
     np.testing.assert_allclose(w / w.sum(axis=1, keepdims=True),
                                mean_value_coordinates(p, v, f), atol=1e-12)
 
@@ -42,15 +42,30 @@ def test_pullback_matches_finite_differences():
     v, f = _jittered_box()
     p, _ = _bent_points()
     g = np.random.default_rng(2).normal(size=(p.shape[0], f.shape[0], 3))
-    _, pulled = _corner_weights(p, v[f], g)
+    pulled = _pullback(face_terms(p, v[f]), g)
     step = 1e-6
     for face, corner, axis in [(0, 0, 0), (3, 1, 2), (7, 2, 1), (11, 0, 2)]:
         moved = [v[f].copy(), v[f].copy()]
         moved[0][face, corner, axis] += step
         moved[1][face, corner, axis] -= step
-        fd = (np.sum(g * _corner_weights(p, moved[0])) -
-              np.sum(g * _corner_weights(p, moved[1]))) / (2 * step)
+        fd = (np.sum(g * face_terms(p, moved[0]).w) -
+              np.sum(g * face_terms(p, moved[1]).w)) / (2 * step)
         assert abs(fd - pulled[face, corner, axis]) <= 1e-6 * max(1.0, abs(fd))
+
+
+def test_kept_face_terms_give_the_recomputed_pullback_bit_for_bit():
+    # The objective evaluates the face terms of all points once and pulls back through
+    # views of their rows: the same bits as terms computed for those rows alone.
+    v, f = _jittered_box()
+    p, _ = _bent_points()
+    p = p[:250]
+    g = np.random.default_rng(4).normal(size=(p.shape[0], f.shape[0], 3))
+    kept = face_terms(p, v[f])
+    for rows in (slice(0, 100), slice(100, 200), slice(200, 250)):
+        alone = face_terms(p[rows], v[f])
+        np.testing.assert_array_equal(kept.w[rows], alone.w)
+        np.testing.assert_array_equal(_pullback(_rows(kept, rows), g[rows]),
+                                      _pullback(alone, g[rows]))
 
 
 def test_objective_is_the_subspace_residual_and_its_gradient():
@@ -75,8 +90,8 @@ def test_refinement_lowers_the_residual_within_reach():
     reach = np.full(v.shape[0], 0.2)
     moved = refine_positions(v, f, p, motion, reach, iterations=5)
     assert np.all(np.abs(moved - v) <= reach[:, None] + 1e-12)
-    before = _objective(v.ravel(), f, p, stacked, gradient=False)
-    after = _objective(moved.ravel(), f, p, stacked, gradient=False)
+    before = _objective(v.ravel(), f, p, stacked)[0]
+    after = _objective(moved.ravel(), f, p, stacked)[0]
     assert after < 0.8 * before
 
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from conftest import box_cage
 
-from cagetrack.coords.mean_value import mean_value_coordinates
+from cagetrack.coords.mean_value import NXT, PRV, face_terms, mean_value_coordinates
 from cagetrack.rig.build import build_mean_value_rig
 
 
@@ -50,3 +50,22 @@ def test_bad_shapes():
     v, f = box_cage([0, 0, 0], [1, 1, 1])
     with pytest.raises(ValueError, match=r"points must be \(m, 3\), got \(4,\)"):
         mean_value_coordinates(np.zeros(4), v, f)
+
+
+def test_face_terms_sums_are_numpy_reductions_bit_for_bit():
+    # face_terms writes its sums over the three corners out (faster than a reduction
+    # over a length-3 axis); they must be the same additions in the same order.
+    rng = np.random.default_rng(7)
+    v, f = box_cage([0, 0, 0], [1, 2, 3])
+    v = v + rng.uniform(-0.1, 0.1, v.shape)
+    x = np.concatenate([rng.uniform(0.2, 0.8, (60, 3)) * [1, 2, 3], v[:2]])  # 2 at corners
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = face_terms(x, v[f])
+        w = (t.theta - t.c[:, :, NXT] * t.theta[:, :, PRV] - t.c[:, :, PRV] * t.theta[:, :, NXT]) \
+            / t.denominator
+    np.testing.assert_array_equal(t.half, t.theta.sum(axis=2, keepdims=True) / 2.0)
+    skip = ((np.abs(t.s) <= 1e-10).any(axis=2, keepdims=True)
+            | ~np.isfinite(w).all(axis=2, keepdims=True))
+    np.testing.assert_array_equal(t.skip, skip)
+    assert skip.any() and not skip.all()
+    np.testing.assert_array_equal(t.w, np.where(skip, 0.0, w))

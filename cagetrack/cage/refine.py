@@ -17,41 +17,36 @@ differences, nine perturbed evaluations of every face, cost twice as much).
 
 from __future__ import annotations
 
+from dataclasses import fields
+
 import numpy as np
 from scipy.optimize import minimize
 
-from cagetrack.coords.mean_value import NXT, PRV, cross3, face_terms
+from cagetrack.coords.mean_value import NXT, PRV, FaceTerms, cross3, face_terms
 
-def _corner_weights(x, tri, g=None):
-    """Unnormalized mean value weights of points for triangles, and their pullback.
+
+def _pullback(t, g):
+    """The pullback of one evaluation of the mean value weights to the triangle corners.
 
     Parameters
     ----------
-    x : (q, 3) float64 array
-        Points, model units, off the triangles' planes.
-    tri : (k, 3, 3) float64 array
-        Triangles (corner, axis), counter-clockwise seen from outside the cage.
-    g : (q, k, 3) float64 array, optional
-        Weights of a linear functional sum(g * w).
+    t : FaceTerms
+        :func:`cagetrack.coords.mean_value.face_terms` of q points for k triangles.
+    g : (q, k, 3) float64 array
+        Weights of a linear functional sum(g * t.w).
 
     Returns
     -------
-    w : (q, k, 3) float64
-        Each triangle's contribution to the weight of each of its corners
-        (:func:`cagetrack.coords.mean_value.face_terms`). Returned alone without ``g``.
-    pulled : (k, 3, 3) float64
-        With ``g``: d sum(g * w) / d tri, summed over the points (reverse mode,
-        line by line back through the forward formulas).
+    (k, 3, 3) float64: d sum(g * w) / d tri (face, corner, axis), summed over the points
+    (reverse mode, line by line back through the forward formulas).
     """
-    t = face_terms(x, tri)
-    if g is None:
-        return t.w
     nxt, prv = NXT, PRV
     theta, c, st, sgn = t.theta, t.c, t.sin_t, t.sign
-    sh, shm, chm = np.sin(t.half), np.sin(t.half - theta), np.cos(t.half - theta)
-    den = st[:, :, nxt] * st[:, :, prv]
+    sh, shm, chm = t.sin_half, t.sin_rest, np.cos(t.half - theta)
+    den = t.sin_pair
     with np.errstate(divide="ignore", invalid="ignore"):
-        gnm = np.where(t.skip, 0.0, g / t.denominator)
+        gnm = g / t.denominator
+        np.copyto(gnm, 0.0, where=t.skip)
         gdn = -gnm * t.w
         glen = gdn * st[:, :, nxt] * t.s[:, :, prv]
         # A term f(y[:, :, nxt]) sends its gradient to y's entries [:, :, prv], and back.
@@ -59,16 +54,21 @@ def _corner_weights(x, tri, g=None):
         gs = (gdn * t.length * st[:, :, nxt])[:, :, nxt]
         gth = gnm + (-gnm * c[:, :, nxt])[:, :, nxt] + (-gnm * c[:, :, prv])[:, :, prv]
         gc = (-gnm * theta[:, :, prv])[:, :, prv] + (-gnm * theta[:, :, nxt])[:, :, nxt]
-        gc = gc + np.where(t.skip, 0.0, gs * sgn * (-c / t.root))
+        gsc = gs * sgn * (-c / t.root)
+        np.copyto(gsc, 0.0, where=t.skip)
+        gc = gc + gsc
         gnum = gc / den
         gden = -gc * (c + 1.0) / den
         gst = gst + (gden * st[:, :, prv])[:, :, prv] + (gden * st[:, :, nxt])[:, :, nxt]
-        gh = (gnum * 2.0 * (np.cos(t.half) * shm + sh * chm)).sum(axis=2, keepdims=True)
+        gp = gnum * 2.0 * (np.cos(t.half) * shm + sh * chm)
+        gh = gp[:, :, :1] + gp[:, :, 1:2] + gp[:, :, 2:]         # sum(axis=2), in order
         gth = gth - gnum * 2.0 * sh * chm + gst * np.cos(theta) + gh / 2.0
         rr = t.sin_edge ** 2 + t.cos_edge ** 2
         gsn = gth * t.cos_edge / rr
         gcs = -gth * t.sin_edge / rr
-        gcr = [np.where(t.skip, 0.0, gsn * ci / t.sin_edge) for ci in t.cross]
+        gcr = [gsn * ci / t.sin_edge for ci in t.cross]
+        for gci in gcr:
+            np.copyto(gci, 0.0, where=t.skip)
     a, b, u = t.a, t.b, t.u
     bx, xa = cross3(b, gcr), cross3(gcr, a)
     ga = [gcs * b[i] + bx[i] for i in range(3)]
@@ -76,10 +76,17 @@ def _corner_weights(x, tri, g=None):
     gu = [ga[i][:, :, prv] + gb[i][:, :, nxt] for i in range(3)]
     ugu = u[0] * gu[0] + u[1] * gu[1] + u[2] * gu[2]
     gd = [(gu[i] - u[i] * ugu) / t.length + glen * u[i] for i in range(3)]
-    return t.w, np.stack([gdi.sum(axis=0) for gdi in gd], axis=-1)
+    return np.stack([gdi.sum(axis=0) for gdi in gd], axis=-1)
 
 
-def _objective(flat, cage_f, points, stacked, *, gradient=True, chunk=100):
+def _rows(t, rows):
+    """The face terms of some points: a FaceTerms of views of ``t``'s rows."""
+    return FaceTerms(**{f.name: [x[rows] for x in value] if isinstance(value, list)
+                        else value[rows]
+                        for f in fields(t) for value in [getattr(t, f.name)]})
+
+
+def _objective(flat, cage_f, points, stacked, *, chunk=100):
     """Subspace residual of mean value coordinates, and its gradient.
 
     Parameters
@@ -92,10 +99,10 @@ def _objective(flat, cage_f, points, stacked, *, gradient=True, chunk=100):
         Template points, model units.
     stacked : (s, 3t) float64 array
         The points in t frames, frame-major along the columns.
-    gradient : bool, keyword-only
-        Also return the gradient.
     chunk : int, keyword-only
-        Points per batch (memory about ``chunk * k * 600`` bytes).
+        Points per batch of the pullback; the gradient adds up the batches' sums in
+        order. The face terms of all points are evaluated at once and kept for the
+        gradient: memory about ``s * k * 700`` bytes.
 
     Returns
     -------
@@ -103,16 +110,15 @@ def _objective(flat, cage_f, points, stacked, *, gradient=True, chunk=100):
         Mean over points and frames of the squared distance to the least-squares fit in
         span(H), model units squared.
     grad : (3n,) float64
-        d value / d flat (only with ``gradient``).
+        d value / d flat.
     """
     v = flat.reshape(-1, 3)
     n, k = v.shape[0], cage_f.shape[0]
     q = points.shape[0]
     tri = v[cage_f]
-    base = np.concatenate([_corner_weights(points[s:s + chunk], tri)
-                           for s in range(0, q, chunk)])                # (q, k, 3)
+    terms = face_terms(points, tri)
     w = np.zeros((q, n))
-    np.add.at(w.T, cage_f.ravel(), base.reshape(q, -1).T)
+    np.add.at(w.T, cage_f.ravel(), terms.w.reshape(q, -1).T)
     total = w.sum(axis=1)
     hm = w / total[:, None]
     qm, rm = np.linalg.qr(hm)
@@ -120,14 +126,12 @@ def _objective(flat, cage_f, points, stacked, *, gradient=True, chunk=100):
     resid = stacked - qm @ coef
     scale = 3.0 / stacked.size
     value = float(np.sum(resid ** 2)) * scale
-    if not gradient:
-        return value
     grad_h = -2.0 * resid @ np.linalg.solve(rm, coef).T                  # (q, n)
     # h_i = w_i / W: d(sum_i G_i h_i) / dw_i = (G_i - G . h) / W.
     gt = (grad_h - np.sum(grad_h * hm, axis=1, keepdims=True)) / total[:, None]
     pulled = np.zeros((k, 3, 3))
     for s in range(0, q, chunk):
-        pulled += _corner_weights(points[s:s + chunk], tri, gt[s:s + chunk][:, cage_f])[1]
+        pulled += _pullback(_rows(terms, slice(s, s + chunk)), gt[s:s + chunk][:, cage_f])
     grad = np.zeros((n, 3))
     np.add.at(grad, cage_f.ravel(), pulled.reshape(-1, 3))
     return value, grad.ravel() * scale
@@ -163,10 +167,13 @@ def refine_positions(cage_v: np.ndarray, cage_f: np.ndarray, points: np.ndarray,
     # relative to the start's (L-BFGS's tolerances are absolute).
     scale = np.repeat(np.asarray(reach, dtype=np.float64), 3)
     start = cage_v.ravel()
-    first = _objective(start, cage_f, points, stacked, gradient=False)
+    # L-BFGS starts at z = 0, where the start's value (the reference) and gradient are.
+    at_start = _objective(start, cage_f, points, stacked)
+    first = at_start[0]
 
     def scaled(z):
-        value, grad = _objective(start + scale * z, cage_f, points, stacked)
+        value, grad = at_start if not z.any() else _objective(start + scale * z, cage_f,
+                                                              points, stacked)
         return value / first, grad * scale / first
 
     result = minimize(scaled, np.zeros_like(start), jac=True, method="L-BFGS-B",

@@ -67,7 +67,10 @@ class FaceTerms:
     cos_edge: np.ndarray          # a . b
     theta: np.ndarray             # angle at the point subtended by the opposite edge
     half: np.ndarray              # (q, k, 1): half the sum of the face's three thetas
+    sin_half: np.ndarray          # (q, k, 1): sin(half)
+    sin_rest: np.ndarray          # sin(half - theta)
     sin_t: np.ndarray             # sin(theta)
+    sin_pair: np.ndarray          # sin_t at the next corner times sin_t at the previous
     c: np.ndarray
     sign: np.ndarray              # (q, k, 1): side of the face's plane the point is on
     root: np.ndarray              # sqrt(1 - c^2)
@@ -114,9 +117,12 @@ def face_terms(x: np.ndarray, tri: np.ndarray) -> FaceTerms:
         # atan2 stays accurate near pi, where the paper's 2 arcsin(l / 2) loses half the
         # digits (x on a face).
         theta = np.arctan2(sin_edge, cos_edge)
-        half = theta.sum(axis=2, keepdims=True) / 2.0
-        sin_t = np.sin(theta)
-        c = 2.0 * np.sin(half) * np.sin(half - theta) / (sin_t[:, :, nxt] * sin_t[:, :, prv]) - 1.0
+        # Sums over the three corners written out: the same additions as sum(axis=2) in
+        # the same order, without its slow reduction over a length-3 axis.
+        half = (theta[:, :, :1] + theta[:, :, 1:2] + theta[:, :, 2:]) / 2.0
+        sin_half, sin_rest, sin_t = np.sin(half), np.sin(half - theta), np.sin(theta)
+        sin_pair = sin_t[:, :, nxt] * sin_t[:, :, prv]
+        c = 2.0 * sin_half * sin_rest / sin_pair - 1.0
         # det[u1, u2, u3] = u1 . (u2 x u3), and u2 x u3 is the cross product at corner 0.
         det = u[0][:, :, 0] * cross[0][:, :, 0] + u[1][:, :, 0] * cross[1][:, :, 0] \
             + u[2][:, :, 0] * cross[2][:, :, 0]
@@ -126,10 +132,13 @@ def face_terms(x: np.ndarray, tri: np.ndarray) -> FaceTerms:
         denominator = length * sin_t[:, :, nxt] * s[:, :, prv]
         w = (theta - c[:, :, nxt] * theta[:, :, prv] - c[:, :, prv] * theta[:, :, nxt]) \
             / denominator
-    skip = ((np.abs(s) <= _EPS).any(axis=2, keepdims=True)
-            | ~np.isfinite(w).all(axis=2, keepdims=True))
-    return FaceTerms(length, u, a, b, cross, sin_edge, cos_edge, theta, half, sin_t, c,
-                     sign, root, s, denominator, np.where(skip, 0.0, w), skip)
+    flat = np.abs(s) <= _EPS
+    bad = ~np.isfinite(w)
+    skip = flat[:, :, :1] | flat[:, :, 1:2] | flat[:, :, 2:] \
+        | bad[:, :, :1] | bad[:, :, 1:2] | bad[:, :, 2:]
+    np.copyto(w, 0.0, where=skip)
+    return FaceTerms(length, u, a, b, cross, sin_edge, cos_edge, theta, half, sin_half,
+                     sin_rest, sin_t, sin_pair, c, sign, root, s, denominator, w, skip)
 
 
 def _chunk(x: np.ndarray, v: np.ndarray, f: np.ndarray) -> np.ndarray:
