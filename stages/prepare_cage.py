@@ -18,12 +18,14 @@ from cagetrack import settings
 from cagetrack.cage import (build_cage, build_sequence_cage, check_cage, motion_frames,
                             surface_topology)
 from cagetrack.capture import load_capture
-from cagetrack.cli import log, run
+from cagetrack.cli import keep_freed_memory, log, run
 from cagetrack.geom import bbox_diagonal
 from cagetrack.io import read_json, read_mesh, write_json, write_mesh
 
 
 def main(args):
+    # The cage builder's numpy loops make and drop many arrays of about 1 to 10 MB.
+    keep_freed_memory()
     cage_settings = settings.block("cage", args.settings)
     info = read_json(args.capture_json)
     capture = load_capture(info["root"])

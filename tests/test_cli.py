@@ -1,10 +1,11 @@
 import argparse
+import platform
 import sys
 from pathlib import Path
 
 import pytest
 
-from cagetrack.cli import run
+from cagetrack.cli import keep_freed_memory, run
 
 
 @pytest.mark.parametrize("name, exists, problem", [
@@ -37,3 +38,7 @@ def test_an_os_error_without_a_path_is_not_taken_for_bad_input(monkeypatch):
 
     with pytest.raises(PermissionError, match="a bug"):
         run(main, parser)
+
+
+def test_keeping_freed_memory_takes_on_glibc():
+    assert keep_freed_memory() == (platform.libc_ver()[0] == "glibc")
