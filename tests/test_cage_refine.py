@@ -3,7 +3,7 @@
 import numpy as np
 from conftest import box_cage
 
-from cagetrack.cage.refine import (_objective, _pullback, _rows, edge_folds, face_angles,
+from cagetrack.cage.refine import (_objective, _pullback, edge_folds, face_angles,
                                    refine_positions, shape_guarded)
 from cagetrack.coords.mean_value import face_terms, mean_value_coordinates
 from cagetrack.coords.subspace import subspace_projection
@@ -53,19 +53,19 @@ def test_pullback_matches_finite_differences():
         assert abs(fd - pulled[face, corner, axis]) <= 1e-6 * max(1.0, abs(fd))
 
 
-def test_kept_face_terms_give_the_recomputed_pullback_bit_for_bit():
-    # The objective evaluates the face terms of all points once and pulls back through
-    # views of their rows: the same bits as terms computed for those rows alone.
+def test_pulling_back_leaves_the_face_terms_for_the_next_pullback():
+    # The objective pulls back through the face terms its value was computed from: the
+    # pullback must not change them, and gives the bits of freshly computed ones.
     v, f = _jittered_box()
     p, _ = _bent_points()
-    p = p[:250]
     g = np.random.default_rng(4).normal(size=(p.shape[0], f.shape[0], 3))
     kept = face_terms(p, v[f])
-    for rows in (slice(0, 100), slice(100, 200), slice(200, 250)):
-        alone = face_terms(p[rows], v[f])
-        np.testing.assert_array_equal(kept.w[rows], alone.w)
-        np.testing.assert_array_equal(_pullback(_rows(kept, rows), g[rows]),
-                                      _pullback(alone, g[rows]))
+    before = {name: np.array(getattr(kept, name)) for name in vars(kept)}
+    first = _pullback(kept, g)
+    for name, value in before.items():
+        np.testing.assert_array_equal(np.array(getattr(kept, name)), value, err_msg=name)
+    np.testing.assert_array_equal(_pullback(kept, g), first)
+    np.testing.assert_array_equal(_pullback(face_terms(p, v[f]), g), first)
 
 
 def test_objective_is_the_subspace_residual_and_its_gradient():

@@ -17,12 +17,10 @@ differences, nine perturbed evaluations of every face, cost twice as much).
 
 from __future__ import annotations
 
-from dataclasses import fields
-
 import numpy as np
 from scipy.optimize import minimize
 
-from cagetrack.coords.mean_value import NXT, PRV, FaceTerms, cross3, face_terms
+from cagetrack.coords.mean_value import NXT, PRV, cross3, face_terms
 
 
 def _pullback(t, g):
@@ -79,13 +77,6 @@ def _pullback(t, g):
     return np.stack([gdi.sum(axis=0) for gdi in gd], axis=-1)
 
 
-def _rows(t, rows):
-    """The face terms of some points: a FaceTerms of views of ``t``'s rows."""
-    return FaceTerms(**{f.name: [x[rows] for x in value] if isinstance(value, list)
-                        else value[rows]
-                        for f in fields(t) for value in [getattr(t, f.name)]})
-
-
 def _objective(flat, cage_f, points, stacked, *, chunk=100):
     """Subspace residual of mean value coordinates, and its gradient.
 
@@ -100,9 +91,9 @@ def _objective(flat, cage_f, points, stacked, *, chunk=100):
     stacked : (s, 3t) float64 array
         The points in t frames, frame-major along the columns.
     chunk : int, keyword-only
-        Points per batch of the pullback; the gradient adds up the batches' sums in
-        order. The face terms of all points are evaluated at once and kept for the
-        gradient: memory about ``s * k * 700`` bytes.
+        Points per batch; the gradient adds up the batches' sums in order. Every batch's
+        face terms are kept from the value for the gradient: memory about
+        ``s * k * 600`` bytes.
 
     Returns
     -------
@@ -116,9 +107,9 @@ def _objective(flat, cage_f, points, stacked, *, chunk=100):
     n, k = v.shape[0], cage_f.shape[0]
     q = points.shape[0]
     tri = v[cage_f]
-    terms = face_terms(points, tri)
+    terms = [face_terms(points[s:s + chunk], tri) for s in range(0, q, chunk)]
     w = np.zeros((q, n))
-    np.add.at(w.T, cage_f.ravel(), terms.w.reshape(q, -1).T)
+    np.add.at(w.T, cage_f.ravel(), np.concatenate([t.w for t in terms]).reshape(q, -1).T)
     total = w.sum(axis=1)
     hm = w / total[:, None]
     qm, rm = np.linalg.qr(hm)
@@ -130,8 +121,8 @@ def _objective(flat, cage_f, points, stacked, *, chunk=100):
     # h_i = w_i / W: d(sum_i G_i h_i) / dw_i = (G_i - G . h) / W.
     gt = (grad_h - np.sum(grad_h * hm, axis=1, keepdims=True)) / total[:, None]
     pulled = np.zeros((k, 3, 3))
-    for s in range(0, q, chunk):
-        pulled += _pullback(_rows(terms, slice(s, s + chunk)), gt[s:s + chunk][:, cage_f])
+    for s, t in zip(range(0, q, chunk), terms):
+        pulled += _pullback(t, gt[s:s + chunk][:, cage_f])
     grad = np.zeros((n, 3))
     np.add.at(grad, cage_f.ravel(), pulled.reshape(-1, 3))
     return value, grad.ravel() * scale
