@@ -110,12 +110,17 @@ def limb_contacts(frames: np.ndarray) -> np.ndarray:
     frames = np.asarray(frames, dtype=np.float64)
     points = frames[:, ::max(1, frames.shape[1] // _CONTACT_SAMPLES)]
     near = _CONTACT_NEAR * float(np.median(np.linalg.norm(np.ptp(frames, axis=1), axis=1)))
-    counts = np.zeros(frames.shape[0], dtype=np.int64)
-    for k, frame in enumerate(points):    # one cKDTree per frame; the pairs are vectorized
-        pairs = KDTree(frame).query_pairs(near)
-        apart = np.linalg.norm(points[:, pairs[:, 0]] - points[:, pairs[:, 1]], axis=2)
-        counts[k] = int((apart.max(axis=0) > _CONTACT_APART * near).sum())
-    return counts
+    # One cKDTree per frame; the frames share most of their pairs, so whether a pair
+    # moves apart is measured once for all (i * count + j keys, i < j).
+    count = points.shape[1]
+    keys = [pairs[:, 0] * count + pairs[:, 1]
+            for pairs in (KDTree(frame).query_pairs(near) for frame in points)]
+    union = np.unique(np.concatenate(keys))
+    first, second = np.divmod(union, count)
+    apart = np.linalg.norm(points[:, first] - points[:, second], axis=2).max(axis=0)
+    parts = apart > _CONTACT_APART * near
+    return np.array([int(parts[np.searchsorted(union, k)].sum()) for k in keys],
+                    dtype=np.int64)
 
 
 def parting_pairs(vertices: np.ndarray, frames: np.ndarray,
