@@ -117,7 +117,7 @@ def limb_contacts(frames: np.ndarray) -> np.ndarray:
             for pairs in (KDTree(frame).query_pairs(near) for frame in points)]
     union = np.unique(np.concatenate(keys))
     first, second = np.divmod(union, count)
-    apart = np.linalg.norm(points[:, first] - points[:, second], axis=2).max(axis=0)
+    apart = _distances(points, first, second).max(axis=0)
     parts = apart > _CONTACT_APART * near
     return np.array([int(parts[np.searchsorted(union, k)].sum()) for k in keys],
                     dtype=np.int64)
@@ -149,13 +149,20 @@ def parting_pairs(vertices: np.ndarray, frames: np.ndarray,
         Their distance in ``vertices``, model units.
     """
     pairs = KDTree(vertices).query_pairs(radius)       # (p, 2)
-    rest = np.linalg.norm(vertices[pairs[:, 0]] - vertices[pairs[:, 1]], axis=1)
+    rest = _distances(vertices, pairs[:, 0], pairs[:, 1])
     farthest = np.zeros_like(rest)
     for frame in frames[motion_frames(frames.shape[0])]:  # (p,) per frame, not (t, p, 3)
-        farthest = np.maximum(farthest, np.linalg.norm(frame[pairs[:, 0]] - frame[pairs[:, 1]],
-                                                       axis=1))
+        farthest = np.maximum(farthest, _distances(frame, pairs[:, 0], pairs[:, 1]))
     parted = farthest > _PARTING_RATIO * rest           # strict: coincident vertices stay
     return pairs[parted].astype(np.int64), rest[parted]
+
+
+def _distances(points, first, second):
+    """Distances between ``points[..., first, :]`` and ``points[..., second, :]`` (points
+    (..., m, 3)): numpy's norm over the last axis, bit for bit (the squares added in the
+    same order), without its slow reduction over a length-3 axis."""
+    d = points[..., first, :] - points[..., second, :]
+    return np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2])
 
 
 def motion_frames(count: int) -> np.ndarray:
