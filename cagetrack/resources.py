@@ -13,7 +13,7 @@ import functools
 import math
 from pathlib import Path
 
-import yaml
+from cagetrack.io.yamlio import load_yaml
 
 MODEL_FILE = Path(__file__).with_name("resources.yaml")
 
@@ -22,7 +22,7 @@ MODEL_FILE = Path(__file__).with_name("resources.yaml")
 def model() -> dict:
     """The cost model of ``resources.yaml``: reference sizes, margins, per-rule costs."""
     with open(MODEL_FILE, encoding="utf-8") as fh:
-        return yaml.safe_load(fh)
+        return load_yaml(fh)
 
 
 def reference_sizes() -> dict:

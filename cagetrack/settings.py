@@ -21,7 +21,8 @@ import numpy as np
 import yaml
 
 from cagetrack.errors import InputError
-from cagetrack.io.h5store import SCHEMA_DIR
+from cagetrack.io.schemas import SCHEMA_DIR
+from cagetrack.io.yamlio import load_yaml
 
 SCHEMA_FILE = "config.schema.yaml"
 # Where a user finds the keys: named by the errors.
@@ -72,7 +73,7 @@ MOVED = {
 def schema() -> dict:
     """The config schema as a dict (JSON Schema, draft 2020-12)."""
     with open(SCHEMA_DIR / SCHEMA_FILE, encoding="utf-8") as fh:
-        return yaml.safe_load(fh)
+        return load_yaml(fh)
 
 
 def _is_block(spec: dict) -> bool:
@@ -187,7 +188,7 @@ def _as_yaml(text: str, spec: dict):
     """``text`` as YAML reads it (``"2"``, ``"false"``, ``"null"``), unless the schema
     takes the text itself and it is not YAML's null where the schema takes null."""
     try:
-        read = yaml.safe_load(text)
+        read = load_yaml(text)
     except yaml.YAMLError:
         return text
     valid = _validator(spec).is_valid

@@ -16,6 +16,7 @@ from cagetrack.capture.cameras import Camera
 from cagetrack.errors import InputError
 from cagetrack.io.atomic import write_text
 from cagetrack.io.schemas import SCHEMA_DIR
+from cagetrack.io.yamlio import load_yaml
 
 _SCHEMA_PATH = SCHEMA_DIR / "cameras.schema.yaml"
 
@@ -63,7 +64,7 @@ def _is_float(token: str) -> bool:
 
 @functools.cache
 def _validator() -> jsonschema.Draft202012Validator:
-    schema = yaml.safe_load(_SCHEMA_PATH.read_text(encoding="utf-8"))
+    schema = load_yaml(_SCHEMA_PATH.read_text(encoding="utf-8"))
     return jsonschema.Draft202012Validator(schema)
 
 
@@ -83,7 +84,7 @@ def read_cameras_file(path: str | os.PathLike) -> list[Camera]:
     """
     path = Path(path)
     try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        doc = load_yaml(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise InputError(path, f"cannot read cameras file ({exc.strerror or exc})") from None
     except UnicodeDecodeError:

@@ -17,6 +17,7 @@ import yaml
 from cagetrack.errors import InputError
 from cagetrack.io.schemas import SCHEMA_DIR
 from cagetrack.io.meshio import read_mesh
+from cagetrack.io.yamlio import load_yaml
 
 MANIFEST = "capture.yaml"
 # Manifest keys holding one file pattern per frame and/or camera.
@@ -34,13 +35,13 @@ def validate_yaml(path: Path, schema_name: str) -> dict:
     """
     try:
         with open(path, encoding="utf-8") as fh:
-            doc = yaml.safe_load(fh)
+            doc = load_yaml(fh)
     except OSError as exc:
         raise InputError(path, f"cannot read ({exc.strerror or exc})") from None
     except yaml.YAMLError as exc:
         raise InputError(path, f"not valid YAML ({' '.join(str(exc).split())})") from None
     with open(SCHEMA_DIR / schema_name, encoding="utf-8") as fh:
-        schema = yaml.safe_load(fh)
+        schema = load_yaml(fh)
     errors = sorted(jsonschema.Draft202012Validator(schema).iter_errors(doc),
                     key=lambda e: list(e.absolute_path))
     if errors:

@@ -14,7 +14,6 @@ from collections.abc import Sequence
 
 import jsonschema
 import numpy as np
-import yaml
 
 from cagetrack.coords.deform import frames_product
 from cagetrack.errors import InputError
@@ -25,6 +24,7 @@ from cagetrack.fit.temporal import smooth_in_time
 from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.io.h5store import SCHEMA_DIR
 from cagetrack.io.jsonio import read_json, write_json
+from cagetrack.io.yamlio import load_yaml
 
 FORMAT = "accuracy_curve"
 FORMAT_VERSION = 1
@@ -106,7 +106,7 @@ def accuracy_curve(rig, frames: np.ndarray, *, fractions: Sequence[float] = FRAC
 @functools.cache
 def _schema() -> dict:
     with open(SCHEMA_DIR / SCHEMA_FILE, encoding="utf-8") as fh:
-        return yaml.safe_load(fh)
+        return load_yaml(fh)
 
 
 def write_accuracy_curve(path: str | os.PathLike, curve: dict) -> None:

@@ -1,5 +1,5 @@
 """Files: atomic writes, JSON, meshes (OBJ/PLY), images, HDF5 with checked layouts,
-CSV tables with schema sidecars, dataset manifests.
+CSV tables with schema sidecars, dataset manifests, YAML.
 
 May import: cagetrack.errors only.
 """
@@ -17,4 +17,5 @@ __all__, __getattr__, __dir__ = _public_names(__name__, {
     "pointcloud": ["read_points", "write_points"],
     "schemas": ["SCHEMA_DIR"],
     "tables": ["columns", "read_table", "sidecar_path", "write_table"],
+    "yamlio": ["load_yaml"],
 })

@@ -8,27 +8,39 @@ a file of another kind or version instead of deep inside the math.
 
 from __future__ import annotations
 
+import functools
+import importlib
 import json
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import h5py
 import numpy as np
-import yaml
 
 from cagetrack import __version__
 from cagetrack.errors import InputError
 from cagetrack.io.atomic import atomic_path
 from cagetrack.io.schemas import SCHEMA_DIR
+from cagetrack.io.yamlio import load_yaml
+
+if TYPE_CHECKING:
+    import h5py
+
+
+@functools.cache
+def _h5py():
+    """h5py, imported when a file is first opened: a stage that may read one (the score
+    stage, a track capture's ground truth) does not pay its import otherwise."""
+    return importlib.import_module("h5py")
 
 
 @contextmanager
 def create(path: str | os.PathLike, fmt: str, version: int) -> Iterator[h5py.File]:
     """Open a new HDF5 file for writing under a temporary name; rename on success."""
     with atomic_path(path) as tmp:
-        with h5py.File(tmp, "w") as f:
+        with _h5py().File(tmp, "w") as f:
             f.attrs["format"] = fmt
             f.attrs["format_version"] = version
             f.attrs["cagetrack_version"] = __version__
@@ -39,7 +51,7 @@ def open_checked(path: str | os.PathLike, fmt: str) -> h5py.File:
     """Open an HDF5 file for reading, checking its format, version and layout."""
     path = Path(path)
     try:
-        f = h5py.File(path, "r")
+        f = _h5py().File(path, "r")
     except OSError as exc:
         raise InputError(path, f"cannot open HDF5 file ({exc})") from None
     try:
@@ -53,7 +65,7 @@ def open_checked(path: str | os.PathLike, fmt: str) -> h5py.File:
 def load_schema(fmt: str) -> dict:
     """The layout declared in ``schemas/<fmt>.yaml``."""
     with open(SCHEMA_DIR / f"{fmt}.yaml", encoding="utf-8") as fh:
-        return yaml.safe_load(fh)
+        return load_yaml(fh)
 
 
 def check_layout(f: h5py.File, fmt: str, path: str | os.PathLike) -> None:

@@ -7,9 +7,8 @@ import hashlib
 import os
 from pathlib import Path
 
-import yaml
-
 from cagetrack.errors import InputError
+from cagetrack.io.yamlio import load_yaml
 
 
 def sha256(path: str | os.PathLike, *, block: int = 1 << 20) -> str:
@@ -36,7 +35,7 @@ def folder_digest(folder: str | os.PathLike, pattern: str) -> tuple[int, str]:
 def load_manifest(path: str | os.PathLike) -> dict:
     """The entries of a data manifest, keyed by name."""
     with open(path, encoding="utf-8") as fh:
-        doc = yaml.safe_load(fh)
+        doc = load_yaml(fh)
     return {entry["name"]: entry for entry in doc["datasets"]}
 
 

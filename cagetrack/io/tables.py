@@ -16,12 +16,11 @@ import math
 import os
 from pathlib import Path
 
-import yaml
-
 from cagetrack import __version__
 from cagetrack.errors import InputError
 from cagetrack.io.atomic import write_text
-from cagetrack.io.h5store import SCHEMA_DIR
+from cagetrack.io.schemas import SCHEMA_DIR
+from cagetrack.io.yamlio import load_yaml
 
 SCHEMA_FILE = "metrics.schema.yaml"
 _PARSE = {"int": int, "float": float, "str": str}
@@ -37,7 +36,7 @@ def _parse(text: str, column: dict):
 @functools.cache
 def _schema() -> dict:
     with open(SCHEMA_DIR / SCHEMA_FILE, encoding="utf-8") as fh:
-        return yaml.safe_load(fh)
+        return load_yaml(fh)
 
 
 def columns(fmt: str) -> list[str]:

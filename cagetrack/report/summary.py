@@ -9,10 +9,10 @@ import os
 
 import jsonschema
 import numpy as np
-import yaml
 
 from cagetrack import settings
 from cagetrack.io.h5store import SCHEMA_DIR
+from cagetrack.io.yamlio import load_yaml
 
 FORMAT_VERSION = 3
 STAGES = ("check_capture", "prepare_cage", "rig", "fit", "regenerate", "score", "export",
@@ -248,7 +248,7 @@ def _tracking(fit: dict, column: dict) -> dict:
 def validate_summary(summary: dict) -> None:
     """Raise jsonschema.ValidationError unless ``summary`` follows its schema."""
     with open(SCHEMA_DIR / "summary.schema.yaml", encoding="utf-8") as fh:
-        jsonschema.validate(summary, yaml.safe_load(fh))
+        jsonschema.validate(summary, load_yaml(fh))
 
 
 def _number(text) -> float | None:

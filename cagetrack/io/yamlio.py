@@ -1,0 +1,13 @@
+"""YAML documents, read by libyaml's parser when PyYAML has it: the same documents as
+``yaml.safe_load``'s, about ten times faster than its pure-Python parser."""
+
+from __future__ import annotations
+
+import yaml
+
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def load_yaml(stream):
+    """``yaml.safe_load`` of a str, bytes or open file; raises ``yaml.YAMLError``."""
+    return yaml.load(stream, Loader=_LOADER)
