@@ -222,12 +222,19 @@ def test_an_outline_draws_what_one_orientation_of_the_triangles_draws():
             uv[faces[7, 2]] = (uv[faces[7, 0]] + uv[faces[7, 1]]) / 2   # edge-on
         whole = rasterize_silhouette(uv, faces, width=W, height=H, closed=True)
         np.testing.assert_array_equal(outline.rasterize(uv, width=W, height=H), whole)
+        assert outline.box(uv, width=W, height=H) == raster.covered_box(uv, faces, width=W,
+                                                                         height=H)
         (x0, x1), (y0, y1) = (np.sort(rng.choice(n + 1, 2, replace=False)) for n in (W, H))
         np.testing.assert_array_equal(
             outline.rasterize(uv, width=W, height=H, window=(x0, y0, x1, y1)),
             whole[y0:y1, x0:x1])
     with pytest.raises(ValueError, match="closed, consistently oriented"):
         Outline(faces[1:])
+    # Vertices no triangle uses count for no box.
+    spare = Outline(faces + 1)
+    uv = np.vstack([[[-1e3, 2e3]], perspective(vertices, 1.0, 0.3)])
+    assert spare.box(uv, width=W, height=H) == raster.covered_box(uv, faces + 1, width=W,
+                                                                   height=H)
 
 
 def test_off_screen_and_huge_triangles():

@@ -9,6 +9,7 @@ from cagetrack.capture.cameras import Camera
 from cagetrack.capture.folder import load_capture
 from cagetrack.capture.masks import _read_mask_fast, read_observed
 from cagetrack.errors import InputError
+from cagetrack.geom.raster import Outline
 from cagetrack.io.images import read_mask, write_image
 from cagetrack.io.meshio import read_mesh
 from cagetrack.io.tables import columns
@@ -205,6 +206,21 @@ def test_mask_box_and_render_window():
     behind = SQUARE + [0.0, 0.0, -10.0]
     assert render_window(behind, SQUARE_FACES, CAMERA, None)[0] is None
     assert render_window(behind, SQUARE_FACES, CAMERA, (1, 2, 3, 4))[0] == (1, 2, 3, 4)
+    # A closed mesh drawn from its outline, and triangle by triangle where a vertex is
+    # behind the camera: the same window and pixels as without the outline.
+    cube = np.array([[x, y, z] for x in (-0.8, 0.8) for y in (-0.6, 0.6) for z in (-4.2, -3.7)])
+    faces = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+                      [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+    outline = Outline(faces)
+    rng = np.random.default_rng(4)
+    for shift in [(0, 0, 0), (0.3, -0.2, 0.5), (0, 0, 4.0), (0.1, 0, -1.0)] + list(
+            rng.normal(size=(5, 3))):
+        vertices = cube + shift
+        plain = render_window(vertices, faces, CAMERA, (40, 30, 45, 33))
+        window, rendered = render_window(vertices, faces, CAMERA, (40, 30, 45, 33),
+                                         outline=outline)
+        assert window == plain[0]
+        np.testing.assert_array_equal(rendered, plain[1])
 
 
 def test_zero_length_edges_of_the_truth_are_scored_and_logged(capture, caplog):

@@ -109,6 +109,16 @@ class Outline:
                            kind="stable").reshape(-1, 2)
         self.edges = np.stack([tail[order[:, 0]], head[order[:, 0]]], axis=1)
         self.sides = order // 3     # (e, 2): the face traversing it as given, and the other
+        self.corners = np.unique(self.faces)        # the vertices its triangles use
+
+    def box(self, uv: np.ndarray, *, width: int, height: int
+            ) -> tuple[int, int, int, int] | None:
+        """``covered_box(uv, self.faces, ...)``, from the vertices the triangles use
+        instead of every triangle's corners (the same extremes)."""
+        uv, faces = checked_projection(uv, self.faces, width, height)
+        check_finite_used(uv, faces)
+        used = uv[self.corners]
+        return _pixel_box(used[:, 0], used[:, 1], width, height)
 
     def rasterize(self, uv: np.ndarray, *, width: int, height: int,
                   window: tuple[int, int, int, int] | None = None) -> np.ndarray:
@@ -190,10 +200,16 @@ def covered_box(uv: np.ndarray, faces: np.ndarray, *, width: int, height: int
     check_finite_used(uv, faces)
     if not faces.size:
         return None
+    return _pixel_box(*(np.ascontiguousarray(uv[:, k])[faces] for k in range(2)), width, height)
+
+
+def _pixel_box(x: np.ndarray, y: np.ndarray, width: int, height: int
+               ) -> tuple[int, int, int, int] | None:
+    """The box of the image's pixel centres between the extremes of ``x`` and ``y``
+    (non-empty float arrays, pixels), as :func:`covered_box` returns it."""
     box = []
-    for z, size in ((uv[:, 0], width), (uv[:, 1], height)):
-        corners = np.ascontiguousarray(z)[faces]
-        box.append((max(np.ceil(corners.min()), 0.0), min(np.floor(corners.max()) + 1.0, size)))
+    for z, size in ((x, width), (y, height)):
+        box.append((max(np.ceil(z.min()), 0.0), min(np.floor(z.max()) + 1.0, size)))
     (x0, x1), (y0, y1) = box
     if x0 >= x1 or y0 >= y1:
         return None

@@ -44,7 +44,7 @@ def checked_projection(uv, faces, width, height) -> tuple[np.ndarray, np.ndarray
         raise ValueError(f"uv must be (n, 2), got {uv.shape}")
     if faces.ndim != 2 or faces.shape[1] != 3 or (faces.size and faces.dtype.kind not in "iu"):
         raise ValueError(f"faces must be (f, 3) integers, got {faces.shape} {faces.dtype}")
-    faces = faces.astype(np.int64)
+    faces = faces.astype(np.int64, copy=False)
     if faces.size and (faces.min() < 0 or faces.max() >= uv.shape[0]):
         raise ValueError(f"faces index vertices outside 0..{uv.shape[0] - 1}")
     if int(width) != width or int(height) != height or width <= 0 or height <= 0:

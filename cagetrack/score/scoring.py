@@ -79,11 +79,13 @@ def render_window(vertices: np.ndarray, faces: np.ndarray, camera,
     """
     uv, faces, whole = _in_front(vertices, faces, camera)
     size = dict(width=camera.width, height=camera.height)
-    window = _union(box, covered_box(uv, faces, **size))
+    drawn = outline if outline is not None and whole else None
+    window = _union(box, covered_box(uv, faces, **size) if drawn is None else
+                    drawn.box(uv, **size))
     if window is None:
         return None, np.zeros((0, 0), dtype=bool)
-    if outline is not None and whole:
-        return window, outline.rasterize(uv, **size, window=window)
+    if drawn is not None:
+        return window, drawn.rasterize(uv, **size, window=window)
     return window, rasterize_silhouette(uv, faces, **size, window=window)
 
 
@@ -105,11 +107,12 @@ def _in_front(vertices, faces, camera) -> tuple[np.ndarray, np.ndarray, bool]:
     faces = np.asarray(faces)
     if faces.ndim != 2 or faces.shape[1] != 3:
         raise ValueError(f"faces must be (f, 3), got {faces.shape}")
-    in_front = (camera.depth(vertices) > 0.0)[faces].all(axis=1)
-    whole = bool(in_front.all())
-    if not whole:  # the usual case needs no copy of the faces
-        faces = faces[in_front]
-    return camera.project(vertices), faces, whole
+    depth = camera.depth(vertices)
+    if not depth.min(initial=np.inf) > 0.0:   # the usual case needs no look at the faces
+        in_front = (depth > 0.0)[faces].all(axis=1)
+        if not in_front.all():
+            return camera.project(vertices), faces[in_front], False
+    return camera.project(vertices), faces, True
 
 
 def _union(a, b):
