@@ -28,6 +28,12 @@ def test_volumes_and_edges():
     vol = tet_signed_volumes(CUBE_V, CUBE_T)
     np.testing.assert_allclose(np.abs(vol), 1 / 6)
     assert abs(bbox_diagonal(v) - np.sqrt(3)) < 1e-15
+    # Each once, in the order of the unique sorted rows (the wireframe's drawing order).
+    rng = np.random.default_rng(5)
+    f = rng.integers(0, 40, size=(300, 3))
+    np.testing.assert_array_equal(
+        unique_edges(f), np.unique(np.sort(f[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1),
+                                   axis=0))
 
 
 def test_locate_in_tets_reproduces_points():

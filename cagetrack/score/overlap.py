@@ -5,6 +5,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from cagetrack.geom.mesh import unique_edges
+
 _AGREE = (200, 255, 200)    # observed and rendered: pale green
 _MISSING = (255, 40, 40)    # observed only: red
 _EXTRA = (40, 90, 255)      # rendered only: blue
@@ -106,8 +108,7 @@ def wireframe_overlay(image: np.ndarray, uv: np.ndarray, faces: np.ndarray, *,
         raise ValueError(f"thickness must be an integer >= 1, got {thickness!r}")
     if not 0.0 < opacity <= 1.0:
         raise ValueError(f"opacity must be in (0, 1], got {opacity!r}")
-    edges = np.unique(np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
-    ends = uv[edges]                                                  # (e, 2, 2)
+    ends = uv[unique_edges(faces)]                                                  # (e, 2, 2)
     ends = ends[(np.abs(ends) < _MAX_PX).all(axis=(1, 2))]           # also drops NaN
     # 4 fractional bits keep sub-pixel positions in OpenCV's integer coordinates.
     lines = np.round(ends * 16).astype(np.int32)
