@@ -72,7 +72,8 @@ def edge_lengths(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
     return np.sqrt(dx * dx + dy * dy + dz * dz)
 
 
-def degenerate_edges(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
+def degenerate_edges(vertices: np.ndarray, edges: np.ndarray, *,
+                     lengths: np.ndarray | None = None) -> np.ndarray:
     """Which edges have (about) zero length, frame by frame.
 
     Parameters
@@ -81,13 +82,15 @@ def degenerate_edges(vertices: np.ndarray, edges: np.ndarray) -> np.ndarray:
         One mesh, or a stack of frames of it; scene units.
     edges : (e, 2) int array
         E.g. :func:`unique_edges`.
+    lengths : (..., e) float64, keyword-only, optional
+        Their :func:`edge_lengths` when already known.
 
     Returns
     -------
     (..., e) bool: shorter than :data:`DEGENERATE_EDGE` of that frame's diagonal.
     """
     v = np.asarray(vertices, dtype=np.float64)
-    length = edge_lengths(v, edges)
+    length = edge_lengths(v, edges) if lengths is None else lengths
     diagonal = np.linalg.norm(v.max(axis=-2) - v.min(axis=-2), axis=-1)
     return length <= DEGENERATE_EDGE * diagonal[..., None]
 
