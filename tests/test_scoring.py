@@ -10,7 +10,7 @@ from cagetrack.capture.folder import load_capture
 from cagetrack.capture.masks import _read_mask_fast, read_observed
 from cagetrack.errors import InputError
 from cagetrack.geom.raster import Outline
-from cagetrack.io.images import read_mask, write_image
+from cagetrack.io.images import read_image, read_mask, write_image
 from cagetrack.io.meshio import read_mesh
 from cagetrack.io.tables import columns
 from cagetrack.score.overlap import wireframe_overlay
@@ -22,7 +22,6 @@ from cagetrack.score.overlays import (
     view_overlays,
 )
 from cagetrack.score.scoring import (
-    camera_image as capture_image,
     compare_silhouettes,
     draw_view,
     mask_box,
@@ -184,8 +183,10 @@ def test_scores_and_overlays_in_the_window_are_the_whole_images(capture):
                         or rendered[:, -1].any())
             expected.append({"frame": frame, "camera": cam.name,
                              **compare_silhouettes(observed, rendered)})
-            whole = view_overlays(cam, moved[k], faces, observed, rendered,
-                                  image=capture_image(capture, cam, frame))
+            # Drawn on the image as floats: the same pictures as on its 8-bit pixels.
+            image = read_image(capture.image_path("images", cam.name, frame))
+            assert image.dtype == np.float32
+            whole = view_overlays(cam, moved[k], faces, observed, rendered, image=image)
             assert drawn[frame, cam.name].keys() == whole.keys()
             for kind, picture in whole.items():
                 np.testing.assert_array_equal(drawn[frame, cam.name][kind], picture)

@@ -151,12 +151,12 @@ def compare_silhouettes(observed: np.ndarray, rendered: np.ndarray) -> dict:
 
 
 def camera_image(capture: Capture, camera, frame: int) -> np.ndarray | None:
-    """The capture's image of ``frame`` in ``camera``, (h, w, c) float32 in [0, 1], or
-    None when the capture has no images."""
+    """The capture's image of ``frame`` in ``camera``, (h, w, c) uint8 (the pixels the
+    overlays are drawn on), or None when the capture has no images."""
     if not capture.has("images"):
         return None
     return read_image(capture.image_path("images", camera.name, frame),
-                      expect_size=(camera.width, camera.height))
+                      expect_size=(camera.width, camera.height), dtype=np.uint8)
 
 
 def score_frames(capture: Capture, cameras: list, frames: list[int], regenerated: np.ndarray,
