@@ -21,7 +21,16 @@ def signed_turn(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(f,) twice each projected triangle's signed area: the orientation it is seen in."""
     x, y = np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1])
     (xa, xb, xc), (ya, yb, yc) = ([z[faces[:, k]] for k in range(3)] for z in (x, y))
-    return (xb - xa) * (yc - ya) - (yb - ya) * (xc - xa)
+    # (xb - xa) (yc - ya) - (yb - ya) (xc - xa), in the gathered arrays: a fresh array
+    # of each step would cost more than the arithmetic (its pages are new to the process).
+    xb -= xa
+    yc -= ya
+    yb -= ya
+    xc -= xa
+    xb *= yc
+    yb *= xc
+    xb -= yb
+    return xb
 
 
 def fill_runs(window, runs) -> np.ndarray:
