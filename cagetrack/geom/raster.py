@@ -135,10 +135,15 @@ class Outline:
         if (turn == 0.0).any() or (np.floor(y) == y).any():
             front = faces[turn >= 0.0]
             return fill_runs(window, (run for _, *run in triangle_spans(uv, front, window)))
-        return fill_runs(window, [self._runs(uv, turn >= 0.0, window)])
+        return self._mask(uv, turn >= 0.0, window)
 
-    def _runs(self, uv, front, window):
-        """Pixel runs (start, length) of the rows between the outline's crossings."""
+    def _mask(self, uv, front, window):
+        """The window's pixels between the outline's crossings of each row.
+
+        A pixel centre is covered where the front triangles over it, counted from 0 at
+        the row's start, are more than 0: the outline edges entered at or before it
+        outnumber those left before it (a pixel centre on an edge is inside).
+        """
         wx0, wy0, wx1, wy1 = window
         first = front[self.sides[:, 0]]
         rim = first != front[self.sides[:, 1]]
@@ -149,7 +154,7 @@ class Outline:
         down = uv[head, 1] > uv[tail, 1]
         low, high = np.where(down, tail, head), np.where(down, head, tail)
         (xa, ya), (xb, yb) = uv[low].T, uv[high].T
-        step = np.where(down, -1, 1)
+        step = np.where(down, -1.0, 1.0)             # entering the surface: +1
         # Evaluated like every triangle's edges: from the lower end, the same operands.
         slope = np.divide(xb - xa, yb - ya, out=np.zeros_like(xa), where=yb > ya)
         # Clipped before the integer cast, as far off-screen rows would overflow int64.
@@ -158,20 +163,15 @@ class Outline:
                            0)
         edge = np.repeat(np.arange(count.size), count)
         rows = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count - row0, count)
-        ry = rows.astype(np.float64)
-        x = xa[edge] + (ry - ya[edge]) * slope[edge]
+        x = xa[edge] + (rows.astype(np.float64) - ya[edge]) * slope[edge]
         step = step[edge]
-        # Along each row the crossings in order, entries before exits where they meet:
-        # the front triangles over a point, counted up from 0 at the row's start.
-        order = np.lexsort((-step, x, rows))
-        rows, x, step = rows[order], x[order], step[order]
-        after = np.cumsum(step)
-        before = after - step
-        starts, ends = (before == 0) & (after > 0), (before > 0) & (after == 0)
-        left = np.clip(np.ceil(x[starts]), wx0, wx1)
-        right = np.clip(np.floor(x[ends]), wx0 - 1, wx1 - 1)
-        length = np.maximum(right - left + 1, 0).astype(np.int64)
-        return (rows[starts] - wy0) * (wx1 - wx0) + left.astype(np.int64) - wx0, length
+        # An entry counts from the first pixel centre at or after it, an exit from the
+        # first one after it; one column past the window takes what ends beyond it.
+        column = np.clip(np.where(step > 0.0, np.ceil(x), np.floor(x) + 1.0), wx0, wx1)
+        width, height = wx1 - wx0 + 1, wy1 - wy0
+        change = np.bincount((rows - wy0) * width + column.astype(np.int64) - wx0,
+                             weights=step, minlength=height * width)
+        return np.cumsum(change.reshape(height, width), axis=1)[:, :-1] > 0.0
 
 
 def covered_box(uv: np.ndarray, faces: np.ndarray, *, width: int, height: int
