@@ -32,8 +32,8 @@ def main(args):
     # truth (track mode, used for nothing else; from check_truth's file when given: one
     # read instead of parsing every mesh), or none.
     truth = (read_truth(args.truth, frames) if args.truth is not None else
-             np.stack([capture.read_truth(f, expect_vertices=info["model_vertices"])
-                       for f in frames]) if capture.truth_key else None)
+             capture.read_truths(frames, expect_vertices=info["model_vertices"])
+             if capture.truth_key else None)
     template = None if truth is not None else read_mesh(capture.template_path)[0]
 
     def write_overlays(frame, camera, pictures):

@@ -47,3 +47,25 @@ def test_the_stage_writes_the_capture_s_ground_truth(tmp_path):
     want = np.stack([capture.read_truth(f, expect_vertices=truth.shape[1])
                      for f in capture.frames])
     np.testing.assert_array_equal(truth, want)
+
+
+def test_a_capture_s_truths_read_together_are_each_frame_s(tmp_path):
+    # Frames after the first are parsed only before its face lines when they end in
+    # them: the same positions, also for a frame whose faces are written otherwise.
+    from cagetrack.capture.folder import load_capture
+    from cagetrack.io.meshio import face_lines, read_mesh, write_mesh
+    from cagetrack.synth.capture import default_capture
+
+    capture = load_capture(default_capture(tmp_path / "cap").parent)
+    frames = capture.frames
+    assert face_lines(capture.truth_path(frames[0])) is not None
+    m = read_mesh(capture.truth_path(frames[0]))[0].shape[0]
+    vertices, faces = read_mesh(capture.truth_path(frames[2]))
+    write_mesh(capture.truth_path(frames[2]), vertices, faces[::-1])
+    want = np.stack([capture.read_truth(f, expect_vertices=m) for f in frames])
+    np.testing.assert_array_equal(capture.read_truths(frames, expect_vertices=m), want)
+    np.testing.assert_array_equal(capture.read_truths(frames[3:1:-1], expect_vertices=m),
+                                  want[3:1:-1])
+    assert capture.read_truths([], expect_vertices=m).shape == (0, m, 3)
+    with pytest.raises(InputError, match="vertices, the template has"):
+        capture.read_truths(frames, expect_vertices=m + 1)

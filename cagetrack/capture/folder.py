@@ -16,7 +16,7 @@ import yaml
 
 from cagetrack.errors import InputError
 from cagetrack.io.schemas import SCHEMA_DIR
-from cagetrack.io.meshio import read_mesh
+from cagetrack.io.meshio import face_lines, read_mesh
 from cagetrack.io.yamlio import load_yaml
 
 MANIFEST = "capture.yaml"
@@ -169,9 +169,23 @@ class Capture:
         """Like :meth:`read_frame`, from the scoring meshes (:attr:`truth_key`)."""
         return self._read_corresponding(self.truth_path(frame), expect_vertices)
 
+    def read_truths(self, frames: list[int], *, expect_vertices: int) -> np.ndarray:
+        """:meth:`read_truth` of each of ``frames``: (F, m, 3) float64, scene units.
+
+        A file ending in the first one's face lines is parsed only before them
+        (:func:`cagetrack.io.meshio.face_lines`: plain OBJ files sharing their triangles,
+        about a fifth of the parse); the result is the same.
+        """
+        out = np.empty((len(frames), expect_vertices, 3))
+        known = face_lines(self.truth_path(frames[0])) if len(frames) else None
+        for k, frame in enumerate(frames):
+            out[k] = self._read_corresponding(self.truth_path(frame), expect_vertices, known)
+        return out
+
     @staticmethod
-    def _read_corresponding(path: Path, expect_vertices: int) -> np.ndarray:
-        vertices, _ = read_mesh(path)
+    def _read_corresponding(path: Path, expect_vertices: int,
+                            known_faces: tuple[bytes, np.ndarray] | None = None) -> np.ndarray:
+        vertices, _ = read_mesh(path, known_faces=known_faces)
         if vertices.shape[0] != expect_vertices:
             raise InputError(path, f"has {vertices.shape[0]} vertices, the template has "
                                    f"{expect_vertices}: frames must be in full correspondence")
