@@ -235,6 +235,15 @@ def test_an_outline_draws_what_one_orientation_of_the_triangles_draws():
     uv = np.vstack([[[-1e3, 2e3]], perspective(vertices, 1.0, 0.3)])
     assert spare.box(uv, width=W, height=H) == raster.covered_box(uv, faces + 1, width=W,
                                                                    height=H)
+    # uv checked against the triangles as rasterize_silhouette checks it.
+    uv[0] = np.nan                                    # a vertex no triangle uses
+    spare.rasterize(uv, width=W, height=H)
+    for bad, match in [(uv[:-1], "faces index vertices outside"),
+                       (np.where(np.arange(len(uv))[:, None] == 7, np.inf, uv), "non-finite"),
+                       (uv[:, :1], r"uv must be \(n, 2\)")]:
+        for draw in (spare.box, spare.rasterize):
+            with pytest.raises(ValueError, match=match):
+                draw(bad, width=W, height=H)
 
 
 def test_off_screen_and_huge_triangles():

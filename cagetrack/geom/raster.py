@@ -110,15 +110,23 @@ class Outline:
         self.edges = np.stack([tail[order[:, 0]], head[order[:, 0]]], axis=1)
         self.sides = order // 3     # (e, 2): the face traversing it as given, and the other
         self.corners = np.unique(self.faces)        # the vertices its triangles use
+        # The lowest and highest index as one triangle: uv checked against all of them.
+        self._extremes = self.corners[[0, -1, -1]][None]
 
     def box(self, uv: np.ndarray, *, width: int, height: int
             ) -> tuple[int, int, int, int] | None:
         """``covered_box(uv, self.faces, ...)``, from the vertices the triangles use
         instead of every triangle's corners (the same extremes)."""
-        uv, faces = checked_projection(uv, self.faces, width, height)
-        check_finite_used(uv, faces)
-        used = uv[self.corners]
+        uv = self._checked(uv, width, height)
+        used = uv if self.corners.size == uv.shape[0] else uv[self.corners]
         return _pixel_box(used[:, 0], used[:, 1], width, height)
+
+    def _checked(self, uv, width, height) -> np.ndarray:
+        """``uv`` as (n, 2) float64, checked as :func:`rasterize_silhouette` checks it
+        against the triangles."""
+        uv, _ = checked_projection(uv, self._extremes, width, height)
+        check_finite_used(uv, self.corners)
+        return uv
 
     def rasterize(self, uv: np.ndarray, *, width: int, height: int,
                   window: tuple[int, int, int, int] | None = None) -> np.ndarray:
@@ -127,8 +135,7 @@ class Outline:
         Parameters and result as for :func:`rasterize_silhouette`; every vertex must be
         in front of the camera (as ``closed`` asks).
         """
-        uv, faces = checked_projection(uv, self.faces, width, height)
-        check_finite_used(uv, faces)
+        uv, faces = self._checked(uv, width, height), self.faces
         window = checked_window(window, width, height)
         turn = signed_turn(uv, faces)
         y = uv[:, 1]
