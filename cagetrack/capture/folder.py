@@ -173,8 +173,8 @@ class Capture:
         """:meth:`read_truth` of each of ``frames``: (F, m, 3) float64, scene units.
 
         A file ending in the first one's face lines is parsed only before them
-        (:func:`cagetrack.io.meshio.face_lines`: plain OBJ files sharing their triangles,
-        about a fifth of the parse); the result is the same.
+        (:func:`cagetrack.io.meshio.face_lines`: plain OBJ files sharing their
+        triangles); the result is the same.
         """
         out = np.empty((len(frames), expect_vertices, 3))
         known = face_lines(self.truth_path(frames[0])) if len(frames) else None
