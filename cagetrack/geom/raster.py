@@ -109,6 +109,24 @@ class Outline:
                            kind="stable").reshape(-1, 2)
         self.edges = np.stack([tail[order[:, 0]], head[order[:, 0]]], axis=1)
         self.sides = order // 3     # (e, 2): the face traversing it as given, and the other
+        self.corners = np.unique(self.faces)        # the vertices its triangles use
+        # The lowest and highest index as one triangle: uv checked against all of them.
+        self._extremes = self.corners[[0, -1, -1]][None]
+
+    def box(self, uv: np.ndarray, *, width: int, height: int
+            ) -> tuple[int, int, int, int] | None:
+        """``covered_box(uv, self.faces, ...)``, from the vertices the triangles use
+        instead of every triangle's corners (the same extremes)."""
+        uv = self._checked(uv, width, height)
+        used = uv if self.corners.size == uv.shape[0] else uv[self.corners]
+        return _pixel_box(used[:, 0], used[:, 1], width, height)
+
+    def _checked(self, uv, width, height) -> np.ndarray:
+        """``uv`` as (n, 2) float64, checked as :func:`rasterize_silhouette` checks it
+        against the triangles."""
+        uv, _ = checked_projection(uv, self._extremes, width, height)
+        check_finite_used(uv, self.corners)
+        return uv
 
     def rasterize(self, uv: np.ndarray, *, width: int, height: int,
                   window: tuple[int, int, int, int] | None = None) -> np.ndarray:
@@ -117,18 +135,22 @@ class Outline:
         Parameters and result as for :func:`rasterize_silhouette`; every vertex must be
         in front of the camera (as ``closed`` asks).
         """
-        uv, faces = checked_projection(uv, self.faces, width, height)
-        check_finite_used(uv, faces)
+        uv, faces = self._checked(uv, width, height), self.faces
         window = checked_window(window, width, height)
         turn = signed_turn(uv, faces)
         y = uv[:, 1]
         if (turn == 0.0).any() or (np.floor(y) == y).any():
             front = faces[turn >= 0.0]
             return fill_runs(window, (run for _, *run in triangle_spans(uv, front, window)))
-        return fill_runs(window, [self._runs(uv, turn >= 0.0, window)])
+        return self._mask(uv, turn >= 0.0, window)
 
-    def _runs(self, uv, front, window):
-        """Pixel runs (start, length) of the rows between the outline's crossings."""
+    def _mask(self, uv, front, window):
+        """The window's pixels between the outline's crossings of each row.
+
+        A pixel centre is covered where the front triangles over it, counted from 0 at
+        the row's start, are more than 0: the outline edges entered at or before it
+        outnumber those left before it (a pixel centre on an edge is inside).
+        """
         wx0, wy0, wx1, wy1 = window
         first = front[self.sides[:, 0]]
         rim = first != front[self.sides[:, 1]]
@@ -139,7 +161,7 @@ class Outline:
         down = uv[head, 1] > uv[tail, 1]
         low, high = np.where(down, tail, head), np.where(down, head, tail)
         (xa, ya), (xb, yb) = uv[low].T, uv[high].T
-        step = np.where(down, -1, 1)
+        step = np.where(down, -1.0, 1.0)             # entering the surface: +1
         # Evaluated like every triangle's edges: from the lower end, the same operands.
         slope = np.divide(xb - xa, yb - ya, out=np.zeros_like(xa), where=yb > ya)
         # Clipped before the integer cast, as far off-screen rows would overflow int64.
@@ -148,20 +170,15 @@ class Outline:
                            0)
         edge = np.repeat(np.arange(count.size), count)
         rows = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count - row0, count)
-        ry = rows.astype(np.float64)
-        x = xa[edge] + (ry - ya[edge]) * slope[edge]
+        x = xa[edge] + (rows.astype(np.float64) - ya[edge]) * slope[edge]
         step = step[edge]
-        # Along each row the crossings in order, entries before exits where they meet:
-        # the front triangles over a point, counted up from 0 at the row's start.
-        order = np.lexsort((-step, x, rows))
-        rows, x, step = rows[order], x[order], step[order]
-        after = np.cumsum(step)
-        before = after - step
-        starts, ends = (before == 0) & (after > 0), (before > 0) & (after == 0)
-        left = np.clip(np.ceil(x[starts]), wx0, wx1)
-        right = np.clip(np.floor(x[ends]), wx0 - 1, wx1 - 1)
-        length = np.maximum(right - left + 1, 0).astype(np.int64)
-        return (rows[starts] - wy0) * (wx1 - wx0) + left.astype(np.int64) - wx0, length
+        # An entry counts from the first pixel centre at or after it, an exit from the
+        # first one after it; one column past the window takes what ends beyond it.
+        column = np.clip(np.where(step > 0.0, np.ceil(x), np.floor(x) + 1.0), wx0, wx1)
+        width, height = wx1 - wx0 + 1, wy1 - wy0
+        change = np.bincount((rows - wy0) * width + column.astype(np.int64) - wx0,
+                             weights=step, minlength=height * width)
+        return np.cumsum(change.reshape(height, width), axis=1)[:, :-1] > 0.0
 
 
 def covered_box(uv: np.ndarray, faces: np.ndarray, *, width: int, height: int
@@ -190,10 +207,16 @@ def covered_box(uv: np.ndarray, faces: np.ndarray, *, width: int, height: int
     check_finite_used(uv, faces)
     if not faces.size:
         return None
+    return _pixel_box(*(np.ascontiguousarray(uv[:, k])[faces] for k in range(2)), width, height)
+
+
+def _pixel_box(x: np.ndarray, y: np.ndarray, width: int, height: int
+               ) -> tuple[int, int, int, int] | None:
+    """The box of the image's pixel centres between the extremes of ``x`` and ``y``
+    (non-empty float arrays, pixels), as :func:`covered_box` returns it."""
     box = []
-    for z, size in ((uv[:, 0], width), (uv[:, 1], height)):
-        corners = np.ascontiguousarray(z)[faces]
-        box.append((max(np.ceil(corners.min()), 0.0), min(np.floor(corners.max()) + 1.0, size)))
+    for z, size in ((x, width), (y, height)):
+        box.append((max(np.ceil(z.min()), 0.0), min(np.floor(z.max()) + 1.0, size)))
     (x0, x1), (y0, y1) = box
     if x0 >= x1 or y0 >= y1:
         return None

@@ -21,7 +21,16 @@ def signed_turn(uv: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(f,) twice each projected triangle's signed area: the orientation it is seen in."""
     x, y = np.ascontiguousarray(uv[:, 0]), np.ascontiguousarray(uv[:, 1])
     (xa, xb, xc), (ya, yb, yc) = ([z[faces[:, k]] for k in range(3)] for z in (x, y))
-    return (xb - xa) * (yc - ya) - (yb - ya) * (xc - xa)
+    # (xb - xa) (yc - ya) - (yb - ya) (xc - xa), in the gathered arrays: a fresh array
+    # of each step would cost more than the arithmetic (its pages are new to the process).
+    xb -= xa
+    yc -= ya
+    yb -= ya
+    xc -= xa
+    xb *= yc
+    yb *= xc
+    xb -= yb
+    return xb
 
 
 def fill_runs(window, runs) -> np.ndarray:
@@ -44,7 +53,7 @@ def checked_projection(uv, faces, width, height) -> tuple[np.ndarray, np.ndarray
         raise ValueError(f"uv must be (n, 2), got {uv.shape}")
     if faces.ndim != 2 or faces.shape[1] != 3 or (faces.size and faces.dtype.kind not in "iu"):
         raise ValueError(f"faces must be (f, 3) integers, got {faces.shape} {faces.dtype}")
-    faces = faces.astype(np.int64)
+    faces = faces.astype(np.int64, copy=False)
     if faces.size and (faces.min() < 0 or faces.max() >= uv.shape[0]):
         raise ValueError(f"faces index vertices outside 0..{uv.shape[0] - 1}")
     if int(width) != width or int(height) != height or width <= 0 or height <= 0:
