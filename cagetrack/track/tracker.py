@@ -29,6 +29,7 @@ from cagetrack.track.options import Level, TrackOptions
 from cagetrack.track.quality import Judge, best
 from cagetrack.track.reconstruction import pixel_footprint, prepare_points
 from cagetrack.track.register import Prior, register
+from cagetrack.track.restarts import cameras_up, turned
 from cagetrack.track.schedule import WIDEST_GATE, schedule
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
 from cagetrack.track.system import CageSystem
@@ -285,14 +286,34 @@ class Tracker:
                      retry_factor=opts.retry_factor, loss_factor=opts.loss_factor,
                      loss_fit=opts.loss_fit)
 
+    def search(self, frame: Frame, start: np.ndarray, judge: Judge, attempts: list
+               ) -> tuple[list, list]:
+        """A lost frame's wide search, after ``attempts``: from the prediction ``start``
+        and the last reliable cage, the schedule from the widest gate and the silhouettes
+        weighted up; while all are lost, also from that cage turned about the cameras'
+        vertical (:mod:`cagetrack.track.restarts`), each turn kept only if it is not
+        lost. Returns the attempts to choose from and the turns set aside."""
+        opts = self.options
+        wide = schedule(opts.levels, motion_gate=1.0, misses=[WIDEST_GATE])
+        weight = opts.silhouette_weight * opts.wide_silhouettes
+        anchor = self.history[-1] if self.history else self.rest
+        found = [self.register(s, frame, levels=wide, silhouette_weight=weight)
+                 for s in (start, anchor)]
+        up = cameras_up(frame.grid.cameras) if frame.grid is not None else None
+        if up is None or not judge.lost((attempts + found)[best(attempts + found)]):
+            return found, []
+        turns = [self.register(s, frame, levels=wide, silhouette_weight=weight)
+                 for s in turned(anchor, up)]
+        return found + [a for a in turns if not judge.lost(a)], \
+            [a for a in turns if judge.lost(a)]
+
     def track(self, frame: Frame) -> FrameResult:
         """Track the next frame and append it to the history.
 
         The first attempt starts from the prediction. An attempt out of line with the
         recent frames (:class:`cagetrack.track.quality.Judge`) is followed by one from
         the last frame's cage without velocity, with more coarse iterations; a lost one,
-        also by a wide search from the prediction and the last reliable cage (the
-        schedule from the widest gate, the silhouettes weighted up), and the best
+        also by a wide search (:meth:`search`), and the best
         attempt is kept (:func:`cagetrack.track.quality.best`). A frame still lost is
         kept out of the next frames' prediction and prior.
         """
@@ -301,22 +322,20 @@ class Tracker:
         opts, judge = self.options, self.judge()
         levels = self.schedule()
         start = self.predict(velocity=opts.velocity)
-        attempts = [self.register(start, frame, levels=levels)]
+        attempts, discarded = [self.register(start, frame, levels=levels)], []
         first = attempts[0]
         if judge.suspicious(first):
             last = self.predict(velocity=False) if self.latest is None else self.latest
             attempts.append(self.register(last, frame, levels=levels,
                                           extra_coarse=2 * opts.levels[0].iterations))
             if judge.lost(first) and judge.lost(attempts[best(attempts)]):
-                wide = schedule(opts.levels, motion_gate=1.0, misses=[WIDEST_GATE])
-                weight = opts.silhouette_weight * opts.wide_silhouettes
-                anchor = self.history[-1] if self.history else self.rest
-                attempts += [self.register(s, frame, levels=wide, silhouette_weight=weight)
-                             for s in (start, anchor)]
+                found, discarded = self.search(frame, start, judge, attempts)
+                attempts += found
+        made = attempts + discarded
         result = replace(
-            attempts[best(attempts)], retried=len(attempts) > 1, lost=judge.lost(first),
-            steps=sum(a.steps for a in attempts), factors=sum(a.factors for a in attempts),
-            contour_matchings=sum(a.contour_matchings for a in attempts), levels=len(levels))
+            attempts[best(attempts)], retried=len(made) > 1, lost=judge.lost(first),
+            steps=sum(a.steps for a in made), factors=sum(a.factors for a in made),
+            contour_matchings=sum(a.contour_matchings for a in made), levels=len(levels))
         result.reliable = not judge.lost(result)
         self.latest = None if result.reliable else result.cage
         if result.reliable:

@@ -64,10 +64,11 @@ def parse_settings(items: list[str]) -> dict:
     return out
 
 
-def observed(capture, rig, options: TrackOptions, frames: list[int], inputs: str):
-    """Each frame's prepared observations (``Tracker.observe``) for ``inputs`` (points,
-    both, silhouettes), the reconstructions' kind, and the preparation's seconds a frame;
-    None if the capture has nothing for these inputs."""
+def observed(capture, rig, settings: dict, frames: list[int], inputs: str):
+    """Each frame's prepared observations (``Tracker.observe``, by a tracker of the
+    ``settings`` and, as the track stage, the ``auto`` values for what it tracks from)
+    for ``inputs`` (points, both, silhouettes), the reconstructions' kind, and the
+    preparation's seconds a frame; None if the capture has nothing for these inputs."""
     clouds = inputs != "silhouettes" and capture.has("reconstructions")
     if inputs != "silhouettes" and not clouds:
         return None
@@ -78,7 +79,8 @@ def observed(capture, rig, options: TrackOptions, frames: list[int], inputs: str
         kind = classify([(read_observation(capture.reconstruction_path(f))[0], m)
                          for f, m in zip(frames[:3], masks)], cameras,
                         diagonal=bbox_diagonal(rig.template_vertices)).kind
-    prepare = Tracker(rig, options)
+    prepare = Tracker(rig, TrackOptions(**{**auto_settings(clouds=clouds and kind == "surface"),
+                                          **settings}))
     start, out = time.perf_counter(), []
     for f, m in zip(frames, masks):
         points, normals = read_observation(capture.reconstruction_path(f)) if clouds \
@@ -188,7 +190,7 @@ def main():
             sets.append({**settings, **parse_settings(args.against)})
         prepared = {}
         for label, c in captures.items():
-            got = observed(c, rig, TrackOptions(**settings), frames, name)
+            got = observed(c, rig, settings, frames, name)
             if got is not None:
                 prepared[label] = got
         if "first" not in prepared:
