@@ -1,7 +1,9 @@
 """Shared fixtures: a small cage and template, and a rig built on them once per session."""
 
 import itertools
+import os
 import shlex
+import signal
 import subprocess
 import sys
 import time
@@ -160,7 +162,8 @@ def _shared_run_started(request, tmp_path_factory):
     two). Of several pytest-xdist workers, the first to get here starts it, for all.
     Yields the shared folder (its ``work`` the working directory; ``rc`` appears
     when the run ends, holding its exit status; ``snakemake.out`` its output) or None.
-    The worker that started it waits for its end before its own."""
+    At the session's end the run is ended if it is still running, but a worker waits
+    for it: another may still need it."""
     if not any("synthetic_run" in item.fixturenames for item in request.session.items):
         yield None
         return
@@ -177,6 +180,8 @@ def _shared_run_started(request, tmp_path_factory):
     try:
         yield root
     finally:
+        if proc.poll() is None and not hasattr(request.config, "workerinput"):
+            os.killpg(proc.pid, signal.SIGTERM)
         proc.wait()
 
 
