@@ -71,7 +71,8 @@ def run_workflow(code: Path, workdir: Path, capture: Path, cores: int,
         proc = subprocess.run([sys.executable, "-m", "snakemake", "--cores", str(cores),
                                "-s", str(code / "Snakefile"), "--directory", str(workdir),
                                "--config", f"capture={capture}", *config],
-                              stdout=log, stderr=subprocess.STDOUT, env=env)
+                              stdout=log, stderr=subprocess.STDOUT, env=env,
+                              cwd=workdir)   # python -m puts the cwd's packages first
     wall = time.perf_counter() - start
     if proc.returncode != 0:
         sys.exit(f"error: the run of {code} failed, see {workdir / 'snakemake.log'}")
