@@ -9,7 +9,7 @@ from scipy.sparse.csgraph import connected_components
 
 from cagetrack.cage.build import build_cage, build_sequence_cage
 from cagetrack.cage.check import check_cage
-from cagetrack.cage.motion import _distances, limb_contacts, motion_frames, motion_nonrigidity
+from cagetrack.cage.motion import limb_contacts, motion_frames, motion_nonrigidity
 from cagetrack.geom.distance import surface_distance, winding_number
 from cagetrack.synth.figures import bend, capsule
 
@@ -194,17 +194,3 @@ def test_refinement_makes_the_cage_span_the_motion_better(peanut, bent_cage, mon
     np.testing.assert_array_equal(plain_f, cage_f)
     refined = cage_wrap._subspace_rms(cage_v, cage_f, v, frames)
     assert refined < 0.8 * cage_wrap._subspace_rms(plain_v, plain_f, v, frames)
-
-
-def test_pair_distances_are_numpy_norms_bit_for_bit():
-    # The motion measures write numpy's norm out; whether a pair parts or touches is
-    # decided on these distances, so they must be its bits.
-    rng = np.random.default_rng(3)
-    points = rng.normal(size=(4, 500, 3)) * np.exp(rng.uniform(-8, 8, (4, 500, 3)))
-    first, second = rng.integers(0, 500, (2, 2000))
-    np.testing.assert_array_equal(
-        _distances(points, first, second),
-        np.linalg.norm(points[:, first] - points[:, second], axis=2))
-    np.testing.assert_array_equal(
-        _distances(points[1], first, second),
-        np.linalg.norm(points[1][first] - points[1][second], axis=1))

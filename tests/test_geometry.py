@@ -2,6 +2,7 @@ import numpy as np
 
 from cagetrack.geom.mesh import (
     bbox_diagonal,
+    edge_lengths,
     is_closed_oriented,
     locate_in_tets,
     mesh_volume,
@@ -85,3 +86,17 @@ def test_closed_oriented_surfaces():
     assert not is_closed_oriented(flipped)
     assert not is_closed_oriented(np.vstack([faces, faces]))   # every edge used twice
     assert not is_closed_oriented(np.zeros((0, 3), int))
+
+
+def test_edge_lengths_are_numpy_norms_bit_for_bit():
+    # The cage's motion measures decide whether a pair parts or touches on these
+    # lengths, so they must be numpy's norm's bits.
+    rng = np.random.default_rng(3)
+    points = rng.normal(size=(4, 500, 3)) * np.exp(rng.uniform(-8, 8, (4, 500, 3)))
+    first, second = rng.integers(0, 500, (2, 2000))
+    np.testing.assert_array_equal(
+        edge_lengths(points, np.stack([first, second], axis=1)),
+        np.linalg.norm(points[:, first] - points[:, second], axis=2))
+    np.testing.assert_array_equal(
+        edge_lengths(points[1], np.stack([first, second], axis=1)),
+        np.linalg.norm(points[1][first] - points[1][second], axis=1))

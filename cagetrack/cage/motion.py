@@ -12,6 +12,7 @@ import numpy as np
 
 from cagetrack.capture.frames import evenly_spaced_indices
 from cagetrack.geom.kdtree import KDTree
+from cagetrack.geom.mesh import edge_lengths
 
 # Motion weights: RMS rigid-fit residual of the _NEIGHBOURS template vertices nearest to
 # each of about _SAMPLES sample vertices, over at most _FRAMES evenly spaced frames.
@@ -117,7 +118,7 @@ def limb_contacts(frames: np.ndarray) -> np.ndarray:
             for pairs in (KDTree(frame).query_pairs(near) for frame in points)]
     union = np.unique(np.concatenate(keys))
     first, second = np.divmod(union, count)
-    apart = _distances(points, first, second).max(axis=0)
+    apart = edge_lengths(points, np.stack([first, second], axis=1)).max(axis=0)
     parts = apart > _CONTACT_APART * near
     return np.array([int(parts[np.searchsorted(union, k)].sum()) for k in keys],
                     dtype=np.int64)
@@ -149,20 +150,12 @@ def parting_pairs(vertices: np.ndarray, frames: np.ndarray,
         Their distance in ``vertices``, model units.
     """
     pairs = KDTree(vertices).query_pairs(radius)       # (p, 2)
-    rest = _distances(vertices, pairs[:, 0], pairs[:, 1])
+    rest = edge_lengths(vertices, pairs)
     farthest = np.zeros_like(rest)
     for frame in frames[motion_frames(frames.shape[0])]:  # (p,) per frame, not (t, p, 3)
-        farthest = np.maximum(farthest, _distances(frame, pairs[:, 0], pairs[:, 1]))
+        farthest = np.maximum(farthest, edge_lengths(frame, pairs))
     parted = farthest > _PARTING_RATIO * rest           # strict: coincident vertices stay
     return pairs[parted].astype(np.int64), rest[parted]
-
-
-def _distances(points, first, second):
-    """Distances between ``points[..., first, :]`` and ``points[..., second, :]`` (points
-    (..., m, 3)): numpy's norm over the last axis, bit for bit (the squares added in the
-    same order), without its slow reduction over a length-3 axis."""
-    d = points[..., first, :] - points[..., second, :]
-    return np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] + d[..., 2] * d[..., 2])
 
 
 def motion_frames(count: int) -> np.ndarray:
