@@ -1,6 +1,8 @@
 """The lost frame's turned restarts: the cameras' vertical, the turned cages, and a body
 that turned faster than it was followed found again."""
 
+import dataclasses
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -28,8 +30,8 @@ def test_the_cameras_up_is_the_rings_axis():
     # Two cameras upside down to each other agree on no vertical.
     one = ring_cameras(1, center=(0.0, 0.0, 0.0), radius=3.0, height_offset=0.0,
                        width=64, height=48)[0]
-    flipped = type(one)(**{**one.__dict__, "R": np.diag([-1.0, -1.0, 1.0]) @ one.R,
-                           "t": np.diag([-1.0, -1.0, 1.0]) @ one.t})
+    roll = np.diag([-1.0, -1.0, 1.0])           # half a turn about the viewing axis
+    flipped = dataclasses.replace(one, R=roll @ one.R, t=roll @ one.t)
     assert cameras_up([one, flipped]) is None
 
 
