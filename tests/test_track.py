@@ -20,6 +20,8 @@ from cagetrack.io.meshio import read_mesh, write_mesh
 from cagetrack.io.pointcloud import read_points, write_points
 from cagetrack.rig.build import build_mean_value_rig
 from cagetrack.rig.store import write_rig
+from cagetrack.score.scoring import render_silhouette
+from cagetrack.synth.cameras import ring_cameras
 from cagetrack.synth.capture import default_capture
 from cagetrack.synth.figures import bend, capsule
 from cagetrack.synth.points import PointCloudOptions, point_cloud, sample_surface
@@ -178,6 +180,32 @@ def test_outliers_get_no_pull(small_rig):
     err_noisy = [surface_rms(small_rig, r.cage, v)
                  for r, v in zip(track(small_rig, noisy)[1], frames)]
     assert max(err_noisy) < 1.5 * max(err_clean) + 0.0005
+
+
+def test_a_scene_in_other_units_tracks_to_the_same_cages_scaled(small_rig):
+    # Every length the tracker uses is a fraction of the template's diagonal, so a
+    # capture in millimetres (here 1024 times larger: a power of two scales each float
+    # exactly) tracks to the same cages, scaled, from its clouds and 4 cameras'
+    # silhouettes; an absolute length anywhere in the tracker breaks it.
+    scale = 1024.0
+    big = replace(small_rig, cage_vertices=scale * small_rig.cage_vertices,
+                  template_vertices=scale * small_rig.template_vertices,
+                  delta=scale * small_rig.delta)
+    frames = bent_frames(small_rig, 4)
+    data = clouds(small_rig, frames, PointCloudOptions())
+    cages = []
+    for rig, s in ((small_rig, 1.0), (big, scale)):
+        cameras = ring_cameras(4, center=rig.template_vertices.mean(axis=0),
+                               radius=4 * bbox_diagonal(rig.template_vertices),
+                               height_offset=0.5 * s, width=320, height=240, fov_deg=25.0)
+        tracker = Tracker(rig)
+        tracker.start([])
+        cages.append([tracker.track(tracker.observe(
+            points=s * p, normals=n, cameras=cameras,
+            masks=[render_silhouette(s * v, rig.template_faces, c) for c in cameras])).cage
+            for (p, n), v in zip(data, frames)])
+    np.testing.assert_allclose(np.array(cages[1]) / scale, np.array(cages[0]),
+                               rtol=0, atol=1e-9 * bbox_diagonal(small_rig.template_vertices))
 
 
 def test_a_garbage_frame_is_detected_and_the_next_frames_recover(small_rig):
