@@ -1,5 +1,6 @@
-"""The lost frame's turned restarts: the cameras' vertical, the turned cages, and a body
-that turned faster than it was followed found again."""
+"""A lost frame's restarts: the cameras' vertical, the turned cages, a body that turned
+faster than it was followed found again, and a shape gone astray found under the rest
+shape."""
 
 import dataclasses
 
@@ -68,3 +69,26 @@ def test_a_body_that_turned_far_between_two_frames_is_found_again(small_rig):
         lost.append(result.lost)
     assert max(errors[:5]) < 0.01 and not any(lost[:5])
     assert lost[5] and errors[-1] < 0.01, errors
+
+
+def test_a_shape_gone_astray_is_found_again_under_the_rest_shape(small_rig):
+    # The capsule stands still before 4 cameras; after 6 frames the tracker's last cages
+    # are bent (the far end aside by 0.6 of the length, a shape no silhouette shows). A
+    # search whose prior keeps that shape stays 5 % of the diagonal off; one under the
+    # rest shape alone finds the capsule at once.
+    cameras = ring(small_rig, 4)
+    truth = small_rig.weights @ small_rig.cage_vertices
+    masks = [render_silhouette(truth, small_rig.template_faces, c) for c in cameras]
+    tracker = Tracker(small_rig)
+    tracker.start([])
+    for _ in range(6):
+        tracker.track(tracker.observe(masks=masks, cameras=cameras))
+    cage = small_rig.cage_vertices
+    length = np.ptp(cage[:, 0])
+    bent = cage + np.outer(0.6 * length * ((cage[:, 0] - cage[:, 0].min()) / length) ** 2,
+                           [0.0, 1.0, 0.0])
+    tracker.start([bent, bent], residuals=tracker.residuals, misses=tracker.misses,
+                  fits=tracker.fits, early_fits=tracker.early_fits)
+    results = [tracker.track(tracker.observe(masks=masks, cameras=cameras)) for _ in range(2)]
+    assert results[0].lost
+    assert max(surface_rms(small_rig, r.cage, truth) for r in results) < 0.01

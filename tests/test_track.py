@@ -230,8 +230,8 @@ def scripted(rig, options, residuals, fits=None):
     script = iter(zip(residuals, fits or [None] * len(residuals)))
     calls = []
 
-    def register(start, frame, *, levels=None, extra_coarse=0, silhouette_weight=None):
-        calls.append((start.copy(), extra_coarse, levels))
+    def register(start, frame, *, levels=None, extra_coarse=0, wide=False, recent=True):
+        calls.append((start.copy(), extra_coarse, levels, recent))
         residual, fit = next(script)
         return FrameResult(cage=start + 0.01 * len(calls),
                            residual=0.01 * tracker.diagonal * residual, fit=fit,
@@ -249,9 +249,9 @@ def frames(tracker, count):
 def test_a_frame_whose_residual_rises_is_tracked_again_and_the_better_kept(small_rig):
     # The decision alone: usual residuals 1, then a rise between the retry and loss
     # factors, one below the retry factor, and a jump past the loss factor that the
-    # second attempt does not bring back: two wide searches follow, which do.
+    # second attempt does not bring back: four wide searches follow, which do.
     tracker, calls = scripted(small_rig, TrackOptions(retry_factor=1.5, loss_factor=3.0),
-                              [1, 1, 1, 1, 2.0, 1.2, 1.4, 4.0, 3.5, 3.2, 2.5, 1])
+                              [1, 1, 1, 1, 2.0, 1.2, 1.4, 4.0, 3.5, 3.2, 2.9, 2.5, 2.8, 1])
     unit = 0.01 * tracker.diagonal
     results = frames(tracker, 8)
     r = results[4]                            # 2.0 -> retried from the last cage: 1.2
@@ -262,21 +262,24 @@ def test_a_frame_whose_residual_rises_is_tracked_again_and_the_better_kept(small
     np.testing.assert_array_equal(calls[5][0], last)
     assert calls[5][1] > 0 and calls[4][1] == 0
     assert not results[5].retried             # 1.4 < 1.5 x 1
-    r = results[6]          # 4.0 then 3.5, lost: wide searches from both starts, 3.2, 2.5
-    assert r.retried and r.lost and r.reliable and r.residual == 2.5 * unit
+    r = results[6]   # 4.0 then 3.5, lost: wide searches from both starts under both
+    assert r.retried and r.lost and r.reliable and r.residual == 2.5 * unit   # priors
     wide = calls[9][2]
-    assert wide[0].gate > 2 * TrackOptions().levels[0].gate and calls[10][2] == wide
-    np.testing.assert_array_equal(calls[9][0], calls[7][0])       # the prediction
-    np.testing.assert_array_equal(calls[10][0], results[5].cage)  # the last cage
-    assert len(calls) == 12 and not results[7].retried
-    np.testing.assert_array_equal(calls[11][0], 2 * r.cage - results[5].cage)
+    assert wide[0].gate > 2 * TrackOptions().levels[0].gate
+    assert all(c[2] == wide for c in calls[9:13])
+    for k, start in enumerate((calls[7][0], results[5].cage)):  # the prediction, the last
+        np.testing.assert_array_equal(calls[9 + 2 * k][0], start)                 # cage
+        np.testing.assert_array_equal(calls[10 + 2 * k][0], start)
+    assert [c[3] for c in calls] == [True] * 9 + [True, False, True, False, True]
+    assert len(calls) == 14 and not results[7].retried
+    np.testing.assert_array_equal(calls[13][0], 2 * r.cage - results[5].cage)
 
 
 def test_a_lost_frame_is_tracked_again_even_below_the_retry_factor(small_rig):
     tracker, calls = scripted(small_rig, TrackOptions(retry_factor=1.5, loss_factor=1.2),
-                              [1, 1, 1.3, 1.25, 1.22, 1.21])
+                              [1, 1, 1.3, 1.25, 1.22, 1.21, 1.23, 1.24])
     results = frames(tracker, 3)
-    assert len(calls) == 6 and results[2].retried and results[2].lost
+    assert len(calls) == 8 and results[2].retried and results[2].lost
     assert not results[2].reliable             # 1.21 is still past 1.2
 
 
@@ -285,11 +288,12 @@ def test_a_frame_whose_silhouettes_disagree_is_searched_again(small_rig):
     # median: the frame is lost, the attempt that fits the silhouettes best is kept
     # (among those within a quarter of a per cent of the best, the lowest residual).
     options = TrackOptions(loss_fit=0.01)
-    tracker, calls = scripted(small_rig, options, [1, 1, 1, 1, 1, 0.9, 1.1, 1],
-                              [0.001, 0.001, 0.002, 0.03, 0.02, 0.004, 0.0035, 0.001])
+    tracker, calls = scripted(small_rig, options, [1, 1, 1, 1, 1, 0.9, 1.2, 1.1, 0.8, 1],
+                              [0.001, 0.001, 0.002, 0.03, 0.02, 0.004, 0.005, 0.0035, 0.009,
+                               0.001])
     results = frames(tracker, 5)
     r = results[3]
-    assert r.lost and r.retried and len(calls) == 3 + 4 + 1
+    assert r.lost and r.retried and len(calls) == 3 + 6 + 1
     assert r.fit == 0.004 and r.reliable         # not 0.0035: within the tie, residual 1.1
     assert not any(x.lost or x.retried for k, x in enumerate(results) if k != 3)
     # A misfit half as far above the usual is tracked again, not lost.

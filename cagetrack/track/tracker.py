@@ -8,8 +8,9 @@ and between the tracked surface's rim and the observed contours
 (:class:`cagetrack.track.terms.FrameTerms`), under a rotation-aware prior that keeps
 mostly the previous frame's intrinsic shape. A frame whose residual rises well above the
 recent frames' is tracked again from the last cage without velocity and the better
-attempt kept; one whose residual jumped counts as lost, and if even the better attempt
-is out of line it is kept out of the next frames' prediction.
+attempt kept; one whose residual or silhouette misfit jumped counts as lost and is
+searched for more widely (:meth:`Tracker.search`), and if even the best attempt is out
+of line it is kept out of the next frames' prediction.
 """
 
 from __future__ import annotations
@@ -224,28 +225,29 @@ class Tracker:
         return schedule(opts.levels, motion_gate=opts.motion_gate,
                         misses=self.misses[-opts.loss_window:] if foreseen else None)
 
-    def prior(self, *, surface: bool) -> Prior:
+    def prior(self, *, surface: bool, recent: bool = True) -> Prior:
         """What the priors keep in the next frame: the rest cage's shape blended by
-        ``temporal_shape`` with the last cage's; the edge prior's share only in frames
-        without a surface cloud, which alone fixes a limb's twist."""
+        ``temporal_shape`` with the last cage's (``recent`` False: the rest cage's
+        alone); the edge prior's share only in frames without a surface cloud, which
+        alone fixes a limb's twist."""
         share = 0.0 if surface else self.options.edge_prior
-        return Prior(shape=self._kept(self.system.delta, self.system.intrinsic)
+        beta = self.options.temporal_shape if recent else 0.0
+        return Prior(shape=self._kept(self.system.delta, self.system.intrinsic, beta)
                      if share < 1 else None,
-                     edges=self._kept(self.system.rest_edges, self.system.intrinsic_edges)
-                     if share else None,
+                     edges=self._kept(self.system.rest_edges, self.system.intrinsic_edges,
+                                      beta) if share else None,
                      edge_share=share)
 
-    def _kept(self, rest: np.ndarray, intrinsic) -> np.ndarray:
+    def _kept(self, rest: np.ndarray, intrinsic, beta: float) -> np.ndarray:
         """``rest`` (the rest cage's differential coordinates, (n, 3), or edges, (2e, 3))
-        blended by ``temporal_shape`` with the same of the last cage (``intrinsic``)."""
-        beta = self.options.temporal_shape
+        blended by ``beta`` in [0, 1] with the same of the last cage (``intrinsic``)."""
         if not self.history or beta == 0:
             return rest
         return (1.0 - beta) * rest + beta * intrinsic(self.history[-1])
 
     def register(self, start: np.ndarray, frame: Frame, *,
                  levels: tuple[Level, ...] | None = None, extra_coarse: int = 0,
-                 silhouette_weight: float | None = None) -> FrameResult:
+                 wide: bool = False, recent: bool = True) -> FrameResult:
         """Coarse-to-fine registration of the cage to one frame's observations.
 
         Parameters
@@ -256,19 +258,24 @@ class Tracker:
             The schedule (None: the options' ``levels``).
         extra_coarse : int, keyword-only
             Iterations added to the first level.
-        silhouette_weight : float or None, keyword-only
-            Instead of the options' (None: theirs).
+        wide : bool, keyword-only
+            A lost frame's search: the silhouettes weigh ``wide_silhouettes`` times more.
+        recent : bool, keyword-only
+            The prior keeps the last cage's shape as well as the rest cage's
+            (:meth:`prior`); False: the rest cage's alone.
         """
         opts = self.options
         levels = opts.levels if levels is None else levels
-        if silhouette_weight is not None:
-            opts = replace(opts, silhouette_weight=silhouette_weight)
+        if wide:
+            opts = replace(opts,
+                           silhouette_weight=opts.silhouette_weight * opts.wide_silhouettes)
         terms = FrameTerms(frame.cloud, frame.contours, options=opts,
                            samples=self.surface.samples.size, spacing=self.spacing,
                            residual_gate=opts.levels[0].gate * self.diagonal,
                            insets=lambda: self.insets)
         surface = frame.cloud is not None and not frame.cloud.one_sided
-        done = register(self.system, self.surface, start, terms, self.prior(surface=surface),
+        done = register(self.system, self.surface, start, terms,
+                        self.prior(surface=surface, recent=recent),
                         levels, options=opts, diagonal=self.diagonal,
                         factor_rows=self.factor_rows, extra_coarse=extra_coarse)
         fit = None if frame.grid is None else \
@@ -290,20 +297,23 @@ class Tracker:
                ) -> tuple[list, list]:
         """A lost frame's wide search, after ``attempts``: from the prediction ``start``
         and the last reliable cage, the schedule from the widest gate and the silhouettes
-        weighted up; while all are lost, also from that cage turned about the cameras'
-        vertical (:mod:`cagetrack.track.restarts`), each turn kept only if it is not
-        lost. Returns the attempts to choose from and the turns set aside."""
-        opts = self.options
-        wide = schedule(opts.levels, motion_gate=1.0, misses=[WIDEST_GATE])
-        weight = opts.silhouette_weight * opts.wide_silhouettes
+        weighted up (``register(wide=True)``), each start under the usual prior and
+        under one keeping the rest shape alone (the last shape may be what went astray);
+        while all are lost, also from that cage turned about the cameras' vertical
+        (:mod:`cagetrack.track.restarts`), each turn kept only if it is not lost.
+        Returns the attempts to choose from and the turns set aside."""
+        levels = schedule(self.options.levels, motion_gate=1.0, misses=[WIDEST_GATE])
         anchor = self.history[-1] if self.history else self.rest
-        found = [self.register(s, frame, levels=wide, silhouette_weight=weight)
-                 for s in (start, anchor)]
+
+        def from_each(starts):
+            return [self.register(s, frame, levels=levels, wide=True, recent=recent)
+                    for s in starts for recent in (True, False)]
+
+        found = from_each((start, anchor))
         up = cameras_up(frame.grid.cameras) if frame.grid is not None else None
         if up is None or not judge.lost((attempts + found)[best(attempts + found)]):
             return found, []
-        turns = [self.register(s, frame, levels=wide, silhouette_weight=weight)
-                 for s in turned(anchor, up)]
+        turns = from_each(turned(anchor, up))
         return found + [a for a in turns if not judge.lost(a)], \
             [a for a in turns if judge.lost(a)]
 
