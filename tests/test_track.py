@@ -262,13 +262,15 @@ def test_a_frame_whose_residual_rises_is_tracked_again_and_the_better_kept(small
     np.testing.assert_array_equal(calls[5][0], last)
     assert calls[5][1] > 0 and calls[4][1] == 0
     assert not results[5].retried             # 1.4 < 1.5 x 1
-    r = results[6]   # 4.0 then 3.5, lost: wide searches from both starts under both
-    assert r.retried and r.lost and r.reliable and r.residual == 2.5 * unit   # priors
+    # 4.0 then 3.5, lost: wide searches from both starts under both priors, 3.2 to 2.8
+    r = results[6]
+    assert r.retried and r.lost and r.reliable and r.residual == 2.5 * unit
     wide = calls[9][2]
     assert wide[0].gate > 2 * TrackOptions().levels[0].gate
     assert all(c[2] == wide for c in calls[9:13])
-    for k, start in enumerate((calls[7][0], results[5].cage)):  # the prediction, the last
-        np.testing.assert_array_equal(calls[9 + 2 * k][0], start)                 # cage
+    # From the prediction, then from the last cage, each under both priors.
+    for k, start in enumerate((calls[7][0], results[5].cage)):
+        np.testing.assert_array_equal(calls[9 + 2 * k][0], start)
         np.testing.assert_array_equal(calls[10 + 2 * k][0], start)
     assert [c[3] for c in calls] == [True] * 9 + [True, False, True, False, True]
     assert len(calls) == 14 and not results[7].retried
