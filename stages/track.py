@@ -145,6 +145,7 @@ def start_tracker(tracker, args, capture, frames, previous) -> None:
     kept = np.flatnonzero(previous["reliable"])
     tracker.start(list(cages[kept] if kept.size else cages[-2:]),
                   latest=None if previous["reliable"][-1] else cages[-1],
+                  unreliable=len(cages) - 1 - (kept[-1] if kept.size else -1),
                   residuals=np.take(previous["residual"], kept),
                   misses=[m for m in previous.get("miss", []) if m is not None],
                   fits=[f for f, ok in zip(previous.get("fit", []), previous["reliable"])

@@ -30,6 +30,7 @@ from cagetrack.capture.observations import read_observation
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
 from cagetrack.track.system import CageSystem, Pull, plane_pull, point_pull
 from cagetrack.track import FrameResult, Level, Tracker, TrackOptions
+from cagetrack.track.restarts import STALE
 from conftest import box_cage, rigid_cages, surface_rms
 
 REPO = Path(__file__).resolve().parent.parent
@@ -275,6 +276,23 @@ def test_a_frame_whose_residual_rises_is_tracked_again_and_the_better_kept(small
     assert [c[3] for c in calls] == [True] * 9 + [True, False, True, False, True]
     assert len(calls) == 14 and not results[7].retried
     np.testing.assert_array_equal(calls[13][0], 2 * r.cage - results[5].cage)
+
+
+def test_after_a_run_of_unreliable_frames_the_search_starts_from_the_last_frame(small_rig):
+    # Four frames in line, then every attempt lost: each frame's wide search starts from
+    # the prediction and from the last reliable cage, until more than STALE frames in a
+    # row were unreliable; then from the last frame's cage (the body moved on since).
+    lost = 10
+    tracker, calls = scripted(small_rig, TrackOptions(retry_factor=1.5, loss_factor=3.0),
+                              [1] * 4 + [5.0] * 6 * lost)
+    results = frames(tracker, 4 + lost)
+    assert all(r.lost and not r.reliable for r in results[4:])
+    for j in range(lost):
+        first = 4 + 6 * j                    # first attempt, retry, then 2 starts x 2
+        expected = results[3].cage if j <= STALE else results[3 + j].cage
+        np.testing.assert_array_equal(calls[first + 4][0], expected)
+        np.testing.assert_array_equal(calls[first + 5][0], expected)
+    assert tracker.unreliable == lost
 
 
 def test_a_lost_frame_is_tracked_again_even_below_the_retry_factor(small_rig):

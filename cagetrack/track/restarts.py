@@ -1,6 +1,7 @@
-"""Where a wide search for a lost frame starts: the last reliable cage turned about the
-vertical through its centre, for a body that turned faster than it was followed (from a
-few cameras' silhouettes, a turn shows little from frame to frame until it is far off).
+"""Where a wide search for a lost frame starts: the last reliable cage (the last frame's
+after a run of unreliable ones) turned about the vertical through its centre, for a body
+that turned faster than it was followed (from a few cameras' silhouettes, a turn shows
+little from frame to frame until it is far off).
 """
 
 from __future__ import annotations
@@ -11,6 +12,10 @@ from scipy.spatial.transform import Rotation
 # Turns tried either way, degrees: together with the unturned start they cover about
 # +-50 degrees within half the spacing.
 TURNS = (20.0, 40.0)
+
+# Unreliable frames in a row after which the last reliable cage is too old to search
+# from (the body moved on since); the last frame's cage is searched from instead.
+STALE = 5
 
 
 def cameras_up(cameras: list) -> np.ndarray | None:

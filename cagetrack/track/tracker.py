@@ -30,7 +30,7 @@ from cagetrack.track.options import Level, TrackOptions
 from cagetrack.track.quality import Judge, best
 from cagetrack.track.reconstruction import pixel_footprint, prepare_points
 from cagetrack.track.register import Prior, register
-from cagetrack.track.restarts import cameras_up, turned
+from cagetrack.track.restarts import STALE, cameras_up, turned
 from cagetrack.track.schedule import WIDEST_GATE, schedule
 from cagetrack.track.surface import TrackedSurface, farthest_point_subsample
 from cagetrack.track.system import CageSystem
@@ -144,6 +144,7 @@ class Tracker:
         self.rest = np.asarray(rig.cage_vertices, dtype=np.float64)
         self.history: list[np.ndarray] = []
         self.latest: np.ndarray | None = None
+        self.unreliable = 0
         self.residuals: list[float] = []
         self.misses: list[float] = []
         self.fits: list[float] = []
@@ -155,15 +156,17 @@ class Tracker:
         return RimInsets.of_template(*self._template, self.surface.samples, self.spacing)
 
     def start(self, cages: list[np.ndarray], *, latest: np.ndarray | None = None,
-              residuals: list[float] = (), misses: list[float] = (),
+              unreliable: int = 0, residuals: list[float] = (), misses: list[float] = (),
               fits: list[float] = (), early_fits: list[float] = ()) -> None:
         """Set the last reliable frames: their cages (oldest first, (n, 3) each; none: the
-        rest cage), the last frame's cage if it was not reliable, and, to go on as if one
-        run had tracked them, their :attr:`FrameResult.residual`,
-        :attr:`~FrameResult.miss` and :attr:`~FrameResult.fit`, and the run's first
-        reliable frames' fits (a previous chunk's :attr:`early_fits`)."""
+        rest cage), the last frame's cage if it was not reliable and how many frames in a
+        row were not, and, to go on as if one run had tracked them, their
+        :attr:`FrameResult.residual`, :attr:`~FrameResult.miss` and
+        :attr:`~FrameResult.fit`, and the run's first reliable frames' fits (a previous
+        chunk's :attr:`early_fits`)."""
         self.history = [np.asarray(c, dtype=np.float64) for c in cages][-2:]
         self.latest = None if latest is None else np.asarray(latest, dtype=np.float64)
+        self.unreliable = int(unreliable) if latest is not None else 0
         self.residuals = [float(r) for r in residuals]
         self.misses = [float(m) for m in misses]
         self.fits = [float(f) for f in fits]
@@ -296,7 +299,8 @@ class Tracker:
     def search(self, frame: Frame, start: np.ndarray, judge: Judge, attempts: list
                ) -> tuple[list, list]:
         """A lost frame's wide search, after ``attempts``: from the prediction ``start``
-        and the last reliable cage, the schedule from the widest gate and the silhouettes
+        and the last reliable cage (after more than ``STALE`` unreliable frames in a row,
+        the last frame's cage), the schedule from the widest gate and the silhouettes
         weighted up (``register(wide=True)``), each start under the usual prior and
         under one keeping the rest shape alone (the last shape may be what went astray);
         while all are lost, also from that cage turned about the cameras' vertical
@@ -304,6 +308,8 @@ class Tracker:
         Returns the attempts to choose from and the turns set aside."""
         levels = schedule(self.options.levels, motion_gate=1.0, misses=[WIDEST_GATE])
         anchor = self.history[-1] if self.history else self.rest
+        if self.latest is not None and self.unreliable > STALE:
+            anchor = self.latest
 
         def from_each(starts):
             return [self.register(s, frame, levels=levels, wide=True, recent=recent)
@@ -348,6 +354,7 @@ class Tracker:
             contour_matchings=sum(a.contour_matchings for a in made), levels=len(levels))
         result.reliable = not judge.lost(result)
         self.latest = None if result.reliable else result.cage
+        self.unreliable = 0 if result.reliable else self.unreliable + 1
         if result.reliable:
             moved = np.sqrt(np.square(self.system.h @ (result.cage - start)).sum(axis=1))
             result.miss = float(moved.max()) / self.diagonal
