@@ -1,6 +1,6 @@
 """A lost frame's restarts: the cameras' vertical, the turned cages, a body that turned
-faster than it was followed found again, and a shape gone astray found under the rest
-shape."""
+faster than it was followed found again, a shape gone astray found under the rest
+shape, and the fresh attempt's silhouettes alone."""
 
 import dataclasses
 
@@ -11,6 +11,7 @@ from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.score.scoring import render_silhouette
 from cagetrack.synth.cameras import ring_cameras
 from cagetrack.track import Tracker
+from cagetrack.track.tracker import Frame
 from cagetrack.track.restarts import TURNS, cameras_up, turned
 from conftest import surface_rms
 
@@ -92,3 +93,21 @@ def test_a_shape_gone_astray_is_found_again_under_the_rest_shape(small_rig):
     results = [tracker.track(tracker.observe(masks=masks, cameras=cameras)) for _ in range(2)]
     assert results[0].lost
     assert max(surface_rms(small_rig, r.cage, truth) for r in results) < 0.01
+
+
+def test_a_fresh_attempt_fits_the_silhouettes_alone_and_measures_both(small_rig):
+    # A frame whose reconstruction lies 10 % of the diagonal off its silhouettes: the
+    # fresh attempt lands where the silhouettes alone put the cage, and its residual
+    # still sees the reconstruction.
+    cameras = ring(small_rig, 4)
+    truth = small_rig.weights @ small_rig.cage_vertices
+    masks = [render_silhouette(truth, small_rig.template_faces, c) for c in cameras]
+    shift = np.array([0.1 * bbox_diagonal(small_rig.template_vertices), 0.0, 0.0])
+    tracker = Tracker(small_rig)
+    tracker.start([])
+    both = tracker.observe(points=truth + shift, masks=masks, cameras=cameras)
+    alone = Frame(contours=both.contours, grid=both.grid)
+    fresh = tracker.register(small_rig.cage_vertices, both, wide=True, fresh=True)
+    seen = tracker.register(small_rig.cage_vertices, alone, wide=True, fresh=True)
+    np.testing.assert_array_equal(fresh.cage, seen.cage)
+    assert fresh.residual > 5 * seen.residual

@@ -231,8 +231,8 @@ def scripted(rig, options, residuals, fits=None):
     script = iter(zip(residuals, fits or [None] * len(residuals)))
     calls = []
 
-    def register(start, frame, *, levels=None, extra_coarse=0, wide=False, recent=True):
-        calls.append((start.copy(), extra_coarse, levels, recent))
+    def register(start, frame, *, levels=None, extra_coarse=0, wide=False, fresh=False):
+        calls.append((start.copy(), extra_coarse, levels, fresh))
         residual, fit = next(script)
         return FrameResult(cage=start + 0.01 * len(calls),
                            residual=0.01 * tracker.diagonal * residual, fit=fit,
@@ -273,7 +273,7 @@ def test_a_frame_whose_residual_rises_is_tracked_again_and_the_better_kept(small
     for k, start in enumerate((calls[7][0], results[5].cage)):
         np.testing.assert_array_equal(calls[9 + 2 * k][0], start)
         np.testing.assert_array_equal(calls[10 + 2 * k][0], start)
-    assert [c[3] for c in calls] == [True] * 9 + [True, False, True, False, True]
+    assert [c[3] for c in calls] == [False] * 9 + [False, True, False, True, False]
     assert len(calls) == 14 and not results[7].retried
     np.testing.assert_array_equal(calls[13][0], 2 * r.cage - results[5].cage)
 

@@ -250,7 +250,7 @@ class Tracker:
 
     def register(self, start: np.ndarray, frame: Frame, *,
                  levels: tuple[Level, ...] | None = None, extra_coarse: int = 0,
-                 wide: bool = False, recent: bool = True) -> FrameResult:
+                 wide: bool = False, fresh: bool = False) -> FrameResult:
         """Coarse-to-fine registration of the cage to one frame's observations.
 
         Parameters
@@ -263,28 +263,41 @@ class Tracker:
             Iterations added to the first level.
         wide : bool, keyword-only
             A lost frame's search: the silhouettes weigh ``wide_silhouettes`` times more.
-        recent : bool, keyword-only
-            The prior keeps the last cage's shape as well as the rest cage's
-            (:meth:`prior`); False: the rest cage's alone.
+        fresh : bool, keyword-only
+            Trust only what cannot have gone astray with the track: the prior keeps the
+            rest cage's shape alone (:meth:`prior`) and, in a frame with silhouettes, the
+            reconstruction is left out (its nearest points may lie on another limb, a
+            limb's outline is where the limb is); the residual is measured on both.
         """
         opts = self.options
         levels = opts.levels if levels is None else levels
         if wide:
             opts = replace(opts,
                            silhouette_weight=opts.silhouette_weight * opts.wide_silhouettes)
-        terms = FrameTerms(frame.cloud, frame.contours, options=opts,
-                           samples=self.surface.samples.size, spacing=self.spacing,
-                           residual_gate=opts.levels[0].gate * self.diagonal,
-                           insets=lambda: self.insets)
-        surface = frame.cloud is not None and not frame.cloud.one_sided
+
+        def terms_of(cloud):
+            return FrameTerms(cloud, frame.contours, options=opts,
+                              samples=self.surface.samples.size, spacing=self.spacing,
+                              residual_gate=opts.levels[0].gate * self.diagonal,
+                              insets=lambda: self.insets)
+
+        cloud = None if fresh and frame.contours is not None else frame.cloud
+        terms = terms_of(cloud)
+        surface = cloud is not None and not cloud.one_sided
         done = register(self.system, self.surface, start, terms,
-                        self.prior(surface=surface, recent=recent),
+                        self.prior(surface=surface, recent=not fresh),
                         levels, options=opts, diagonal=self.diagonal,
                         factor_rows=self.factor_rows, extra_coarse=extra_coarse)
+        residual, matchings = done.residual, terms.matchings
+        if cloud is not frame.cloud:
+            both = terms_of(frame.cloud)
+            residual = both.at(*self.surface.evaluate(done.cage),
+                               levels[-1].gate * self.diagonal)[1]
+            matchings += both.matchings
         fit = None if frame.grid is None else \
             float(np.mean(misfit(frame.grid, self._weights @ done.cage.astype(np.float32))))
-        return FrameResult(cage=done.cage, residual=done.residual, fit=fit, steps=done.steps,
-                           factors=done.factors, contour_matchings=terms.matchings,
+        return FrameResult(cage=done.cage, residual=residual, fit=fit, steps=done.steps,
+                           factors=done.factors, contour_matchings=matchings,
                            levels=len(levels))
 
     def judge(self) -> Judge:
@@ -301,8 +314,9 @@ class Tracker:
         """A lost frame's wide search, after ``attempts``: from the prediction ``start``
         and the last reliable cage (after more than ``STALE`` unreliable frames in a row,
         the last frame's cage), the schedule from the widest gate and the silhouettes
-        weighted up (``register(wide=True)``), each start under the usual prior and
-        under one keeping the rest shape alone (the last shape may be what went astray);
+        weighted up (``register(wide=True)``), each start as usual and afresh
+        (``fresh=True``: the rest shape and the silhouettes alone, which cannot have gone
+        astray with the track);
         while all are lost, also from that cage turned about the cameras' vertical
         (:mod:`cagetrack.track.restarts`), each turn kept only if it is not lost.
         Returns the attempts to choose from and the turns set aside."""
@@ -312,8 +326,8 @@ class Tracker:
             anchor = self.latest
 
         def from_each(starts):
-            return [self.register(s, frame, levels=levels, wide=True, recent=recent)
-                    for s in starts for recent in (True, False)]
+            return [self.register(s, frame, levels=levels, wide=True, fresh=fresh)
+                    for s in starts for fresh in (False, True)]
 
         found = from_each((start, anchor))
         up = cameras_up(frame.grid.cameras) if frame.grid is not None else None
