@@ -316,10 +316,9 @@ class Tracker:
         the last frame's cage), the schedule from the widest gate and the silhouettes
         weighted up (``register(wide=True)``), each start as usual and afresh
         (``fresh=True``: the rest shape and the silhouettes alone, which cannot have gone
-        astray with the track);
-        while all are lost, also from that cage turned about the cameras' vertical
-        (:mod:`cagetrack.track.restarts`), each turn kept only if it is not lost.
-        Returns the attempts to choose from and the turns set aside."""
+        astray with the track); while all are lost, also from that cage turned about the
+        cameras' vertical (:mod:`cagetrack.track.restarts`), each turn kept only if it is
+        not lost. Returns the attempts to choose from and the turns set aside."""
         levels = schedule(self.options.levels, motion_gate=1.0, misses=[WIDEST_GATE])
         anchor = self.history[-1] if self.history else self.rest
         if self.latest is not None and self.unreliable > STALE:
