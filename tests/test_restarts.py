@@ -10,8 +10,7 @@ from scipy.spatial.transform import Rotation
 from cagetrack.geom.mesh import bbox_diagonal
 from cagetrack.score.scoring import render_silhouette
 from cagetrack.synth.cameras import ring_cameras
-from cagetrack.track import Tracker
-from cagetrack.track.tracker import Frame
+from cagetrack.track import Frame, Tracker
 from cagetrack.track.restarts import TURNS, cameras_up, turned
 from conftest import surface_rms
 

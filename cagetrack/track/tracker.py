@@ -342,9 +342,9 @@ class Tracker:
         The first attempt starts from the prediction. An attempt out of line with the
         recent frames (:class:`cagetrack.track.quality.Judge`) is followed by one from
         the last frame's cage without velocity, with more coarse iterations; a lost one,
-        also by a wide search (:meth:`search`), and the best
-        attempt is kept (:func:`cagetrack.track.quality.best`). A frame still lost is
-        kept out of the next frames' prediction and prior.
+        also by a wide search (:meth:`search`), and the best attempt is kept
+        (:func:`cagetrack.track.quality.best`). A frame still lost is kept out of the next
+        frames' prediction and prior.
         """
         if frame.cloud is None and frame.contours is None:
             raise ValueError("a frame needs a cloud or contours to track from")
